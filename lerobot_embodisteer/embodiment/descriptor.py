@@ -1,0 +1,294 @@
+"""Robot embodiment and shared-gripper descriptors: YAML <-> dataclasses, validated at load time.
+
+A descriptor names everything steering needs about an arm: where its model file lives, the base and flange
+links, the D arm joints with limits, a start configuration, how the shared gripper mounts, and which links
+carry collision spheres. Errors name the offending field and the file.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, fields
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+
+__all__ = [
+    "DescriptorError",
+    "Pose",
+    "ModelSource",
+    "RobotDescriptor",
+    "GripperBox",
+    "GripperDescriptor",
+    "load_yaml_mapping",
+]
+
+
+class DescriptorError(ValueError):
+    """A robot, gripper or scene descriptor is malformed; the message names the field."""
+
+
+def load_yaml_mapping(path: Path) -> dict[str, Any]:
+    """Read a YAML file that must hold a mapping."""
+    if not path.is_file():
+        raise DescriptorError(f"descriptor file not found: {path}")
+    data = yaml.safe_load(path.read_text())
+    if not isinstance(data, dict):
+        raise DescriptorError(f"{path}: expected a mapping at the top level, got {type(data).__name__}")
+    return data
+
+
+def _check_keys(data: dict[str, Any], cls: type, where: str, optional: set[str] = frozenset()) -> None:
+    allowed = {f.name for f in fields(cls) if not f.name.startswith("_")}
+    unknown = sorted(set(data) - allowed)
+    if unknown:
+        raise DescriptorError(f"{where}: unknown field(s) {unknown}; allowed fields: {sorted(allowed)}")
+    required = {f.name for f in fields(cls) if f.name not in optional and not f.name.startswith("_")}
+    missing = sorted(required - set(data))
+    if missing:
+        raise DescriptorError(f"{where}: missing required field(s) {missing}")
+
+
+def _floats(value: Any, n: int, where: str) -> list[float]:
+    try:
+        out = [float(v) for v in value]
+    except (TypeError, ValueError):
+        raise DescriptorError(f"{where}: expected {n} numbers, got {value!r}") from None
+    if len(out) != n or not all(math.isfinite(v) for v in out):
+        raise DescriptorError(f"{where}: expected {n} finite numbers, got {value!r}")
+    return out
+
+
+@dataclass(frozen=True)
+class Pose:
+    """A rigid transform as URDF writes it: translation (m) and fixed-axis roll-pitch-yaw (rad)."""
+
+    xyz: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    rpy: tuple[float, float, float] = (0.0, 0.0, 0.0)
+
+    @staticmethod
+    def parse(data: Any, where: str) -> Pose:
+        """Parse {xyz: [...], rpy: [...]} (either key optional)."""
+        if data is None:
+            return Pose()
+        if not isinstance(data, dict):
+            raise DescriptorError(f"{where}: expected a mapping with keys xyz and rpy, got {data!r}")
+        _check_keys(data, Pose, where, optional={"xyz", "rpy"})
+        return Pose(
+            tuple(_floats(data.get("xyz", (0, 0, 0)), 3, f"{where}.xyz")),
+            tuple(_floats(data.get("rpy", (0, 0, 0)), 3, f"{where}.rpy")),
+        )
+
+    def matrix(self) -> np.ndarray:
+        """4x4 homogeneous matrix (float64); R = Rz(yaw) Ry(pitch) Rx(roll) as in URDF."""
+        r, p, y = self.rpy
+        cr, sr, cp, sp, cy, sy = math.cos(r), math.sin(r), math.cos(p), math.sin(p), math.cos(y), math.sin(y)
+        out = np.eye(4)
+        out[:3, :3] = [
+            [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
+            [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
+            [-sp, cp * sr, cp * cr],
+        ]
+        out[:3, 3] = self.xyz
+        return out
+
+    def to_dict(self) -> dict[str, list[float]]:
+        """YAML form."""
+        return {"xyz": list(self.xyz), "rpy": list(self.rpy)}
+
+
+@dataclass(frozen=True)
+class ModelSource:
+    """Where the URDF/MJCF comes from: a file inside an installed distribution, or a path."""
+
+    path: str
+    format: str = "urdf"
+    package: str | None = None
+    license: str = "unknown"
+    notes: str = ""
+
+    FORMATS = ("urdf", "mjcf")
+
+    @staticmethod
+    def parse(data: Any, where: str) -> ModelSource:
+        """Parse the `model:` mapping."""
+        if not isinstance(data, dict):
+            raise DescriptorError(f"{where}: expected a mapping with at least `path`, got {data!r}")
+        _check_keys(data, ModelSource, where, optional={"format", "package", "license", "notes"})
+        fmt = str(data.get("format", "mjcf" if str(data["path"]).endswith(".xml") else "urdf"))
+        if fmt not in ModelSource.FORMATS:
+            raise DescriptorError(f"{where}.format: {fmt!r} is not one of {list(ModelSource.FORMATS)}")
+        return ModelSource(
+            str(data["path"]), fmt, data.get("package"), str(data.get("license", "unknown")), str(data.get("notes", ""))
+        )
+
+
+@dataclass(frozen=True)
+class RobotDescriptor:
+    """One arm: model, frames, joints, limits, start pose, gripper mount and collision-sphere settings."""
+
+    name: str
+    model: ModelSource
+    base_link: str
+    flange_link: str
+    joints: tuple[str, ...]
+    q_start: tuple[float, ...]
+    spheres: str
+    description: str = ""
+    base_pose: Pose = field(default_factory=Pose)
+    flange_to_gripper: Pose = field(default_factory=Pose)
+    continuous_joints: tuple[str, ...] = ()
+    joint_limits: dict[str, tuple[float, float]] | None = None
+    collision_links: tuple[str, ...] = ()
+    spheres_per_link: dict[str, int] = field(default_factory=lambda: {"default": 6})
+    source_file: Path | None = None
+
+    @property
+    def dof(self) -> int:
+        """Number of arm joints D (gripper excluded)."""
+        return len(self.joints)
+
+    @property
+    def root_dir(self) -> Path:
+        """Directory that relative paths in this descriptor are resolved against."""
+        return self.source_file.parent if self.source_file is not None else Path.cwd()
+
+    def spheres_path(self) -> Path:
+        """Absolute path of the sphere YAML."""
+        p = Path(self.spheres)
+        return p if p.is_absolute() else self.root_dir / p
+
+    @staticmethod
+    def from_dict(data: dict[str, Any], source_file: Path | None = None) -> RobotDescriptor:
+        """Validate and build from a YAML mapping."""
+        where = str(source_file or "robot descriptor")
+        data = dict(data)
+        _check_keys(
+            data,
+            RobotDescriptor,
+            where,
+            optional={
+                "description", "base_pose", "flange_to_gripper", "continuous_joints", "joint_limits",
+                "collision_links", "spheres_per_link", "source_file",
+            },
+        )  # fmt: skip
+        if "source_file" in data:
+            raise DescriptorError(f"{where}: `source_file` is set by the loader, not in YAML")
+        joints = data["joints"]
+        if not isinstance(joints, list) or not joints or not all(isinstance(j, str) for j in joints):
+            raise DescriptorError(f"{where}.joints: expected a non-empty list of joint names, got {joints!r}")
+        if len(set(joints)) != len(joints):
+            raise DescriptorError(f"{where}.joints: duplicate joint names in {joints}")
+        q_start = _floats(data["q_start"], len(joints), f"{where}.q_start (one per joint in `joints`)")
+        continuous = list(data.get("continuous_joints") or [])
+        bad = sorted(set(continuous) - set(joints))
+        if bad:
+            raise DescriptorError(f"{where}.continuous_joints: {bad} are not in joints {joints}")
+        limits = data.get("joint_limits")
+        if limits is not None:
+            if not isinstance(limits, dict):
+                raise DescriptorError(f"{where}.joint_limits: expected a mapping joint -> [lower, upper] or null")
+            bad = sorted(set(limits) - set(joints))
+            if bad:
+                raise DescriptorError(f"{where}.joint_limits: {bad} are not in joints {joints}")
+            parsed = {}
+            for j, lu in limits.items():
+                lo, hi = _floats(lu, 2, f"{where}.joint_limits.{j}")
+                if lo >= hi:
+                    raise DescriptorError(f"{where}.joint_limits.{j}: lower {lo} must be below upper {hi}")
+                parsed[j] = (lo, hi)
+            limits = parsed
+        per_link = data.get("spheres_per_link") or {"default": 6}
+        if not isinstance(per_link, dict) or not all(isinstance(v, int) and v > 0 for v in per_link.values()):
+            raise DescriptorError(f"{where}.spheres_per_link: expected a mapping link -> positive int, got {per_link!r}")
+        name = str(data["name"])
+        if not name.replace("_", "").isalnum():
+            raise DescriptorError(f"{where}.name: {name!r} must be letters, digits and underscores")
+        return RobotDescriptor(
+            name=name,
+            model=ModelSource.parse(data["model"], f"{where}.model"),
+            base_link=str(data["base_link"]),
+            flange_link=str(data["flange_link"]),
+            joints=tuple(joints),
+            q_start=tuple(q_start),
+            spheres=str(data["spheres"]),
+            description=str(data.get("description", "")),
+            base_pose=Pose.parse(data.get("base_pose"), f"{where}.base_pose"),
+            flange_to_gripper=Pose.parse(data.get("flange_to_gripper"), f"{where}.flange_to_gripper"),
+            continuous_joints=tuple(continuous),
+            joint_limits=limits,
+            collision_links=tuple(data.get("collision_links") or ()),
+            spheres_per_link=dict(per_link),
+            source_file=source_file,
+        )
+
+    @staticmethod
+    def from_yaml(path: str | Path) -> RobotDescriptor:
+        """Load and validate a robot YAML."""
+        path = Path(path).resolve()
+        return RobotDescriptor.from_dict(load_yaml_mapping(path), source_file=path)
+
+
+@dataclass(frozen=True)
+class GripperBox:
+    """One box of the shared gripper's collision geometry, in the gripper frame."""
+
+    name: str
+    center: tuple[float, float, float]
+    half_extents: tuple[float, float, float]
+
+
+@dataclass(frozen=True)
+class GripperDescriptor:
+    """The one parallel gripper with a wrist camera that every arm carries (z = approach, x = opening)."""
+
+    name: str
+    tcp: Pose
+    boxes: tuple[GripperBox, ...]
+    finger_travel_m: float
+    camera: Pose
+    spheres: str
+    n_spheres: int = 12
+    description: str = ""
+    source_file: Path | None = None
+
+    def tcp_matrix(self) -> np.ndarray:
+        """Gripper frame -> tool centre point (4x4)."""
+        return self.tcp.matrix()
+
+    def spheres_path(self) -> Path:
+        """Absolute path of the gripper's sphere YAML."""
+        p = Path(self.spheres)
+        root = self.source_file.parent if self.source_file else Path.cwd()
+        return p if p.is_absolute() else root / p
+
+    @staticmethod
+    def from_yaml(path: str | Path) -> GripperDescriptor:
+        """Load and validate the gripper YAML."""
+        path = Path(path).resolve()
+        data = load_yaml_mapping(path)
+        where = str(path)
+        _check_keys(data, GripperDescriptor, where, optional={"n_spheres", "description", "source_file"})
+        boxes = []
+        for i, b in enumerate(data["boxes"] or []):
+            if not isinstance(b, dict) or set(b) != {"name", "center", "half_extents"}:
+                raise DescriptorError(f"{where}.boxes[{i}]: expected keys name, center, half_extents; got {b!r}")
+            half = _floats(b["half_extents"], 3, f"{where}.boxes[{i}].half_extents")
+            if min(half) <= 0:
+                raise DescriptorError(f"{where}.boxes[{i}].half_extents: must be positive, got {half}")
+            boxes.append(GripperBox(str(b["name"]), tuple(_floats(b["center"], 3, f"{where}.boxes[{i}]")), tuple(half)))
+        if not boxes:
+            raise DescriptorError(f"{where}.boxes: the gripper needs at least one collision box")
+        return GripperDescriptor(
+            name=str(data["name"]),
+            tcp=Pose.parse(data["tcp"], f"{where}.tcp"),
+            boxes=tuple(boxes),
+            finger_travel_m=float(data["finger_travel_m"]),
+            camera=Pose.parse(data["camera"], f"{where}.camera"),
+            spheres=str(data["spheres"]),
+            n_spheres=int(data.get("n_spheres", 12)),
+            description=str(data.get("description", "")),
+            source_file=path,
+        )

@@ -1,0 +1,310 @@
+"""Collision-sphere fitting for robot links (MorphIt-style: k-means init, then Adam on gap² + protrusion²).
+
+All functions work on trimesh meshes in one common frame (a link's own frame when fitting, the world frame when
+evaluating a posed robot). Protrusion is measured against the union of the convex hulls of the mesh's connected
+parts: exact for convex collision geoms (the usual case), optimistic inside the concavities of a non-convex part.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import numpy as np
+import torch
+import trimesh
+
+__all__ = [
+    "coverage_report",
+    "fit_spheres",
+    "hull_planes",
+    "sphere_directions",
+    "sphere_protrusion",
+    "surface_gap",
+]
+
+# Hulls with more vertices than this are rebuilt from a farthest-point subset of them before optimising. The
+# subset's hull lies inside the true one, so this can only over-state protrusion (by ~h²/8R for vertex spacing h
+# on a curved cap of radius R: well under 1 mm here), while keeping the plane count, and so the fit time, bounded.
+_MAX_HULL_VERTICES = 160
+# Points processed at once by the numpy evaluators: bounds memory at a few tens of MB on whole-robot reports.
+_CHUNK = 4096
+# Padding plane for parts with fewer planes than the largest one: its signed distance is hugely negative, so it
+# never wins the max over planes.
+_PAD_OFFSET = 1e9
+
+
+def sphere_directions(n: int) -> np.ndarray:
+    """Return n near-uniform unit vectors (Fibonacci lattice), the fixed sample pattern on every sphere."""
+    if n < 1:
+        raise ValueError(f"n_per_sphere must be >= 1, got {n}")
+    i = np.arange(n, dtype=np.float64) + 0.5
+    z = 1.0 - 2.0 * i / n
+    rho = np.sqrt(np.clip(1.0 - z * z, 0.0, None))
+    phi = math.pi * (3.0 - math.sqrt(5.0)) * i
+    return np.stack([rho * np.cos(phi), rho * np.sin(phi), z], axis=1)
+
+
+def _as_meshes(mesh_or_meshes: trimesh.Trimesh | Sequence[trimesh.Trimesh]) -> list[trimesh.Trimesh]:
+    """Normalise a mesh or a sequence of meshes to a list."""
+    if isinstance(mesh_or_meshes, trimesh.Trimesh):
+        return [mesh_or_meshes]
+    return list(mesh_or_meshes)
+
+
+def _check_mesh(mesh: trimesh.Trimesh, name: str = "mesh") -> None:
+    """Raise ValueError if mesh has no faces or no surface area."""
+    if not isinstance(mesh, trimesh.Trimesh):
+        raise ValueError(f"{name} must be a trimesh.Trimesh, got {type(mesh).__name__}")
+    if len(mesh.faces) == 0 or not np.isfinite(mesh.area) or mesh.area <= 0.0:
+        raise ValueError(f"{name} is empty (no faces or zero surface area)")
+
+
+def _farthest_point_indices(points: np.ndarray, k: int, start: int) -> np.ndarray:
+    """Indices of k farthest-point samples of points, starting from index start."""
+    idx = np.empty(k, dtype=np.int64)
+    idx[0] = start
+    d = np.linalg.norm(points - points[start], axis=1)
+    for i in range(1, k):
+        idx[i] = int(np.argmax(d))
+        d = np.minimum(d, np.linalg.norm(points - points[idx[i]], axis=1))
+    return idx
+
+
+def _part_planes(vertices: np.ndarray, scale: float, max_vertices: int | None) -> np.ndarray:
+    """Outward unit normals and offsets (P, 4) of the convex hull of one part's vertices."""
+    v = np.unique(np.asarray(vertices, dtype=np.float64), axis=0)
+    eps = max(1e-4 * scale, 1e-9)
+    sv = np.linalg.svd(v - v.mean(axis=0), compute_uv=False) if len(v) >= 3 else np.zeros(3)
+    if len(sv) < 3 or sv[2] < eps:
+        # A flat or degenerate part (a plate, a single triangle) has no 3-D hull: thicken it by a hair.
+        v = (v[:, None, :] + (np.concatenate([np.eye(3), -np.eye(3)]) * eps)[None]).reshape(-1, 3)
+    if max_vertices is not None and len(v) > max_vertices:
+        # Start from the point farthest from the centroid so the subset always includes an extreme vertex.
+        start = int(np.argmax(np.linalg.norm(v - v.mean(axis=0), axis=1)))
+        v = v[_farthest_point_indices(v, max_vertices, start)]
+    hull = trimesh.convex.convex_hull(v)
+    normals = np.asarray(hull.face_normals, dtype=np.float64)
+    offsets = np.einsum("ij,ij->i", normals, hull.triangles[:, 0])
+    planes = np.concatenate([normals, offsets[:, None]], axis=1)
+    # Coplanar triangles repeat a plane: drop duplicates, they cost time and change nothing.
+    key = np.round(planes / np.array([1e-6, 1e-6, 1e-6, 1e-6 * scale]))
+    _, keep = np.unique(key, axis=0, return_index=True)
+    return planes[np.sort(keep)]
+
+
+def hull_planes(
+    mesh_or_meshes: trimesh.Trimesh | Sequence[trimesh.Trimesh], max_vertices: int | None = None
+) -> list[np.ndarray]:
+    """Half-spaces (rows [n, d] meaning n·x <= d) of the convex hull of every connected part of the mesh(es).
+
+    max_vertices, if given, is a per-mesh budget of hull vertices shared by its parts in proportion to area.
+    """
+    meshes = _as_meshes(mesh_or_meshes)
+    if not meshes:
+        raise ValueError("mesh_or_meshes is empty")
+    out: list[np.ndarray] = []
+    for i, m in enumerate(meshes):
+        _check_mesh(m, f"mesh_or_meshes[{i}]")
+        scale = float(np.max(m.extents))
+        # Merge duplicated vertices first: STL-style meshes otherwise split into one part per triangle.
+        mm = m.copy()
+        mm.merge_vertices()
+        parts = (mm.split(only_watertight=False) if len(mm.faces) > 1 else []) or [mm]
+        if max_vertices is None:
+            budgets: list[int | None] = [None] * len(parts)
+        else:
+            area = np.array([p.area for p in parts])
+            share = area / area.sum() if area.sum() > 0 else np.full(len(parts), 1.0 / len(parts))
+            # At least 8 vertices each, so a small part (a bolt head) keeps a box-like hull instead of vanishing.
+            budgets = [max(8, int(round(max_vertices * a))) for a in share]
+        out.extend(_part_planes(p.vertices, scale, b) for p, b in zip(parts, budgets, strict=True))
+    return out
+
+
+def _pad_planes(planes: list[np.ndarray]) -> np.ndarray:
+    """Stack per-part planes into (K, Pmax, 4), padding with planes that never win the max."""
+    pmax = max(len(p) for p in planes)
+    out = np.zeros((len(planes), pmax, 4), dtype=np.float64)
+    out[:, :, 3] = _PAD_OFFSET
+    for k, p in enumerate(planes):
+        out[k, : len(p)] = p
+    return out
+
+
+def _hull_union_distance(points: np.ndarray, planes: list[np.ndarray]) -> np.ndarray:
+    """Signed distance bound of points to the union of convex parts: min over parts of max over planes."""
+    out = np.full(len(points), np.inf)
+    for p in planes:
+        for s in range(0, len(points), _CHUNK):
+            d = points[s : s + _CHUNK] @ p[:, :3].T - p[:, 3]
+            out[s : s + _CHUNK] = np.minimum(out[s : s + _CHUNK], d.max(axis=1))
+    return out
+
+
+def surface_gap(points: np.ndarray, centers: np.ndarray, radii: np.ndarray) -> np.ndarray:
+    """Per point distance outside the union of spheres (0 if covered)."""
+    points = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+    centers = np.asarray(centers, dtype=np.float64).reshape(-1, 3)
+    radii = np.asarray(radii, dtype=np.float64).reshape(-1)
+    if len(centers) == 0 or len(centers) != len(radii):
+        raise ValueError(f"centers {centers.shape} and radii {radii.shape} must describe >= 1 sphere each")
+    out = np.empty(len(points))
+    for s in range(0, len(points), _CHUNK):
+        d = np.linalg.norm(points[s : s + _CHUNK, None, :] - centers[None], axis=2) - radii[None]
+        out[s : s + _CHUNK] = np.maximum(d.min(axis=1), 0.0)
+    return out
+
+
+def sphere_protrusion(
+    centers: np.ndarray,
+    radii: np.ndarray,
+    mesh_or_meshes: trimesh.Trimesh | Sequence[trimesh.Trimesh],
+    n_per_sphere: int = 64,
+) -> np.ndarray:
+    """Per sample point on sphere surfaces: how far it sticks out of the geometry (0 if inside)."""
+    centers = np.asarray(centers, dtype=np.float64).reshape(-1, 3)
+    radii = np.asarray(radii, dtype=np.float64).reshape(-1)
+    if len(centers) != len(radii):
+        raise ValueError(f"centers {centers.shape} and radii {radii.shape} disagree on the sphere count")
+    # Order is sphere-major: reshape to (n_spheres, n_per_sphere) to get one row per sphere.
+    pts = (centers[:, None, :] + radii[:, None, None] * sphere_directions(n_per_sphere)[None]).reshape(-1, 3)
+    return np.maximum(_hull_union_distance(pts, hull_planes(mesh_or_meshes)), 0.0)
+
+
+def coverage_report(
+    meshes: list[trimesh.Trimesh],
+    centers: np.ndarray,
+    radii: np.ndarray,
+    *,
+    n_surface: int = 20000,
+    seed: int = 0,
+) -> dict:
+    """Whole-body metrics for posed meshes + posed spheres (all in one frame), lengths in metres."""
+    meshes = _as_meshes(meshes)
+    if not meshes:
+        raise ValueError("meshes is empty")
+    if n_surface < 1:
+        raise ValueError(f"n_surface must be >= 1, got {n_surface}")
+    for i, m in enumerate(meshes):
+        _check_mesh(m, f"meshes[{i}]")
+    # One area-weighted sample over the whole body, so a big link is not under-represented by a small one.
+    pts, _ = trimesh.sample.sample_surface(trimesh.util.concatenate(meshes), n_surface, seed=seed)
+    gap = surface_gap(pts, centers, radii)
+    prot = sphere_protrusion(centers, radii, meshes)
+    return {
+        "gap_p95_m": float(np.percentile(gap, 95)),
+        "gap_p99_m": float(np.percentile(gap, 99)),
+        "gap_max_m": float(gap.max()),
+        "covered_frac": float(np.mean(gap <= 0.0)),
+        "protrusion_p95_m": float(np.percentile(prot, 95)),
+        "protrusion_max_m": float(prot.max()),
+        "n_spheres": int(len(np.asarray(radii).reshape(-1))),
+    }
+
+
+def _kmeans(points: np.ndarray, k: int, rng: np.random.Generator, iters: int = 30) -> np.ndarray:
+    """Deterministic k-means (farthest-point seeding + Lloyd) returning k centres."""
+    centers = points[_farthest_point_indices(points, k, int(rng.integers(len(points))))].copy()
+    for _ in range(iters):
+        d2 = ((points[:, None, :] - centers[None]) ** 2).sum(axis=2)
+        label = d2.argmin(axis=1)
+        counts = np.bincount(label, minlength=k)
+        sums = np.zeros_like(centers)
+        np.add.at(sums, label, points)
+        nonempty = counts > 0
+        new = centers.copy()
+        # An emptied cluster keeps its old centre rather than collapsing to NaN.
+        new[nonempty] = sums[nonempty] / counts[nonempty, None]
+        if np.allclose(new, centers, atol=0.0, rtol=0.0):
+            break
+        centers = new
+    return centers
+
+
+def fit_spheres(
+    mesh: trimesh.Trimesh,
+    n_spheres: int,
+    *,
+    n_surface: int = 4000,
+    iters: int = 400,
+    protrusion_weight: float = 3.0,
+    seed: int = 0,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Fit n spheres to a (possibly non-convex, possibly multi-part) link mesh: returns centers (n,3), radii (n,)."""
+    _check_mesh(mesh)
+    if int(n_spheres) != n_spheres or n_spheres < 1:
+        raise ValueError(f"n_spheres must be an integer >= 1, got {n_spheres}")
+    n_spheres = int(n_spheres)
+    if n_surface < n_spheres:
+        raise ValueError(f"n_surface must be >= n_spheres ({n_spheres}), got {n_surface}")
+    if iters < 0:
+        raise ValueError(f"iters must be >= 0, got {iters}")
+    if not protrusion_weight >= 0.0:
+        raise ValueError(f"protrusion_weight must be >= 0, got {protrusion_weight}")
+
+    # Work in a normalised frame (bbox centre at 0, largest extent 1) so step sizes and loss weights do not depend
+    # on whether the link is 5 cm or 50 cm long.
+    lo, hi = mesh.bounds
+    origin = 0.5 * (lo + hi)
+    scale = float(np.max(hi - lo))
+    if not scale > 0.0:
+        raise ValueError("mesh is empty (zero extent)")
+
+    rng = np.random.default_rng(seed)
+    pts, _ = trimesh.sample.sample_surface(mesh, n_surface, seed=rng.integers(2**32))
+    pts = (np.asarray(pts, dtype=np.float64) - origin) / scale
+
+    centers0 = _kmeans(pts, n_spheres, rng)
+    label = ((pts[:, None, :] - centers0[None]) ** 2).sum(axis=2).argmin(axis=1)
+    d = np.linalg.norm(pts - centers0[label], axis=1)
+    # Start every sphere just covering its cluster, so the optimiser starts gap-free and only trades cover away.
+    radii0 = np.full(n_spheres, 1e-3)
+    np.maximum.at(radii0, label, d)
+
+    # Same normalised frame for the half-spaces: n·(s x + o) <= d  <=>  n·x <= (d - n·o) / s.
+    planes = [
+        np.concatenate([p[:, :3], ((p[:, 3] - p[:, :3] @ origin) / scale)[:, None]], axis=1)
+        for p in hull_planes(mesh, max_vertices=_MAX_HULL_VERTICES)
+    ]
+    padded = _pad_planes(planes)
+
+    if iters == 0:
+        return centers0 * scale + origin, radii0 * scale
+
+    dt = torch.float64
+    p_t = torch.as_tensor(pts, dtype=dt)
+    normals = torch.as_tensor(padded[:, :, :3], dtype=dt)  # (K, P, 3)
+    offsets = torch.as_tensor(padded[:, :, 3], dtype=dt)  # (K, P)
+    dirs = torch.as_tensor(sphere_directions(64), dtype=dt)  # (D, 3)
+    c = torch.tensor(centers0, dtype=dt, requires_grad=True)
+    log_r = torch.tensor(np.log(radii0), dtype=dt, requires_grad=True)
+
+    lr0 = 0.01  # 1 % of the link size per step at first
+    opt = torch.optim.Adam([c, log_r], lr=lr0)
+    # Cosine decay: large early moves to untangle the k-means layout, fine settling at the end.
+    sched = torch.optim.lr_scheduler.LambdaLR(
+        opt, lambda t: 0.02 + 0.98 * 0.5 * (1.0 + math.cos(math.pi * t / iters))
+    )
+    # Protrusion normal-dot-direction and normal-dot-centre split: n·(c + r u) = n·c + r n·u, with n·u fixed.
+    ndir = torch.einsum("kpj,dj->kpd", normals, dirs)  # (K, P, D)
+    reg_weight = 1e-4
+    for _ in range(iters):
+        opt.zero_grad(set_to_none=True)
+        r = log_r.exp()
+        diff = p_t[:, None, :] - c[None]  # (N, S, 3)
+        # The epsilon keeps the gradient finite if a sample ever lands exactly on a centre.
+        dist = torch.sqrt((diff * diff).sum(-1) + 1e-12) - r[None]
+        gap = torch.relu(dist.min(dim=1).values)
+        nc = torch.einsum("kpj,sj->skp", normals, c)  # (S, K, P)
+        sd = nc[..., None] + r[:, None, None, None] * ndir[None] - offsets[None, :, :, None]  # (S, K, P, D)
+        prot = torch.relu(sd.max(dim=2).values.min(dim=1).values)  # (S, D)
+        loss = (gap * gap).mean() + protrusion_weight * (prot * prot).mean() + reg_weight * (r * r).mean()
+        loss.backward()
+        opt.step()
+        sched.step()
+
+    with torch.no_grad():
+        centers = c.detach().numpy() * scale + origin
+        radii = log_r.detach().exp().numpy() * scale
+    return centers, radii
