@@ -121,7 +121,11 @@ class ModelSource:
         if fmt not in ModelSource.FORMATS:
             raise DescriptorError(f"{where}.format: {fmt!r} is not one of {list(ModelSource.FORMATS)}")
         return ModelSource(
-            str(data["path"]), fmt, data.get("package"), str(data.get("license", "unknown")), str(data.get("notes", ""))
+            str(data["path"]),
+            fmt,
+            data.get("package"),
+            str(data.get("license", "unknown")),
+            str(data.get("notes", "")),
         )
 
 
@@ -189,7 +193,9 @@ class RobotDescriptor:
         limits = data.get("joint_limits")
         if limits is not None:
             if not isinstance(limits, dict):
-                raise DescriptorError(f"{where}.joint_limits: expected a mapping joint -> [lower, upper] or null")
+                raise DescriptorError(
+                    f"{where}.joint_limits: expected a mapping joint -> [lower, upper] or null"
+                )
             bad = sorted(set(limits) - set(joints))
             if bad:
                 raise DescriptorError(f"{where}.joint_limits: {bad} are not in joints {joints}")
@@ -202,7 +208,9 @@ class RobotDescriptor:
             limits = parsed
         per_link = data.get("spheres_per_link") or {"default": 6}
         if not isinstance(per_link, dict) or not all(isinstance(v, int) and v > 0 for v in per_link.values()):
-            raise DescriptorError(f"{where}.spheres_per_link: expected a mapping link -> positive int, got {per_link!r}")
+            raise DescriptorError(
+                f"{where}.spheres_per_link: expected a mapping link -> positive int, got {per_link!r}"
+            )
         name = str(data["name"])
         if not name.replace("_", "").isalnum():
             raise DescriptorError(f"{where}.name: {name!r} must be letters, digits and underscores")
@@ -274,11 +282,15 @@ class GripperDescriptor:
         boxes = []
         for i, b in enumerate(data["boxes"] or []):
             if not isinstance(b, dict) or set(b) != {"name", "center", "half_extents"}:
-                raise DescriptorError(f"{where}.boxes[{i}]: expected keys name, center, half_extents; got {b!r}")
+                raise DescriptorError(
+                    f"{where}.boxes[{i}]: expected keys name, center, half_extents; got {b!r}"
+                )
             half = _floats(b["half_extents"], 3, f"{where}.boxes[{i}].half_extents")
             if min(half) <= 0:
                 raise DescriptorError(f"{where}.boxes[{i}].half_extents: must be positive, got {half}")
-            boxes.append(GripperBox(str(b["name"]), tuple(_floats(b["center"], 3, f"{where}.boxes[{i}]")), tuple(half)))
+            boxes.append(
+                GripperBox(str(b["name"]), tuple(_floats(b["center"], 3, f"{where}.boxes[{i}]")), tuple(half))
+            )
         if not boxes:
             raise DescriptorError(f"{where}.boxes: the gripper needs at least one collision box")
         return GripperDescriptor(

@@ -34,7 +34,9 @@ def robot_yaml_path(name_or_path: str | Path) -> Path:
         return p.resolve()
     cand = configs_dir() / "robots" / f"{name_or_path}.yaml"
     if not cand.is_file():
-        raise DescriptorError(f"unknown robot {str(name_or_path)!r}; registered robots: {list_robots()} (or a YAML path)")
+        raise DescriptorError(
+            f"unknown robot {str(name_or_path)!r}; registered robots: {list_robots()} (or a YAML path)"
+        )
     return cand
 
 

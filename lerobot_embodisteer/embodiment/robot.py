@@ -60,7 +60,9 @@ class Embodiment:
     def sphere_table(self) -> tuple[list[str], np.ndarray, np.ndarray, np.ndarray]:
         """Every sphere as (link name, anchor frame index, centre in the anchor frame, radius)."""
         if self.spheres is None:
-            raise DescriptorError(f"{self.name}: no collision spheres loaded (file {self.descriptor.spheres_path()})")
+            raise DescriptorError(
+                f"{self.name}: no collision spheres loaded (file {self.descriptor.spheres_path()})"
+            )
         names, anchors, centers, radii = [], [], [], []
         for link, (c, r) in self.spheres.links.items():
             if link == GRIPPER_LINK:
@@ -78,7 +80,9 @@ class Embodiment:
             radii.append(r)
         return names, np.array(anchors, dtype=np.int64), np.concatenate(centers), np.concatenate(radii)
 
-    def kinematics(self, dtype: torch.dtype = torch.float32, device: torch.device | str = "cpu") -> ArmKinematics:
+    def kinematics(
+        self, dtype: torch.dtype = torch.float32, device: torch.device | str = "cpu"
+    ) -> ArmKinematics:
         """The batched kinematics module (built once per dtype/device, then reused)."""
         key = (dtype, str(device))
         if key not in self._kin_cache:
@@ -86,7 +90,9 @@ class Embodiment:
                 _, anchors, centers, radii = self.sphere_table()
             else:
                 anchors, centers, radii = np.zeros(0, np.int64), np.zeros((0, 3)), np.zeros(0)
-            kin = ArmKinematics(self.folded, self.descriptor.base_pose.matrix(), anchors, centers, radii, dtype=dtype)
+            kin = ArmKinematics(
+                self.folded, self.descriptor.base_pose.matrix(), anchors, centers, radii, dtype=dtype
+            )
             self._kin_cache[key] = kin.to(device)
         return self._kin_cache[key]
 
@@ -128,7 +134,10 @@ def load_gripper(name_or_path: str | Path = DEFAULT_GRIPPER) -> GripperDescripto
 
 
 def load_embodiment(
-    name_or_path: str | Path | RobotDescriptor, gripper: str | Path = DEFAULT_GRIPPER, *, require_spheres: bool = True
+    name_or_path: str | Path | RobotDescriptor,
+    gripper: str | Path = DEFAULT_GRIPPER,
+    *,
+    require_spheres: bool = True,
 ) -> Embodiment:
     """Load an arm by registered name, YAML path or descriptor, with the shared gripper and its spheres."""
     desc = (
@@ -149,7 +158,11 @@ def load_embodiment(
         raise DescriptorError(f"{desc.source_file}: {err}") from None
     lower, upper, cont = _limits(desc, chain)
     q0 = np.array(desc.q_start)
-    bad = [j for j, v, lo, hi in zip(desc.joints, q0, lower, upper, strict=True) if not lo - 1e-9 <= v <= hi + 1e-9]
+    bad = [
+        j
+        for j, v, lo, hi in zip(desc.joints, q0, lower, upper, strict=True)
+        if not lo - 1e-9 <= v <= hi + 1e-9
+    ]
     if bad:
         raise DescriptorError(f"{desc.source_file}: q_start is outside the joint limits for {bad}")
     spheres = None

@@ -29,9 +29,14 @@ __all__ = [
 _MAX_HULL_VERTICES = 160
 # Points processed at once by the numpy evaluators: bounds memory at a few tens of MB on whole-robot reports.
 _CHUNK = 4096
-# Padding plane for parts with fewer planes than the largest one: its signed distance is hugely negative, so it
-# never wins the max over planes.
-_PAD_OFFSET = 1e9
+# Sample directions per sphere for the protrusion term while fitting.
+_N_DIRS_FIT = 64
+# Adam step size in the normalised frame (largest link extent = 1): 1 % of the link per step at first.
+_LR = 0.01
+# Fractions of the run at which an idle sphere is re-seeded (see _relocate_idle_sphere).
+_RELOCATE_AT = (0.15, 0.3, 0.45, 0.6)
+# Weight of mean(r²) (normalised units): just enough to stop a buried sphere from growing without bound.
+_RADIUS_REG = 1e-4
 
 
 def sphere_directions(n: int) -> np.ndarray:
@@ -119,16 +124,6 @@ def hull_planes(
             # At least 8 vertices each, so a small part (a bolt head) keeps a box-like hull instead of vanishing.
             budgets = [max(8, int(round(max_vertices * a))) for a in share]
         out.extend(_part_planes(p.vertices, scale, b) for p, b in zip(parts, budgets, strict=True))
-    return out
-
-
-def _pad_planes(planes: list[np.ndarray]) -> np.ndarray:
-    """Stack per-part planes into (K, Pmax, 4), padding with planes that never win the max."""
-    pmax = max(len(p) for p in planes)
-    out = np.zeros((len(planes), pmax, 4), dtype=np.float64)
-    out[:, :, 3] = _PAD_OFFSET
-    for k, p in enumerate(planes):
-        out[k, : len(p)] = p
     return out
 
 
@@ -222,6 +217,40 @@ def _kmeans(points: np.ndarray, k: int, rng: np.random.Generator, iters: int = 3
     return centers
 
 
+@torch.no_grad()
+def _active_planes(
+    points: torch.Tensor, normals: torch.Tensor, offsets: torch.Tensor, part: torch.Tensor, n_parts: int
+) -> torch.Tensor:
+    """Index of the plane attaining min over parts of max over the part's planes of n·p - d, per point."""
+    sd = points @ normals - offsets  # (M, P)
+    if n_parts == 1:
+        return sd.argmax(dim=1)
+    per_part = sd.new_full((len(points), n_parts), -math.inf)
+    per_part = per_part.scatter_reduce(1, part.expand_as(sd), sd, reduce="amax", include_self=False)
+    best_part = per_part.argmin(dim=1)
+    return torch.where(part[None, :] == best_part[:, None], sd, -math.inf).argmax(dim=1)
+
+
+@torch.no_grad()
+def _relocate_idle_sphere(points: torch.Tensor, c: torch.Tensor, log_r: torch.Tensor) -> bool:
+    """Move the sphere covering the fewest points alone to just inside the worst-gap point; True if moved."""
+    r = log_r.exp()
+    sd = torch.cdist(points, c) - r[None]  # (N, S)
+    covered = sd <= 0.0
+    alone = (covered & (covered.sum(dim=1, keepdim=True) == 1)).sum(dim=0)  # points only sphere j covers
+    gap = sd.min(dim=1).values
+    j = int(alone.argmin())
+    # Only re-seed a sphere that is nearly redundant, and only if some surface is uncovered at all.
+    if alone[j] >= len(points) / (4 * len(c)) or gap.max() <= 0.0:
+        return False
+    w = int(gap.argmax())
+    # Place it one median radius inward from the worst point, towards the sphere currently nearest to it.
+    inward = c[int(sd[w].argmin())] - points[w]
+    c[j] = points[w] + inward / inward.norm().clamp_min(1e-9) * r.median()
+    log_r[j] = torch.log(r.median())
+    return True
+
+
 def fit_spheres(
     mesh: trimesh.Trimesh,
     n_spheres: int,
@@ -267,44 +296,54 @@ def fit_spheres(
         np.concatenate([p[:, :3], ((p[:, 3] - p[:, :3] @ origin) / scale)[:, None]], axis=1)
         for p in hull_planes(mesh, max_vertices=_MAX_HULL_VERTICES)
     ]
-    padded = _pad_planes(planes)
+    flat = np.concatenate(planes)
+    part_of_plane = np.repeat(np.arange(len(planes)), [len(p) for p in planes])
 
     if iters == 0:
         return centers0 * scale + origin, radii0 * scale
 
     dt = torch.float64
     p_t = torch.as_tensor(pts, dtype=dt)
-    normals = torch.as_tensor(padded[:, :, :3], dtype=dt)  # (K, P, 3)
-    offsets = torch.as_tensor(padded[:, :, 3], dtype=dt)  # (K, P)
-    dirs = torch.as_tensor(sphere_directions(64), dtype=dt)  # (D, 3)
+    normals_t = torch.as_tensor(flat[:, :3].T.copy(), dtype=dt)  # (3, P)
+    offsets_t = torch.as_tensor(flat[:, 3], dtype=dt)  # (P,)
+    dirs = torch.as_tensor(sphere_directions(_N_DIRS_FIT), dtype=dt)  # (D, 3)
+    n_parts = len(planes)
+    part_t = torch.as_tensor(part_of_plane)  # (P,) part index of each plane
     c = torch.tensor(centers0, dtype=dt, requires_grad=True)
     log_r = torch.tensor(np.log(radii0), dtype=dt, requires_grad=True)
 
-    lr0 = 0.01  # 1 % of the link size per step at first
-    opt = torch.optim.Adam([c, log_r], lr=lr0)
+    opt = torch.optim.Adam([c, log_r], lr=_LR)
     # Cosine decay: large early moves to untangle the k-means layout, fine settling at the end.
     sched = torch.optim.lr_scheduler.LambdaLR(
         opt, lambda t: 0.02 + 0.98 * 0.5 * (1.0 + math.cos(math.pi * t / iters))
     )
-    # Protrusion normal-dot-direction and normal-dot-centre split: n·(c + r u) = n·c + r n·u, with n·u fixed.
-    ndir = torch.einsum("kpj,dj->kpd", normals, dirs)  # (K, P, D)
-    reg_weight = 1e-4
-    for _ in range(iters):
+    # Gradient descent cannot move a sphere that covers nothing of its own across the link; a few times early on,
+    # re-seed the least useful sphere at the worst-covered point instead (cuts gap p95 by up to a third on
+    # multi-geom links, e.g. 14 -> 10 mm on a cylinder + box union).
+    relocate_at = {int(iters * f) for f in _RELOCATE_AT}
+    for it in range(iters):
+        if it in relocate_at and _relocate_idle_sphere(p_t, c, log_r):
+            opt.state.clear()  # stale moments would fling the re-seeded sphere off
         opt.zero_grad(set_to_none=True)
         r = log_r.exp()
-        diff = p_t[:, None, :] - c[None]  # (N, S, 3)
+        # Same idea for the gap: the min over spheres is attained by one sphere per sample point; find it
+        # without autograd, then differentiate only that sphere's distance.
+        with torch.no_grad():
+            nearest = (torch.cdist(p_t, c) - r[None]).argmin(dim=1)  # (N,)
+        diff = p_t - c[nearest]
         # The epsilon keeps the gradient finite if a sample ever lands exactly on a centre.
-        dist = torch.sqrt((diff * diff).sum(-1) + 1e-12) - r[None]
-        gap = torch.relu(dist.min(dim=1).values)
-        nc = torch.einsum("kpj,sj->skp", normals, c)  # (S, K, P)
-        sd = nc[..., None] + r[:, None, None, None] * ndir[None] - offsets[None, :, :, None]  # (S, K, P, D)
-        prot = torch.relu(sd.max(dim=2).values.min(dim=1).values)  # (S, D)
-        loss = (gap * gap).mean() + protrusion_weight * (prot * prot).mean() + reg_weight * (r * r).mean()
+        gap = torch.relu(torch.sqrt((diff * diff).sum(-1) + 1e-12) - r[nearest])
+        surf = (c[:, None, :] + r[:, None, None] * dirs[None]).reshape(-1, 3)  # (S*D, 3)
+        plane = _active_planes(surf.detach(), normals_t, offsets_t, part_t, n_parts)
+        # Distance to the union of hulls is piecewise linear: its value and gradient are those of one active
+        # plane per point, so only that plane goes through autograd (the (S*D, P) search stays grad-free).
+        inside = (surf * normals_t.T[plane]).sum(-1) - offsets_t[plane]
+        prot = torch.relu(inside)
+        loss = (gap * gap).mean() + protrusion_weight * (prot * prot).mean() + _RADIUS_REG * (r * r).mean()
         loss.backward()
         opt.step()
         sched.step()
 
-    with torch.no_grad():
-        centers = c.detach().numpy() * scale + origin
-        radii = log_r.detach().exp().numpy() * scale
+    centers = c.detach().numpy() * scale + origin
+    radii = log_r.detach().exp().numpy() * scale
     return centers, radii

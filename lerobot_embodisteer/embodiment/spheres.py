@@ -43,9 +43,13 @@ def read_spheres(path: Path) -> LinkSpheres:
             centers = np.array([s["center"] for s in items], dtype=np.float64).reshape(-1, 3)
             radii = np.array([s["radius"] for s in items], dtype=np.float64).reshape(-1)
         except (KeyError, TypeError, ValueError) as err:
-            raise DescriptorError(f"{path}: collision_spheres.{link}: each entry needs center [x,y,z] and radius") from err
+            raise DescriptorError(
+                f"{path}: collision_spheres.{link}: each entry needs center [x,y,z] and radius"
+            ) from err
         if len(centers) != len(radii) or (radii <= 0).any() or not np.isfinite(centers).all():
-            raise DescriptorError(f"{path}: collision_spheres.{link}: radii must be positive and centres finite")
+            raise DescriptorError(
+                f"{path}: collision_spheres.{link}: radii must be positive and centres finite"
+            )
         links[str(link)] = (centers, radii)
     return LinkSpheres(links, dict(data.get("metadata") or {}))
 

@@ -72,7 +72,11 @@ def clearance_and_grad(
 
 
 def hinge_cost_and_grad(
-    kin: ArmKinematics, q: torch.Tensor, obstacles: Obstacles, d_safe: float, state: KinematicsState | None = None
+    kin: ArmKinematics,
+    q: torch.Tensor,
+    obstacles: Obstacles,
+    d_safe: float,
+    state: KinematicsState | None = None,
 ) -> tuple[torch.Tensor, torch.Tensor, KinematicsState]:
     """Collision cost L = sum_j relu(d_safe - d_j)^2 over all spheres and grad_q L. -> L (...), grad (..., D)."""
     state = kin(q) if state is None else state

@@ -61,17 +61,22 @@ class Obstacles:
     ) -> Obstacles:
         """Build an obstacle set; missing shape kinds become empty, missing masks all-valid."""
 
-        def t(x: torch.Tensor | None, tail: tuple[int, ...]) -> torch.Tensor:
+        def t(x: torch.Tensor | None, tail: tuple[int, ...], name: str) -> torch.Tensor:
             if x is None:
                 return torch.zeros((0, *tail), dtype=dtype, device=device)
             x = torch.as_tensor(x, dtype=dtype, device=device)
-            if tuple(x.shape[x.dim() - len(tail) :]) != tail:
-                raise ValueError(f"obstacle tensor has shape {tuple(x.shape)}, expected (..., N, {tail})")
+            if x.dim() < len(tail) + 1 or tuple(x.shape[x.dim() - len(tail) :]) != tail:
+                want = ", ".join(["...", "N", *map(str, tail)])
+                raise ValueError(f"obstacles: {name} has shape {tuple(x.shape)}, expected ({want})")
+            if not torch.isfinite(x).all():
+                raise ValueError(f"obstacles: {name} contains NaN or inf")
             return x
 
-        bc, bh = t(box_center, (3,)), t(box_half, (3,))
-        br = t(box_rot, (3, 3)) if box_rot is not None else torch.eye(3, dtype=dtype, device=device).expand(
-            *bc.shape[:-1], 3, 3
+        bc, bh = t(box_center, (3,), "box_center"), t(box_half, (3,), "box_half")
+        br = (
+            t(box_rot, (3, 3), "box_rot")
+            if box_rot is not None
+            else torch.eye(3, dtype=dtype, device=device).expand(*bc.shape[:-1], 3, 3)
         )
         if bc.shape[:-1] != bh.shape[:-1] or br.shape[:-2] != bc.shape[:-1]:
             raise ValueError(
@@ -79,8 +84,13 @@ class Obstacles:
             )
         if (bh < 0).any():
             raise ValueError("box_half must be non-negative half extents in metres")
-        sc, sr = t(sphere_center, (3,)), t(sphere_radius, ())
-        ca, cb, cr = t(capsule_a, (3,)), t(capsule_b, (3,)), t(capsule_radius, ())
+        sc, sr = t(sphere_center, (3,), "sphere_center"), t(sphere_radius, (), "sphere_radius")
+        ca, cb = t(capsule_a, (3,), "capsule_a"), t(capsule_b, (3,), "capsule_b")
+        cr = t(capsule_radius, (), "capsule_radius")
+        if sc.shape[:-1] != sr.shape or ca.shape != cb.shape or ca.shape[:-1] != cr.shape:
+            raise ValueError(
+                "obstacles: sphere_center/sphere_radius or capsule_a/capsule_b/capsule_radius disagree in count"
+            )
         bv = torch.ones(bc.shape[:-1], dtype=torch.bool, device=bc.device) if box_valid is None else box_valid
         return Obstacles(
             bc, br, bh, bv.to(device=bc.device, dtype=torch.bool),
@@ -92,6 +102,22 @@ class Obstacles:
     def count(self) -> int:
         """Number of obstacle slots (valid or padding)."""
         return self.box_center.shape[-2] + self.sphere_center.shape[-2] + self.capsule_a.shape[-2]
+
+    def insert_dims(self, n: int) -> Obstacles:
+        """Insert n singleton dims between the batch dims and the obstacle dim (to broadcast over e.g. horizon)."""
+        out = {}
+        for f in fields(self):
+            x = getattr(self, f.name)
+            tail = (
+                2
+                if f.name == "box_rot"
+                else (1 if x.dim() and f.name.endswith(("center", "half", "_a", "_b")) else 0)
+            )
+            at = x.dim() - tail - 1
+            for _ in range(n):
+                x = x.unsqueeze(at)
+            out[f.name] = x
+        return Obstacles(**out)
 
     def to(self, device: torch.device | str | None = None, dtype: torch.dtype | None = None) -> Obstacles:
         """Move every tensor (masks keep their bool dtype)."""
@@ -108,7 +134,11 @@ def _safe_norm(v: torch.Tensor) -> torch.Tensor:
 
 
 def sphere_box_distance(
-    centers: torch.Tensor, radii: torch.Tensor, box_center: torch.Tensor, box_rot: torch.Tensor, box_half: torch.Tensor
+    centers: torch.Tensor,
+    radii: torch.Tensor,
+    box_center: torch.Tensor,
+    box_rot: torch.Tensor,
+    box_half: torch.Tensor,
 ) -> tuple[torch.Tensor, torch.Tensor]:
     """Signed distance sphere -> oriented box and its unit gradient wrt the centre.
 

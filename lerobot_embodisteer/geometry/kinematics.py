@@ -65,7 +65,9 @@ def fold_chain(
     """Fold a parsed tree into joint-to-joint offsets, axes, the TCP offset and every link's anchor frame."""
     root = chain.find_frame(base_link)
     if root is None:
-        raise ValueError(f"base_link {base_link!r} is not a link of the model; links: {chain.get_link_names()}")
+        raise ValueError(
+            f"base_link {base_link!r} is not a link of the model; links: {chain.get_link_names()}"
+        )
     # Walk the subtree under the base; each link records (anchor joint index, anchor -> link transform).
     link_anchor: dict[str, tuple[int, np.ndarray]] = {root.link.name: (0, np.eye(4))}
     path_to: dict[str, list[pk.Frame]] = {root.link.name: []}
@@ -157,7 +159,9 @@ class ArmKinematics(nn.Module):
         d = self.dof
 
         def buf(name: str, x: np.ndarray, shape: tuple[int, ...]) -> None:
-            self.register_buffer(name, torch.as_tensor(np.asarray(x, dtype=np.float64).reshape(shape), dtype=dtype))
+            self.register_buffer(
+                name, torch.as_tensor(np.asarray(x, dtype=np.float64).reshape(shape), dtype=dtype)
+            )
 
         buf("base_rot", base_pose[:3, :3], (3, 3))
         buf("base_pos", base_pose[:3, 3], (3,))
@@ -166,7 +170,11 @@ class ArmKinematics(nn.Module):
         buf("m2", np.array(m2), (d, 3, 3))
         buf("offset_pos", folded.joint_offsets[:, :3, 3], (d, 3))
         # Prismatic displacement direction in the previous frame: A_rot @ axis.
-        buf("prismatic_dir", np.einsum("dij,dj->di", folded.joint_offsets[:, :3, :3], folded.joint_axes), (d, 3))
+        buf(
+            "prismatic_dir",
+            np.einsum("dij,dj->di", folded.joint_offsets[:, :3, :3], folded.joint_axes),
+            (d, 3),
+        )
         buf("axis_local", folded.joint_axes, (d, 3))
         buf("tcp_rot_offset", folded.tcp_offset[:3, :3], (3, 3))
         buf("tcp_pos_offset", folded.tcp_offset[:3, 3], (3,))
@@ -197,7 +205,9 @@ class ArmKinematics(nn.Module):
         for k in range(self.dof):
             pos = pos + (rot @ self.offset_pos[k].unsqueeze(-1)).squeeze(-1)
             if self._all_revolute or bool(self.is_revolute[k]):
-                local = self.m0[k] + sin[..., k, None, None] * self.m1[k] + cos1[..., k, None, None] * self.m2[k]
+                local = (
+                    self.m0[k] + sin[..., k, None, None] * self.m1[k] + cos1[..., k, None, None] * self.m2[k]
+                )
             else:
                 pos = pos + (rot @ self.prismatic_dir[k].unsqueeze(-1)).squeeze(-1) * q[..., k, None]
                 local = self.m0[k]

@@ -66,8 +66,16 @@ def so3_exp(w: torch.Tensor) -> torch.Tensor:
 
 def so3_log(rot: torch.Tensor) -> torch.Tensor:
     """Rotation matrix -> rotation vector in [0, pi]. rot: (..., 3, 3) -> (..., 3)."""
-    # Through the quaternion: stable at both 0 and pi, unlike acos of the trace.
-    return rc.quaternion_to_axis_angle(rc.matrix_to_quaternion(rot))
+    # Through the quaternion: stable at both 0 and pi, unlike acos of the trace. The sign flip to w >= 0
+    # keeps the angle in [0, pi] (pytorch-kinematics' quaternion_to_axis_angle does not standardise).
+    quat = rc.matrix_to_quaternion(rot)
+    quat = torch.where(quat[..., :1] < 0, -quat, quat)
+    w, v = quat[..., :1], quat[..., 1:]
+    n = (v * v).sum(-1, keepdim=True)
+    n_safe = n.clamp_min(1e-24).sqrt()
+    # angle / sin(angle/2) = 2 atan2(n, w) / n, with its series 2/w (1 - n^2 / (3 w^2)) near n = 0.
+    scale = torch.where(n < 1e-12, 2.0 / w * (1.0 - n / (3.0 * w * w)), 2.0 * torch.atan2(n_safe, w) / n_safe)
+    return v * scale
 
 
 def axis_angle_to_matrix(aa: torch.Tensor) -> torch.Tensor:
@@ -107,7 +115,9 @@ def relative_decode(
     return p, rot0 @ rot6d_to_matrix(r6)
 
 
-def pose_twist(p_a: torch.Tensor, rot_a: torch.Tensor, p_b: torch.Tensor, rot_b: torch.Tensor) -> torch.Tensor:
+def pose_twist(
+    p_a: torch.Tensor, rot_a: torch.Tensor, p_b: torch.Tensor, rot_b: torch.Tensor
+) -> torch.Tensor:
     """World-frame twist taking pose a to pose b: [p_b - p_a; Log(R_b R_a^T)]. -> (..., 6)."""
     return torch.cat([p_b - p_a, so3_log(rot_b @ rot_a.transpose(-1, -2))], dim=-1)
 

@@ -30,7 +30,9 @@ def toy(toy_urdf):
         a, rel = folded.link_anchor[link]
         anchors.append(a)
         centers.append(rel[:3, :3] @ c + rel[:3, 3])
-    kin = ArmKinematics(folded, BASE, np.array(anchors), np.array(centers), np.full(len(anchors), 0.03), torch.float64)
+    kin = ArmKinematics(
+        folded, BASE, np.array(anchors), np.array(centers), np.full(len(anchors), 0.03), torch.float64
+    )
     return src, chain, kin, local
 
 
@@ -93,7 +95,9 @@ def test_jacobian_matches_finite_differences(toy):
 def test_sphere_force_pullback_matches_autograd(toy):
     _, _, kin, _ = toy
     q = _qs(8, seed=4).requires_grad_(True)
-    force = torch.randn(8, len(SPHERE_LINKS), 3, dtype=torch.float64, generator=torch.Generator().manual_seed(0))
+    force = torch.randn(
+        8, len(SPHERE_LINKS), 3, dtype=torch.float64, generator=torch.Generator().manual_seed(0)
+    )
     st = kin(q)
     (st.sphere_centers * force).sum().backward()
     got = kin.sphere_force_to_q(kin(q.detach()), force)

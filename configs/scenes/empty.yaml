@@ -1,0 +1,2 @@
+name: empty
+description: no obstacles

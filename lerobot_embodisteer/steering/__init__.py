@@ -1,0 +1,1 @@
+"""The EmbodiSteer method: pure torch, no LeRobot and no MuJoCo imports."""

@@ -1,0 +1,75 @@
+"""Steering settings with the paper's defaults (SPEC "Defaults"); a plain dataclass, usable from the CLI via draccus."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+__all__ = ["SteeringConfig", "METHODS", "ARM_METHODS"]
+
+# "none" keeps the policy Cartesian (absolute EE targets out); every other method drives an arm (joint targets out).
+METHODS = ("none", "ee", "joint", "ee_sampling", "ee_cbf", "joint_cg", "embodisteer")
+ARM_METHODS = METHODS[1:]
+
+
+@dataclass
+class SteeringConfig:
+    """How to deploy a Cartesian policy on an arm; every field has SPEC's default."""
+
+    # Which sampler: none | ee | joint | ee_sampling | ee_cbf | joint_cg | embodisteer.
+    method: str = "none"
+    # Arm: a registered name (`embodisteer robots`) or a descriptor YAML path.
+    robot: str | None = None
+    # Obstacles: read from this batch key when present (flat cuboids, K x 10), else from `scene`.
+    obstacles_key: str = "observation.obstacles"
+    # A scene name (configs/scenes) or YAML path, used when the batch carries no obstacles.
+    scene: str | None = None
+    # Current arm joint positions (rad), shape (B, D).
+    joint_state_key: str = "observation.joint_pos"
+    # Joint-space lifting.
+    alpha: float = 0.1  # noise-initialisation scale
+    lambda_pinv: float = 1e-3  # damping of J+ = J^T (J J^T + lambda I)^-1
+    dq_max: float = 0.5  # rad, per-joint clip of each lifting update
+    # Whole-body clearance.
+    d_safe: float = 0.05  # m
+    top_k: int = 4
+    tau: float = 20.0
+    # CBF-QP guidance.
+    gamma: float = 1.0
+    beta: float = 50.0
+    c: float = 0.7
+    constant_gamma: bool = False  # ablation: gamma_t = gamma at every step
+    lambda_cbf: float = 0.01
+    w_pos: float = 1.0
+    w_rot: float = 0.1
+    dq_cbf_max: float = 0.1  # rad, per-joint clip of each guidance correction
+    cbf_eps: float = 1e-8
+    # Joint w/ CG: q <- q_diff - rho_t grad L_coll, rho_t = rho * the same schedule as gamma_t.
+    rho: float = 1.0
+    # EE w/ Sampling: candidates per inference call.
+    n_candidates: int = 16
+    # Damped-least-squares IK for the EE baselines.
+    ik_iters: int = 30
+    ik_damping: float = 1e-2
+    ik_max_step: float = 0.2  # rad per iteration
+    ik_rot_weight: float = 0.5
+
+    def validate(self) -> None:
+        """Clear errors for impossible settings."""
+        if self.method not in METHODS:
+            raise ValueError(f"steering.method={self.method!r} is not one of {list(METHODS)}")
+        if self.method != "none" and not self.robot:
+            raise ValueError(
+                f"steering.method={self.method!r} needs steering.robot (a registered arm or a YAML path)"
+            )
+        for name in ("dq_max", "dq_cbf_max", "tau", "lambda_pinv", "ik_max_step"):
+            if not getattr(self, name) > 0:
+                raise ValueError(f"steering.{name} must be positive, got {getattr(self, name)}")
+        if self.top_k < 1 or self.n_candidates < 1 or self.ik_iters < 0:
+            raise ValueError("steering.top_k and steering.n_candidates must be >= 1, steering.ik_iters >= 0")
+        if self.d_safe < 0 or self.gamma < 0 or self.rho < 0:
+            raise ValueError("steering.d_safe, steering.gamma and steering.rho must be >= 0")
+
+    @property
+    def uses_arm(self) -> bool:
+        """Whether this method outputs joint targets for an arm."""
+        return self.method != "none"

@@ -1,0 +1,228 @@
+"""The guided sampling loop: one frozen Cartesian denoiser, six ways to realise its chunk on an arm.
+
+| method      | sampling variable | body awareness                                                    |
+|-------------|-------------------|-------------------------------------------------------------------|
+| none        | Cartesian         | none; returns EE targets only                                     |
+| ee          | Cartesian         | none; IK realises the EE targets                                  |
+| ee_sampling | Cartesian         | n_candidates chunks, IK each, keep the largest min clearance      |
+| ee_cbf      | Cartesian         | IK, then one CBF-QP correction per horizon step                   |
+| joint       | joint (lifted)    | none (gamma = 0)                                                  |
+| joint_cg    | joint (lifted)    | q <- q_diff - rho_t grad L_coll after every step                  |
+| embodisteer | joint (lifted)    | q <- q_diff + clip(CBF-QP correction) after every step            |
+
+Shapes: B chunks (environments), H horizon steps, D arm joints; the loop is over denoising steps only.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import torch
+
+from lerobot_embodisteer.geometry.clearance import clearance_and_grad, hinge_cost_and_grad
+from lerobot_embodisteer.geometry.distance import Obstacles
+from lerobot_embodisteer.geometry.kinematics import ArmKinematics
+from lerobot_embodisteer.geometry.poses import pose_twist
+from lerobot_embodisteer.steering.cbf import cbf_correction, task_metric
+from lerobot_embodisteer.steering.codec import RelativeActionCodec
+from lerobot_embodisteer.steering.config import SteeringConfig
+from lerobot_embodisteer.steering.ik import solve_ik
+from lerobot_embodisteer.steering.lifting import lift_update
+from lerobot_embodisteer.steering.schedule import gamma_schedule
+
+__all__ = ["ArmProblem", "SteeringResult", "DenoiseFn", "steer_chunk"]
+
+# denoise(x_norm (B', H, 10), k) -> x_norm after reverse step k (U-Net + scheduler, conditioning baked in).
+DenoiseFn = Callable[[torch.Tensor, int], torch.Tensor]
+
+
+@dataclass
+class ArmProblem:
+    """What one inference call knows about the arm and the world."""
+
+    kin: ArmKinematics
+    q_start: torch.Tensor  # (B, D) current joints
+    base_pos: torch.Tensor  # (B, 3) chunk-start EE pose the actions are relative to
+    base_rot: torch.Tensor  # (B, 3, 3)
+    obstacles: Obstacles  # unbatched (O, ...) or batched (B, O, ...)
+    lower: torch.Tensor  # (D,) joint limits (-inf/inf for continuous joints)
+    upper: torch.Tensor
+
+
+@dataclass
+class SteeringResult:
+    """A realised chunk: joint targets (None for `none`), EE targets, gripper, and timings/diagnostics."""
+
+    q: torch.Tensor | None  # (B, H, D)
+    ee_pos: torch.Tensor  # (B, H, 3)
+    ee_rot: torch.Tensor  # (B, H, 3, 3)
+    grip: torch.Tensor  # (B, H, 1), unnormalised
+    timings_ms: dict[str, float] = field(default_factory=dict)
+
+
+class _Timer:
+    """Accumulates wall time per named phase (only when enabled: syncing costs time)."""
+
+    def __init__(self, enabled: bool, device: torch.device) -> None:
+        self.enabled, self.cuda = enabled, device.type == "cuda"
+        self.ms: dict[str, float] = {}
+        self._t = 0.0
+
+    def start(self) -> None:
+        if self.enabled:
+            if self.cuda:
+                torch.cuda.synchronize()
+            self._t = time.perf_counter()
+
+    def lap(self, name: str) -> None:
+        if self.enabled:
+            if self.cuda:
+                torch.cuda.synchronize()
+            now = time.perf_counter()
+            self.ms[name] = self.ms.get(name, 0.0) + 1e3 * (now - self._t)
+            self._t = now
+
+
+def _bh(x: torch.Tensor) -> torch.Tensor:
+    # (B, ...) -> (B, 1, ...): broadcast a per-chunk quantity over the horizon.
+    return x.unsqueeze(1)
+
+
+def _obstacles_bh(obstacles: Obstacles) -> Obstacles:
+    # Batched obstacles (B, O, ...) gain a horizon dim; unbatched ones broadcast as they are.
+    return obstacles.insert_dims(1) if obstacles.box_center.dim() == 3 else obstacles
+
+
+def _cartesian_sample(denoise: DenoiseFn, noise: torch.Tensor, n_steps: int, timer: _Timer) -> torch.Tensor:
+    x = noise
+    for k in range(n_steps):
+        timer.start()
+        x = denoise(x, k)
+        timer.lap("denoiser")
+    return x
+
+
+def _realise_ik(cfg: SteeringConfig, prob: ArmProblem, pos: torch.Tensor, rot: torch.Tensor) -> torch.Tensor:
+    return solve_ik(
+        prob.kin, pos, rot, _bh(prob.q_start), prob.lower, prob.upper,
+        cfg.ik_iters, cfg.ik_damping, cfg.ik_max_step, cfg.ik_rot_weight,
+    )  # fmt: skip
+
+
+def _cbf_step(cfg: SteeringConfig, prob: ArmProblem, obstacles: Obstacles, q: torch.Tensor, gamma_t: float):
+    h, grad, st = clearance_and_grad(prob.kin, q, obstacles, cfg.top_k, cfg.tau)
+    b = gamma_t * (cfg.d_safe - h)
+    dq = cbf_correction(grad, b, task_metric(st.jacobian, cfg.w_pos, cfg.w_rot, cfg.lambda_cbf), cfg.cbf_eps)
+    return q + dq.clamp(-cfg.dq_cbf_max, cfg.dq_cbf_max)
+
+
+def _clamp(q: torch.Tensor, prob: ArmProblem) -> torch.Tensor:
+    # Targets a real arm will accept: the lifted sample never leaves the joint limits.
+    return torch.maximum(torch.minimum(q, prob.upper), prob.lower)
+
+
+def _joint_space(
+    cfg: SteeringConfig,
+    denoise: DenoiseFn,
+    n_steps: int,
+    codec: RelativeActionCodec,
+    prob: ArmProblem,
+    noise: torch.Tensor,
+    timer: _Timer,
+) -> tuple[torch.Tensor, torch.Tensor]:
+    kin, p0, r0 = prob.kin, _bh(prob.base_pos), _bh(prob.base_rot)
+    obstacles = _obstacles_bh(prob.obstacles)
+    schedule = gamma_schedule(n_steps, 1.0, cfg.beta, cfg.c, cfg.constant_gamma)
+    timer.start()
+    # Step 1: lift the Cartesian noise around q_start with the chunk-start Jacobian.
+    noise_pos, noise_rot, _ = codec.decode(p0, r0, noise)
+    st0 = kin(prob.q_start)
+    xi = pose_twist(_bh(st0.tcp_pos), _bh(st0.tcp_rot), noise_pos, noise_rot)
+    q = _clamp(
+        lift_update(_bh(prob.q_start), _bh(st0.jacobian), xi, cfg.lambda_pinv, cfg.dq_max, cfg.alpha), prob
+    )
+    grip = noise[..., 9:10]
+    timer.lap("kinematics")
+    for k in range(n_steps):
+        timer.start()
+        st = kin(q)
+        x = torch.cat([codec.encode_pose(p0, r0, st.tcp_pos, st.tcp_rot), grip], -1)  # gripper carried as is
+        timer.lap("kinematics")
+        x_prev = denoise(x, k)
+        timer.lap("denoiser")
+        pos, rot, _ = codec.decode(p0, r0, x_prev)
+        grip = x_prev[..., 9:10]
+        xi = pose_twist(st.tcp_pos, st.tcp_rot, pos, rot)
+        q = _clamp(lift_update(q, st.jacobian, xi, cfg.lambda_pinv, cfg.dq_max), prob)
+        timer.lap("kinematics")
+        if cfg.method == "embodisteer" and cfg.gamma > 0:
+            q = _clamp(_cbf_step(cfg, prob, obstacles, q, cfg.gamma * schedule[k]), prob)
+            timer.lap("guidance")
+        elif cfg.method == "joint_cg" and cfg.rho > 0:
+            _, grad, _ = hinge_cost_and_grad(kin, q, obstacles, cfg.d_safe)
+            q = _clamp(q - (cfg.rho * schedule[k] * grad).clamp(-cfg.dq_cbf_max, cfg.dq_cbf_max), prob)
+            timer.lap("guidance")
+    return q, grip
+
+
+@torch.no_grad()
+def steer_chunk(
+    cfg: SteeringConfig,
+    denoise: DenoiseFn,
+    n_steps: int,
+    codec: RelativeActionCodec,
+    noise: torch.Tensor,
+    prob: ArmProblem | None = None,
+    base_pos: torch.Tensor | None = None,
+    base_rot: torch.Tensor | None = None,
+    timings: bool = False,
+) -> SteeringResult:
+    """Sample one action chunk per batch row with `cfg.method`. noise: (B, H, 10), or (B * C, H, 10) for ee_sampling."""
+    timer = _Timer(timings, noise.device)
+    if cfg.method == "none" or prob is None:
+        if cfg.method != "none":
+            raise ValueError(
+                f"steering.method={cfg.method!r} needs an arm problem (robot, joints, obstacles)"
+            )
+        x0 = _cartesian_sample(denoise, noise, n_steps, timer)
+        pos, rot, grip = codec.decode(_bh(base_pos), _bh(base_rot), x0)
+        return SteeringResult(None, pos, rot, grip, timer.ms)
+    p0, r0 = _bh(prob.base_pos), _bh(prob.base_rot)
+    b = prob.q_start.shape[0]
+    if cfg.method in ("joint", "joint_cg", "embodisteer"):
+        q, grip_norm = _joint_space(cfg, denoise, n_steps, codec, prob, noise, timer)
+        timer.start()
+        st = prob.kin(q)
+        timer.lap("kinematics")
+        return SteeringResult(q, st.tcp_pos, st.tcp_rot, codec.grip_unnormalize(grip_norm), timer.ms)
+
+    # Cartesian methods: sample, then realise with IK.
+    x0 = _cartesian_sample(denoise, noise, n_steps, timer)
+    if cfg.method == "ee_sampling":
+        c = noise.shape[0] // b
+        x0 = x0.reshape(b, c, *x0.shape[1:])
+        pos, rot, grip = codec.decode(p0.unsqueeze(1), r0.unsqueeze(1), x0)
+        timer.start()
+        q = solve_ik(prob.kin, pos, rot, prob.q_start[:, None, None], prob.lower, prob.upper,
+                     cfg.ik_iters, cfg.ik_damping, cfg.ik_max_step, cfg.ik_rot_weight)  # fmt: skip
+        timer.lap("ik")
+        obs = prob.obstacles.insert_dims(2) if prob.obstacles.box_center.dim() == 3 else prob.obstacles
+        h, _, _ = clearance_and_grad(prob.kin, q, obs, cfg.top_k, cfg.tau)  # (B, C, H)
+        best = h.min(-1).values.argmax(-1)  # the candidate whose worst step is safest
+        idx = torch.arange(b, device=noise.device)
+        q, grip = q[idx, best], grip[idx, best]
+        timer.lap("guidance")
+    else:
+        pos, rot, grip = codec.decode(p0, r0, x0)
+        timer.start()
+        q = _realise_ik(cfg, prob, pos, rot)
+        timer.lap("ik")
+        if cfg.method == "ee_cbf" and cfg.gamma > 0:
+            q = _clamp(_cbf_step(cfg, prob, _obstacles_bh(prob.obstacles), q, cfg.gamma), prob)
+            timer.lap("guidance")
+    timer.start()
+    st = prob.kin(q)
+    timer.lap("kinematics")
+    return SteeringResult(q, st.tcp_pos, st.tcp_rot, grip, timer.ms)
