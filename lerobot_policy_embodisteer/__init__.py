@@ -1,3 +1,13 @@
-"""LeRobot plugin entry: LeRobot imports this distribution-named module at CLI start-up (name prefix discovery)."""
+"""LeRobot plugin entry point.
 
-import lerobot_embodisteer  # noqa: F401
+LeRobot imports every installed distribution whose name starts with `lerobot_policy_` when a CLI starts
+(`lerobot-train`, `lerobot-eval`, ...). Importing this module registers the `embodisteer` policy type.
+"""
+
+from lerobot_embodisteer.policy import (
+    EmbodiSteerConfig,
+    EmbodiSteerPolicy,
+    make_embodisteer_pre_post_processors,
+)
+
+__all__ = ["EmbodiSteerConfig", "EmbodiSteerPolicy", "make_embodisteer_pre_post_processors"]

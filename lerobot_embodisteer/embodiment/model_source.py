@@ -98,7 +98,9 @@ def _fix_mesh_filename(filename: str, model_dir: Path, for_mujoco: bool) -> str:
     return str(path.resolve())
 
 
-def read_model_text(path: Path, fmt: str, *, for_mujoco: bool = False) -> str:
+def read_model_text(
+    path: Path, fmt: str, *, for_mujoco: bool = False, inertia_from_geom: bool = False
+) -> str:
     """The model as text with absolute mesh paths and driver-only tags removed."""
     text = path.read_text()
     if fmt == "mjcf":
@@ -111,6 +113,11 @@ def read_model_text(path: Path, fmt: str, *, for_mujoco: bool = False) -> str:
             for child in list(parent):
                 if child.tag == tag:
                     parent.remove(child)
+    if for_mujoco:
+        # MuJoCo keeps only collision geometry from a URDF; dropping visuals also avoids converting their meshes.
+        for link in root.iter("link"):
+            for vis in link.findall("visual") + (link.findall("inertial") if inertia_from_geom else []):
+                link.remove(vis)
     for mesh in root.iter("mesh"):
         if "filename" in mesh.attrib:
             mesh.attrib["filename"] = _fix_mesh_filename(mesh.attrib["filename"], path.parent, for_mujoco)
@@ -119,9 +126,15 @@ def read_model_text(path: Path, fmt: str, *, for_mujoco: bool = False) -> str:
         for old in root.findall("mujoco"):
             root.remove(old)
         mj = ET.SubElement(root, "mujoco")
-        ET.SubElement(
-            mj, "compiler", fusestatic="false", discardvisual="true", balanceinertia="true", strippath="false"
-        )
+        opts = {
+            "fusestatic": "false",
+            "discardvisual": "true",
+            "balanceinertia": "true",
+            "strippath": "false",
+        }
+        if inertia_from_geom:
+            opts["inertiafromgeom"] = "true"
+        ET.SubElement(mj, "compiler", **opts)
     return ET.tostring(root, encoding="unicode")
 
 
@@ -145,6 +158,16 @@ def mujoco_spec(source: ModelSource, path: Path) -> mujoco.MjSpec:
     try:
         if source.format == "urdf":
             spec = mujoco.MjSpec.from_string(read_model_text(path, "urdf", for_mujoco=True))
+            try:
+                spec.copy().compile()
+            except ValueError as err:
+                # Some vendor URDFs carry non-physical inertials (cuRobo's Panda: ixx = 0 on link0); rebuild
+                # the inertia from the collision geometry instead of refusing the model.
+                if "inertia" not in str(err):
+                    raise
+                spec = mujoco.MjSpec.from_string(
+                    read_model_text(path, "urdf", for_mujoco=True, inertia_from_geom=True)
+                )
         else:
             spec = mujoco.MjSpec.from_file(str(path))
             for mesh in spec.meshes:

@@ -1,12 +1,14 @@
-"""Collision-sphere fitting for robot links (MorphIt-style: k-means init, then Adam on gap² + protrusion²).
+"""Collision-sphere fitting for robot links: k-means init, then Adam on gap² + protrusion² (MorphIt-style)."""
 
-All functions work on trimesh meshes in one common frame (a link's own frame when fitting, the world frame when
-evaluating a posed robot). Protrusion is measured against the union of the convex hulls of the mesh's connected
-parts: exact for convex collision geoms (the usual case), optimistic inside the concavities of a non-convex part.
-"""
+# All functions take trimesh meshes in one common frame: a link's own frame when fitting, the world frame when
+# evaluating a posed robot. "Inside the geometry" means inside the union of the convex hulls of the connected
+# parts (mesh.split()): exact for convex collision geoms, the usual case; for a non-convex part it is
+# optimistic inside the concavities. The distance used is max over hull planes of n·x - d: exact inside a hull
+# and in front of a face, a slight under-estimate near hull edges and corners.
 
 from __future__ import annotations
 
+import copy
 import math
 from collections.abc import Sequence
 
@@ -23,9 +25,9 @@ __all__ = [
     "surface_gap",
 ]
 
-# Hulls with more vertices than this are rebuilt from a farthest-point subset of them before optimising. The
-# subset's hull lies inside the true one, so this can only over-state protrusion (by ~h²/8R for vertex spacing h
-# on a curved cap of radius R: well under 1 mm here), while keeping the plane count, and so the fit time, bounded.
+# While fitting, a link's hulls are rebuilt from at most this many vertices (a farthest-point subset). The
+# subset's hull lies inside the true one, so this can only over-state protrusion (by ~h²/8R for vertex spacing
+# h on a cap of radius R: well under 1 mm here), and it bounds the plane count and so the fit time.
 _MAX_HULL_VERTICES = 160
 # Points processed at once by the numpy evaluators: bounds memory at a few tens of MB on whole-robot reports.
 _CHUNK = 4096
@@ -33,7 +35,7 @@ _CHUNK = 4096
 _N_DIRS_FIT = 64
 # Adam step size in the normalised frame (largest link extent = 1): 1 % of the link per step at first.
 _LR = 0.01
-# Fractions of the run at which an idle sphere is re-seeded (see _relocate_idle_sphere).
+# Fractions of the run at which an idle sphere is re-seeded (see _propose_relocation).
 _RELOCATE_AT = (0.15, 0.3, 0.45, 0.6)
 # Weight of mean(r²) (normalised units): just enough to stop a buried sphere from growing without bound.
 _RADIUS_REG = 1e-4
@@ -101,10 +103,8 @@ def _part_planes(vertices: np.ndarray, scale: float, max_vertices: int | None) -
 def hull_planes(
     mesh_or_meshes: trimesh.Trimesh | Sequence[trimesh.Trimesh], max_vertices: int | None = None
 ) -> list[np.ndarray]:
-    """Half-spaces (rows [n, d] meaning n·x <= d) of the convex hull of every connected part of the mesh(es).
-
-    max_vertices, if given, is a per-mesh budget of hull vertices shared by its parts in proportion to area.
-    """
+    """Half-spaces (rows [n, d]: n·x <= d) of the convex hull of each connected part of the mesh(es)."""
+    # max_vertices, if given, is a per-mesh budget of hull vertices shared by its parts in proportion to area.
     meshes = _as_meshes(mesh_or_meshes)
     if not meshes:
         raise ValueError("mesh_or_meshes is empty")
@@ -121,7 +121,7 @@ def hull_planes(
         else:
             area = np.array([p.area for p in parts])
             share = area / area.sum() if area.sum() > 0 else np.full(len(parts), 1.0 / len(parts))
-            # At least 8 vertices each, so a small part (a bolt head) keeps a box-like hull instead of vanishing.
+            # At least 8 vertices each, so a small part (a bolt head) keeps a box-like hull, not a sliver.
             budgets = [max(8, int(round(max_vertices * a))) for a in share]
         out.extend(_part_planes(p.vertices, scale, b) for p, b in zip(parts, budgets, strict=True))
     return out
@@ -232,23 +232,24 @@ def _active_planes(
 
 
 @torch.no_grad()
-def _relocate_idle_sphere(points: torch.Tensor, c: torch.Tensor, log_r: torch.Tensor) -> bool:
-    """Move the sphere covering the fewest points alone to just inside the worst-gap point; True if moved."""
+def _propose_relocation(
+    points: torch.Tensor, c: torch.Tensor, log_r: torch.Tensor
+) -> tuple[int, torch.Tensor, torch.Tensor] | None:
+    """Propose moving the sphere that covers fewest points alone to just inside the worst-gap point."""
     r = log_r.exp()
     sd = torch.cdist(points, c) - r[None]  # (N, S)
     covered = sd <= 0.0
     alone = (covered & (covered.sum(dim=1, keepdim=True) == 1)).sum(dim=0)  # points only sphere j covers
     gap = sd.min(dim=1).values
     j = int(alone.argmin())
-    # Only re-seed a sphere that is nearly redundant, and only if some surface is uncovered at all.
+    # Only re-seed a nearly redundant sphere, and only if some surface is uncovered at all.
     if alone[j] >= len(points) / (4 * len(c)) or gap.max() <= 0.0:
-        return False
+        return None
     w = int(gap.argmax())
-    # Place it one median radius inward from the worst point, towards the sphere currently nearest to it.
+    # One median radius inward from the worst point, towards the sphere currently nearest to it.
     inward = c[int(sd[w].argmin())] - points[w]
-    c[j] = points[w] + inward / inward.norm().clamp_min(1e-9) * r.median()
-    log_r[j] = torch.log(r.median())
-    return True
+    r_new = r.median()
+    return j, points[w] + inward / inward.norm().clamp_min(1e-9) * r_new, torch.log(r_new)
 
 
 def fit_spheres(
@@ -260,7 +261,7 @@ def fit_spheres(
     protrusion_weight: float = 3.0,
     seed: int = 0,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Fit n spheres to a (possibly non-convex, possibly multi-part) link mesh: returns centers (n,3), radii (n,)."""
+    """Fit n spheres to a (possibly non-convex, multi-part) link mesh: returns centers (n,3), radii (n,)."""
     _check_mesh(mesh)
     if int(n_spheres) != n_spheres or n_spheres < 1:
         raise ValueError(f"n_spheres must be an integer >= 1, got {n_spheres}")
@@ -272,8 +273,8 @@ def fit_spheres(
     if not protrusion_weight >= 0.0:
         raise ValueError(f"protrusion_weight must be >= 0, got {protrusion_weight}")
 
-    # Work in a normalised frame (bbox centre at 0, largest extent 1) so step sizes and loss weights do not depend
-    # on whether the link is 5 cm or 50 cm long.
+    # Work in a normalised frame (bbox centre at 0, largest extent 1) so step sizes and loss weights do not
+    # depend on whether the link is 5 cm or 50 cm long.
     lo, hi = mesh.bounds
     origin = 0.5 * (lo + hi)
     scale = float(np.max(hi - lo))
@@ -287,7 +288,7 @@ def fit_spheres(
     centers0 = _kmeans(pts, n_spheres, rng)
     label = ((pts[:, None, :] - centers0[None]) ** 2).sum(axis=2).argmin(axis=1)
     d = np.linalg.norm(pts - centers0[label], axis=1)
-    # Start every sphere just covering its cluster, so the optimiser starts gap-free and only trades cover away.
+    # Start each sphere just covering its cluster: the optimiser starts gap-free and only trades cover away.
     radii0 = np.full(n_spheres, 1e-3)
     np.maximum.at(radii0, label, d)
 
@@ -312,22 +313,12 @@ def fit_spheres(
     c = torch.tensor(centers0, dtype=dt, requires_grad=True)
     log_r = torch.tensor(np.log(radii0), dtype=dt, requires_grad=True)
 
-    opt = torch.optim.Adam([c, log_r], lr=_LR)
-    # Cosine decay: large early moves to untangle the k-means layout, fine settling at the end.
-    sched = torch.optim.lr_scheduler.LambdaLR(
-        opt, lambda t: 0.02 + 0.98 * 0.5 * (1.0 + math.cos(math.pi * t / iters))
-    )
-    # Gradient descent cannot move a sphere that covers nothing of its own across the link; a few times early on,
-    # re-seed the least useful sphere at the worst-covered point instead (cuts gap p95 by up to a third on
-    # multi-geom links, e.g. 14 -> 10 mm on a cylinder + box union).
-    relocate_at = {int(iters * f) for f in _RELOCATE_AT}
-    for it in range(iters):
-        if it in relocate_at and _relocate_idle_sphere(p_t, c, log_r):
-            opt.state.clear()  # stale moments would fling the re-seeded sphere off
-        opt.zero_grad(set_to_none=True)
+    def loss_fn() -> torch.Tensor:
+        """mean(gap²) + w·mean(protrusion²) + reg·mean(r²) at the current c, log_r."""
         r = log_r.exp()
-        # Same idea for the gap: the min over spheres is attained by one sphere per sample point; find it
-        # without autograd, then differentiate only that sphere's distance.
+        # Both minima below are attained by one sphere (gap) or one plane (protrusion) per sample point, so
+        # find the winner without autograd and differentiate only its term: same value and gradient, but the
+        # backward pass no longer touches the (N, S) and (S*D, P) tables.
         with torch.no_grad():
             nearest = (torch.cdist(p_t, c) - r[None]).argmin(dim=1)  # (N,)
         diff = p_t - c[nearest]
@@ -335,14 +326,65 @@ def fit_spheres(
         gap = torch.relu(torch.sqrt((diff * diff).sum(-1) + 1e-12) - r[nearest])
         surf = (c[:, None, :] + r[:, None, None] * dirs[None]).reshape(-1, 3)  # (S*D, 3)
         plane = _active_planes(surf.detach(), normals_t, offsets_t, part_t, n_parts)
-        # Distance to the union of hulls is piecewise linear: its value and gradient are those of one active
-        # plane per point, so only that plane goes through autograd (the (S*D, P) search stays grad-free).
-        inside = (surf * normals_t.T[plane]).sum(-1) - offsets_t[plane]
-        prot = torch.relu(inside)
-        loss = (gap * gap).mean() + protrusion_weight * (prot * prot).mean() + _RADIUS_REG * (r * r).mean()
-        loss.backward()
+        prot = torch.relu((surf * normals_t.T[plane]).sum(-1) - offsets_t[plane])
+        return (gap * gap).mean() + protrusion_weight * (prot * prot).mean() + _RADIUS_REG * (r * r).mean()
+
+    opt = torch.optim.Adam([c, log_r], lr=_LR)
+    # Cosine decay: large early moves to untangle the k-means layout, fine settling at the end.
+    sched = torch.optim.lr_scheduler.LambdaLR(
+        opt, lambda t: 0.02 + 0.98 * 0.5 * (1.0 + math.cos(math.pi * t / iters))
+    )
+
+    def step() -> None:
+        """One Adam step and one learning-rate step."""
+        opt.zero_grad(set_to_none=True)
+        loss_fn().backward()
         opt.step()
         sched.step()
+
+    def snapshot() -> tuple:
+        """Copy of everything a step mutates, so a trial branch can be undone."""
+        return c.detach().clone(), log_r.detach().clone(), copy.deepcopy(opt.state_dict()), sched.state_dict()
+
+    def restore(state: tuple) -> None:
+        """Undo to a snapshot()."""
+        with torch.no_grad():
+            c.copy_(state[0])
+            log_r.copy_(state[1])
+        opt.load_state_dict(copy.deepcopy(state[2]))
+        sched.load_state_dict(state[3])
+
+    # Gradient descent cannot carry a sphere that covers nothing of its own across the link. A few times early
+    # on, try re-seeding the least useful sphere at the worst-covered point instead: run a short trial from
+    # both the moved and the unmoved state and keep whichever ends lower. (Judging the move by the loss right
+    # after it rejects nearly every move: a re-seeded sphere protrudes before it settles.) This cuts gap p95
+    # by up to a third on multi-geom links, e.g. 14.8 -> 9.5 mm on a cylinder + box union at 6 spheres.
+    relocate_at = {int(iters * f) for f in _RELOCATE_AT}
+    trial = max(1, iters // 10)  # 40 of 400 steps: shorter trials often miss the pay-off of a good move
+    it = 0
+    while it < iters:
+        proposal = _propose_relocation(p_t, c, log_r) if it in relocate_at and it + trial <= iters else None
+        if proposal is None:
+            step()
+            it += 1
+            continue
+        base = snapshot()
+        j, new_c, new_log_r = proposal
+        with torch.no_grad():
+            c[j], log_r[j] = new_c, new_log_r
+        opt.state.clear()  # stale moments would fling the re-seeded sphere off
+        for _ in range(trial):
+            step()
+        with torch.no_grad():
+            moved_loss = float(loss_fn())
+        moved = snapshot()
+        restore(base)
+        for _ in range(trial):
+            step()
+        with torch.no_grad():
+            if moved_loss < float(loss_fn()):
+                restore(moved)
+        it += trial
 
     centers = c.detach().numpy() * scale + origin
     radii = log_r.detach().exp().numpy() * scale

@@ -7,6 +7,8 @@ and is smooth where the argmin switches between spheres. dh/dd_j = softmax(-tau 
 
 from __future__ import annotations
 
+import math
+
 import torch
 
 from lerobot_embodisteer.geometry.distance import Obstacles, sphere_obstacle_distance
@@ -19,32 +21,41 @@ FAR_M = 10.0
 
 
 def sphere_clearance(
-    centers: torch.Tensor, radii: torch.Tensor, obstacles: Obstacles
-) -> tuple[torch.Tensor, torch.Tensor]:
+    centers: torch.Tensor, radii: torch.Tensor, obstacles: Obstacles, normals: bool = True
+) -> tuple[torch.Tensor, torch.Tensor | None]:
     """Each sphere's signed distance to its nearest obstacle and that distance's unit gradient.
 
-    centers (..., N, 3), radii (N,) -> d (..., N) capped at FAR_M, normal (..., N, 3)
+    centers (..., N, 3), radii (N,) or (..., N) -> d (..., N) capped at FAR_M, normal (..., N, 3) or None
     """
-    dist, normal = sphere_obstacle_distance(centers, radii, obstacles)
+    dist, normal = sphere_obstacle_distance(centers, radii, obstacles, normals)
     if dist.shape[-1] == 0:
-        return centers.new_full(centers.shape[:-1], FAR_M), torch.zeros_like(centers)
+        return centers.new_full(centers.shape[:-1], FAR_M), torch.zeros_like(centers) if normals else None
     d, idx = dist.min(-1)
-    n = normal.gather(-2, idx[..., None, None].expand(*idx.shape, 1, 3)).squeeze(-2)
     far = d >= FAR_M
-    return d.clamp_max(FAR_M), torch.where(far.unsqueeze(-1), torch.zeros_like(n), n)
+    d = d.clamp_max(FAR_M)
+    if not normals:
+        return d, None
+    n = normal.gather(-2, idx[..., None, None].expand(*idx.shape, 1, 3)).squeeze(-2)
+    return d, torch.where(far.unsqueeze(-1), torch.zeros_like(n), n)
+
+
+def _topk(d: torch.Tensor, k: int, tau: float) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    k = min(k, d.shape[-1])
+    if k < 1:
+        raise ValueError("the soft minimum needs at least one sphere")
+    d_k, idx = torch.topk(d, k, dim=-1, largest=False)  # ascending: d_k[..., 0] = m
+    m = d_k[..., :1]
+    # z <= 0 with z[..., 0] = 0, so the sum of exponentials lies in [1, k]: no overflow, no logsumexp needed.
+    e = torch.exp(-tau * (d_k - m))
+    total = e.sum(-1, keepdim=True)
+    h = (m - (total.log() - math.log(k)) / tau).squeeze(-1)
+    return h, e / total, idx
 
 
 def smooth_topk_min(d: torch.Tensor, k: int = 4, tau: float = 20.0) -> tuple[torch.Tensor, torch.Tensor]:
     """Soft worst-case clearance over the k smallest values and its gradient. d (..., N) -> h (...), w (..., N)."""
-    k = min(k, d.shape[-1])
-    if k < 1:
-        raise ValueError("smooth_topk_min needs at least one sphere")
-    d_k, idx = torch.topk(d, k, dim=-1, largest=False)  # sorted ascending: d_k[..., 0] = m
-    m = d_k[..., :1]
-    z = -tau * (d_k - m)
-    h = m.squeeze(-1) - (torch.logsumexp(z, -1) - torch.log(torch.tensor(float(k), dtype=d.dtype))) / tau
-    w = torch.zeros_like(d).scatter(-1, idx, torch.softmax(z, -1))
-    return h, w
+    h, w_k, idx = _topk(d, k, tau)
+    return h, torch.zeros_like(d).scatter(-1, idx, w_k)
 
 
 def clearance(
@@ -52,8 +63,8 @@ def clearance(
 ) -> torch.Tensor:
     """h(q) for joint configurations q (..., D) -> (...)."""
     state = kin(q)
-    d, _ = sphere_clearance(state.sphere_centers, kin.sphere_radius, obstacles)
-    return smooth_topk_min(d, k, tau)[0]
+    d, _ = sphere_clearance(state.sphere_centers, kin.sphere_radius, obstacles, normals=False)
+    return _topk(d, k, tau)[0]
 
 
 def clearance_and_grad(
@@ -66,9 +77,13 @@ def clearance_and_grad(
 ) -> tuple[torch.Tensor, torch.Tensor, KinematicsState]:
     """h(q) and grad_q h in closed form (no autograd). q (..., D) -> h (...), grad (..., D), kinematics state."""
     state = kin(q) if state is None else state
-    d, normal = sphere_clearance(state.sphere_centers, kin.sphere_radius, obstacles)
-    h, w = smooth_topk_min(d, k, tau)
-    return h, kin.sphere_force_to_q(state, w.unsqueeze(-1) * normal), state
+    d, _ = sphere_clearance(state.sphere_centers, kin.sphere_radius, obstacles, normals=False)
+    h, w_k, idx = _topk(d, k, tau)
+    # Only the k active spheres carry gradient: find their normals and pull them back (k << N).
+    centers_k = state.sphere_centers.gather(-2, idx.unsqueeze(-1).expand(*idx.shape, 3))
+    _, n_k = sphere_clearance(centers_k, kin.sphere_radius[idx], obstacles)
+    grad = kin.sphere_force_to_q(state, w_k.unsqueeze(-1) * n_k, index=idx, centers=centers_k)
+    return h, grad, state
 
 
 def hinge_cost_and_grad(

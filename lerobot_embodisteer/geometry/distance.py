@@ -20,6 +20,7 @@ __all__ = [
 ]
 
 _EPS = 1e-12
+_EPS_SQRT = 1e-6
 
 
 @dataclass(frozen=True)
@@ -133,32 +134,41 @@ def _safe_norm(v: torch.Tensor) -> torch.Tensor:
     return (v.pow(2).sum(-1) + _EPS).sqrt()
 
 
+def box_coordinates(centers: torch.Tensor, box_center: torch.Tensor, box_rot: torch.Tensor) -> torch.Tensor:
+    """Points in every box's frame, u = R^T (p - c), as one GEMM. centers (..., N, 3) -> (..., N, O, 3)."""
+    n_box = box_rot.shape[-3]
+    # Column block o of r_flat is R_o, so p^T r_flat stacks p^T R_o for all boxes (no tiny batched matmuls).
+    r_flat = box_rot.transpose(-3, -2).reshape(*box_rot.shape[:-3], 3, 3 * n_box)
+    shift = (box_center.unsqueeze(-2) @ box_rot).reshape(*box_rot.shape[:-3], 1, 3 * n_box)
+    u = centers @ r_flat - shift
+    return u.reshape(*u.shape[:-1], n_box, 3)
+
+
 def sphere_box_distance(
     centers: torch.Tensor,
     radii: torch.Tensor,
     box_center: torch.Tensor,
     box_rot: torch.Tensor,
     box_half: torch.Tensor,
-) -> tuple[torch.Tensor, torch.Tensor]:
+    normals: bool = True,
+) -> tuple[torch.Tensor, torch.Tensor | None]:
     """Signed distance sphere -> oriented box and its unit gradient wrt the centre.
 
     centers (..., N, 3), radii (N,) or (..., N); boxes (..., O, ...) -> dist (..., N, O), normal (..., N, O, 3)
     sdf(p) = |max(q, 0)| + min(max_i q_i, 0), q = |R^T (p - c)| - h, minus the sphere radius.
     """
-    rel = centers.unsqueeze(-2) - box_center.unsqueeze(-3)  # (..., N, O, 3)
-    u = (rel.unsqueeze(-2) @ box_rot.unsqueeze(-4)).squeeze(-2)  # R^T rel, in box coordinates
-    sign = torch.where(u >= 0, 1.0, -1.0).to(u.dtype)
+    u = box_coordinates(centers, box_center, box_rot)
     q = u.abs() - box_half.unsqueeze(-3)
     q_out = q.clamp_min(0.0)
     out_norm = _safe_norm(q_out)
     q_max, q_arg = q.max(-1)
-    outside = q_max > 0
-    dist = torch.where(outside, out_norm, q_max) - radii.unsqueeze(-1)
+    dist = out_norm - _EPS_SQRT + q_max.clamp_max(0.0) - radii.unsqueeze(-1)
+    if not normals:
+        return dist, None
     # Gradient in box coordinates: radial from the nearest surface point outside, the nearest face's normal inside.
-    g_out = q_out / out_norm.unsqueeze(-1)
-    g_in = torch.nn.functional.one_hot(q_arg, 3).to(u.dtype)
-    g_box = torch.where(outside.unsqueeze(-1), g_out, g_in) * sign
-    normal = (box_rot.unsqueeze(-4) @ g_box.unsqueeze(-1)).squeeze(-1)
+    face = (torch.arange(3, device=u.device) == q_arg.unsqueeze(-1)).to(u.dtype)
+    g_box = torch.copysign(torch.where((q_max > 0).unsqueeze(-1), q_out / out_norm.unsqueeze(-1), face), u)
+    normal = (box_rot.unsqueeze(-4) * g_box.unsqueeze(-2)).sum(-1)  # R @ g, elementwise (no batched matmul)
     return dist, normal
 
 
@@ -184,16 +194,16 @@ def sphere_capsule_distance(
 
 
 def sphere_obstacle_distance(
-    centers: torch.Tensor, radii: torch.Tensor, obstacles: Obstacles
-) -> tuple[torch.Tensor, torch.Tensor]:
+    centers: torch.Tensor, radii: torch.Tensor, obstacles: Obstacles, normals: bool = True
+) -> tuple[torch.Tensor, torch.Tensor | None]:
     """Distance of every sphere to every obstacle slot; padding slots read +inf.
 
-    -> dist (..., N, O), normal (..., N, O, 3) with O = boxes + spheres + capsules, in that order.
+    -> dist (..., N, O), normal (..., N, O, 3) (None when normals=False) with O = boxes + spheres + capsules.
     """
     parts_d, parts_n, valid = [], [], []
     o = obstacles
     if o.box_center.shape[-2]:
-        d, n = sphere_box_distance(centers, radii, o.box_center, o.box_rot, o.box_half)
+        d, n = sphere_box_distance(centers, radii, o.box_center, o.box_rot, o.box_half, normals)
         parts_d.append(d), parts_n.append(n), valid.append(o.box_valid)
     if o.sphere_center.shape[-2]:
         d, n = sphere_sphere_distance(centers, radii, o.sphere_center, o.sphere_radius)
@@ -203,12 +213,12 @@ def sphere_obstacle_distance(
         parts_d.append(d), parts_n.append(n), valid.append(o.capsule_valid)
     if not parts_d:
         shape = centers.shape[:-1] + (0,)
-        return centers.new_zeros(shape), centers.new_zeros(shape + (3,))
+        return centers.new_zeros(shape), centers.new_zeros(shape + (3,)) if normals else None
     if len(parts_d) == 1:
         dist, normal, mask = parts_d[0], parts_n[0], valid[0]
     else:
         dist = torch.cat(parts_d, -1)
-        normal = torch.cat(parts_n, -2)
+        normal = torch.cat(parts_n, -2) if normals else None
         mask = torch.cat(valid, -1)
     dist = torch.where(mask.unsqueeze(-2), dist, torch.full_like(dist, float("inf")))
     return dist, normal

@@ -134,8 +134,9 @@ def _skew_np(a: np.ndarray) -> np.ndarray:
 class ArmKinematics(nn.Module):
     """Vectorised forward kinematics of one arm with its collision spheres (float32/float64, CPU/CUDA).
 
-    Rotation of joint k: R_k = R_{k-1} (M0_k + sin(q_k) M1_k + (1 - cos(q_k)) M2_k) with M0 = A, M1 = A K,
-    M2 = A K^2 precomputed (A = fixed offset rotation, K = skew(axis)): Rodrigues folded into the offset.
+    Frame k = frame k-1 @ L_k(q_k) with L_k = [[A_k Rot(axis_k, q_k), t_k], [0, 1]] for a revolute joint; Rodrigues
+    is folded into the offset, A Rot(q) = M0 + sin(q) M1 + (1 - cos(q)) M2 with M0 = A, M1 = A K, M2 = A K^2
+    (K = skew(axis)), so all D local transforms are built in a few batched ops and chained by D 4x4 products.
     """
 
     def __init__(
@@ -149,81 +150,80 @@ class ArmKinematics(nn.Module):
     ) -> None:
         super().__init__()
         self.joint_names = list(folded.joint_names)
-        self.dof = len(self.joint_names)
+        self.dof = d = len(self.joint_names)
+        rev = folded.joint_is_revolute
         m0, m1, m2 = [], [], []
-        for a, axis in zip(folded.joint_offsets, folded.joint_axes, strict=True):
-            k = _skew_np(axis)
+        for a, axis, r in zip(folded.joint_offsets, folded.joint_axes, rev, strict=True):
+            k = _skew_np(axis) if r else np.zeros((3, 3))  # prismatic joints do not rotate: M1 = M2 = 0
             m0.append(a[:3, :3])
             m1.append(a[:3, :3] @ k)
             m2.append(a[:3, :3] @ k @ k)
-        d = self.dof
 
         def buf(name: str, x: np.ndarray, shape: tuple[int, ...]) -> None:
             self.register_buffer(
                 name, torch.as_tensor(np.asarray(x, dtype=np.float64).reshape(shape), dtype=dtype)
             )
 
-        buf("base_rot", base_pose[:3, :3], (3, 3))
-        buf("base_pos", base_pose[:3, 3], (3,))
+        buf("base_tf", base_pose, (4, 4))
         buf("m0", np.array(m0), (d, 3, 3))
         buf("m1", np.array(m1), (d, 3, 3))
         buf("m2", np.array(m2), (d, 3, 3))
-        buf("offset_pos", folded.joint_offsets[:, :3, 3], (d, 3))
-        # Prismatic displacement direction in the previous frame: A_rot @ axis.
-        buf(
-            "prismatic_dir",
-            np.einsum("dij,dj->di", folded.joint_offsets[:, :3, :3], folded.joint_axes),
-            (d, 3),
-        )
-        buf("axis_local", folded.joint_axes, (d, 3))
-        buf("tcp_rot_offset", folded.tcp_offset[:3, :3], (3, 3))
-        buf("tcp_pos_offset", folded.tcp_offset[:3, 3], (3,))
+        buf("offset_pos", folded.joint_offsets[:, :3, 3], (d, 3, 1))
+        # Prismatic displacement direction in the previous frame (A_rot @ axis); zero for revolute joints.
+        pdir = np.einsum("dij,dj->di", folded.joint_offsets[:, :3, :3], folded.joint_axes) * (~rev)[:, None]
+        buf("prismatic_dir", pdir, (d, 3, 1))
+        buf("bottom_row", np.array([0.0, 0.0, 0.0, 1.0]), (1, 1, 4))
+        buf("axis_local", folded.joint_axes, (d, 3, 1))
+        buf("tcp_offset", folded.tcp_offset, (4, 4))
         n = len(sphere_radius)
-        buf("sphere_local", sphere_local, (n, 3))
+        local_h = np.concatenate(
+            [np.asarray(sphere_local, dtype=np.float64).reshape(n, 3), np.ones((n, 1))], 1
+        )
+        buf("sphere_local_h", local_h, (n, 4, 1))
         buf("sphere_radius", sphere_radius, (n,))
         self.register_buffer("sphere_anchor", torch.as_tensor(np.asarray(sphere_anchor), dtype=torch.long))
-        self.register_buffer("is_revolute", torch.as_tensor(folded.joint_is_revolute, dtype=torch.bool))
+        self.register_buffer("is_revolute", torch.as_tensor(rev, dtype=torch.bool))
         # ancestor[j, k] = 1 when arm joint k moves sphere j (its anchor frame is k+1 or later).
         ancestor = np.asarray(sphere_anchor)[:, None] >= (np.arange(d)[None, :] + 1)
-        buf("sphere_ancestor", ancestor.astype(np.float64), (n, d))
-        self._all_revolute = bool(folded.joint_is_revolute.all())
+        buf("sphere_ancestor_t", ancestor.T.astype(np.float64), (d, n))
+        self._all_revolute = bool(rev.all())
 
     @property
     def n_spheres(self) -> int:
         """Number of collision spheres (arm links and gripper)."""
         return int(self.sphere_radius.shape[0])
 
-    def frames(self, q: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-        """World rotation and position of frames 0..D. q: (..., D) -> R (..., D+1, 3, 3), p (..., D+1, 3)."""
+    def transforms(self, q: torch.Tensor) -> torch.Tensor:
+        """World transforms of frames 0..D. q: (..., D) -> T (..., D+1, 4, 4)."""
         if q.shape[-1] != self.dof:
             raise ValueError(f"q has {q.shape[-1]} joints in its last dim, this arm has D={self.dof}")
         batch = q.shape[:-1]
-        rot = self.base_rot.expand(*batch, 3, 3)
-        pos = self.base_pos.expand(*batch, 3)
-        sin, cos1 = torch.sin(q), 1.0 - torch.cos(q)
-        rots, poss = [rot], [pos]
+        qe = q[..., None, None]
+        rot = self.m0 + torch.sin(qe) * self.m1 + (1.0 - torch.cos(qe)) * self.m2  # (..., D, 3, 3)
+        trans = self.offset_pos.expand(*batch, self.dof, 3, 1)
+        if not self._all_revolute:
+            trans = trans + self.prismatic_dir * qe[..., 0:1, :]
+        local = torch.cat([torch.cat([rot, trans], -1), self.bottom_row.expand(*batch, self.dof, 1, 4)], -2)
+        tf = self.base_tf.expand(*batch, 4, 4)
+        out = [tf]
         for k in range(self.dof):
-            pos = pos + (rot @ self.offset_pos[k].unsqueeze(-1)).squeeze(-1)
-            if self._all_revolute or bool(self.is_revolute[k]):
-                local = (
-                    self.m0[k] + sin[..., k, None, None] * self.m1[k] + cos1[..., k, None, None] * self.m2[k]
-                )
-            else:
-                pos = pos + (rot @ self.prismatic_dir[k].unsqueeze(-1)).squeeze(-1) * q[..., k, None]
-                local = self.m0[k]
-            rot = rot @ local
-            rots.append(rot)
-            poss.append(pos)
-        return torch.stack(rots, -3), torch.stack(poss, -2)
+            tf = tf @ local[..., k, :, :]
+            out.append(tf)
+        return torch.stack(out, -3)
+
+    def frames(self, q: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """World rotation and position of frames 0..D. q: (..., D) -> R (..., D+1, 3, 3), p (..., D+1, 3)."""
+        tf = self.transforms(q)
+        return tf[..., :3, :3], tf[..., :3, 3]
 
     def forward(self, q: torch.Tensor) -> KinematicsState:
         """Tool pose, world-frame Jacobian at the TCP, joint origins/axes and sphere centres. q: (..., D)."""
-        rots, poss = self.frames(q)
-        last_rot, last_pos = rots[..., -1, :, :], poss[..., -1, :]
-        tcp_rot = last_rot @ self.tcp_rot_offset
-        tcp_pos = last_pos + (last_rot @ self.tcp_pos_offset.unsqueeze(-1)).squeeze(-1)
-        joint_rot, joint_origin = rots[..., 1:, :, :], poss[..., 1:, :]
-        joint_axis = (joint_rot @ self.axis_local.unsqueeze(-1)).squeeze(-1)  # (..., D, 3)
+        tf = self.transforms(q)
+        tcp = tf[..., -1, :, :] @ self.tcp_offset
+        tcp_pos, tcp_rot = tcp[..., :3, 3], tcp[..., :3, :3]
+        joint_tf = tf[..., 1:, :3, :]
+        joint_origin = joint_tf[..., 3]  # (..., D, 3)
+        joint_axis = (joint_tf[..., :3] @ self.axis_local).squeeze(-1)  # (..., D, 3)
         lin = torch.cross(joint_axis, tcp_pos.unsqueeze(-2) - joint_origin, dim=-1)
         ang = joint_axis
         if not self._all_revolute:
@@ -231,23 +231,34 @@ class ArmKinematics(nn.Module):
             lin = torch.where(rev, lin, joint_axis)
             ang = torch.where(rev, ang, torch.zeros_like(ang))
         jac = torch.cat([lin, ang], -1).transpose(-1, -2)  # (..., 6, D)
-        anchor_rot = rots.index_select(-3, self.sphere_anchor)  # (..., N, 3, 3)
-        anchor_pos = poss.index_select(-2, self.sphere_anchor)
-        centers = anchor_pos + (anchor_rot @ self.sphere_local.unsqueeze(-1)).squeeze(-1)
+        anchor_tf = tf[..., :3, :].index_select(-3, self.sphere_anchor)  # (..., N, 3, 4)
+        centers = (anchor_tf @ self.sphere_local_h).squeeze(-1)
         return KinematicsState(tcp_pos, tcp_rot, jac, joint_origin, joint_axis, centers)
 
     def tcp_pose(self, q: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """Tool centre point pose only. q: (..., D) -> p (..., 3), R (..., 3, 3)."""
-        st = self.forward(q)
-        return st.tcp_pos, st.tcp_rot
+        tcp = self.transforms(q)[..., -1, :, :] @ self.tcp_offset
+        return tcp[..., :3, 3], tcp[..., :3, :3]
 
-    def sphere_force_to_q(self, state: KinematicsState, force: torch.Tensor) -> torch.Tensor:
+    def sphere_force_to_q(
+        self,
+        state: KinematicsState,
+        force: torch.Tensor,
+        index: torch.Tensor | None = None,
+        centers: torch.Tensor | None = None,
+    ) -> torch.Tensor:
         """Pull a per-sphere gradient back to joints: sum_j force_j . d(c_j)/dq. force (..., N, 3) -> (..., D).
 
         Revolute k: z_k . sum_j a_jk (c_j - o_k) x f_j; prismatic k: z_k . sum_j a_jk f_j (a = ancestor mask).
+        With `index` (..., K), force (..., K, 3) acts on those spheres only (centres given or gathered).
         """
-        anc = self.sphere_ancestor.transpose(0, 1)  # (D, N)
-        moment = anc @ torch.cross(state.sphere_centers, force, dim=-1)  # (..., D, 3)
+        if index is None:
+            anc, centers = self.sphere_ancestor_t, state.sphere_centers  # (D, N)
+        else:
+            anc = self.sphere_ancestor_t[:, index].movedim(0, -2)  # (..., D, K)
+            if centers is None:
+                centers = state.sphere_centers.gather(-2, index.unsqueeze(-1).expand(*index.shape, 3))
+        moment = anc @ torch.cross(centers, force, dim=-1)  # (..., D, 3)
         total = anc @ force  # (..., D, 3)
         rev = (state.joint_axis * (moment - torch.cross(state.joint_origin, total, dim=-1))).sum(-1)
         if self._all_revolute:

@@ -66,16 +66,28 @@ def so3_exp(w: torch.Tensor) -> torch.Tensor:
 
 def so3_log(rot: torch.Tensor) -> torch.Tensor:
     """Rotation matrix -> rotation vector in [0, pi]. rot: (..., 3, 3) -> (..., 3)."""
-    # Through the quaternion: stable at both 0 and pi, unlike acos of the trace. The sign flip to w >= 0
-    # keeps the angle in [0, pi] (pytorch-kinematics' quaternion_to_axis_angle does not standardise).
-    quat = rc.matrix_to_quaternion(rot)
-    quat = torch.where(quat[..., :1] < 0, -quat, quat)
-    w, v = quat[..., :1], quat[..., 1:]
-    n = (v * v).sum(-1, keepdim=True)
-    n_safe = n.clamp_min(1e-24).sqrt()
-    # angle / sin(angle/2) = 2 atan2(n, w) / n, with its series 2/w (1 - n^2 / (3 w^2)) near n = 0.
-    scale = torch.where(n < 1e-12, 2.0 / w * (1.0 - n / (3.0 * w * w)), 2.0 * torch.atan2(n_safe, w) / n_safe)
-    return v * scale
+    # theta = atan2(|v|, c) with v = vee(R - R^T) / 2 = sin(theta) axis and c = (tr R - 1) / 2: exact near 0
+    # (series for theta / sin(theta)); near pi v vanishes, so the axis comes from the symmetric part instead.
+    skew = rot - rot.transpose(-1, -2)
+    v = 0.5 * torch.stack([skew[..., 2, 1], skew[..., 0, 2], skew[..., 1, 0]], -1)
+    c = 0.5 * (torch.diagonal(rot, dim1=-2, dim2=-1).sum(-1, keepdim=True) - 1.0)
+    s = torch.linalg.vector_norm(v, dim=-1, keepdim=True)
+    theta = torch.atan2(s, c)
+    scale = torch.where(s < 1e-7, 1.0 + theta * theta / 6.0, theta / s.clamp_min(1e-30))
+    w = v * scale
+    near_pi = c < -0.9
+    if bool(near_pi.any()):
+        # (R + R^T)/2 = c I + (1 - c) a a^T: the largest diagonal of a a^T names a well-conditioned column.
+        aat = (
+            0.5 * (rot + rot.transpose(-1, -2))
+            - c.unsqueeze(-1) * torch.eye(3, dtype=rot.dtype, device=rot.device)
+        ) / (1.0 - c).unsqueeze(-1)
+        j = torch.diagonal(aat, dim1=-2, dim2=-1).argmax(-1, keepdim=True)
+        col = aat.gather(-1, j.unsqueeze(-2).expand(*aat.shape[:-1], 1)).squeeze(-1)
+        axis = col / torch.linalg.vector_norm(col, dim=-1, keepdim=True).clamp_min(1e-30)
+        axis = torch.where((axis * v).sum(-1, keepdim=True) < 0, -axis, axis)
+        w = torch.where(near_pi, theta * axis, w)
+    return w
 
 
 def axis_angle_to_matrix(aa: torch.Tensor) -> torch.Tensor:

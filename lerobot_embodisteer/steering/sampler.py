@@ -23,7 +23,7 @@ import torch
 
 from lerobot_embodisteer.geometry.clearance import clearance_and_grad, hinge_cost_and_grad
 from lerobot_embodisteer.geometry.distance import Obstacles
-from lerobot_embodisteer.geometry.kinematics import ArmKinematics
+from lerobot_embodisteer.geometry.kinematics import ArmKinematics, KinematicsState
 from lerobot_embodisteer.geometry.poses import pose_twist
 from lerobot_embodisteer.steering.cbf import cbf_correction, task_metric
 from lerobot_embodisteer.steering.codec import RelativeActionCodec
@@ -111,16 +111,31 @@ def _realise_ik(cfg: SteeringConfig, prob: ArmProblem, pos: torch.Tensor, rot: t
     )  # fmt: skip
 
 
-def _cbf_step(cfg: SteeringConfig, prob: ArmProblem, obstacles: Obstacles, q: torch.Tensor, gamma_t: float):
+def _cbf_step(
+    cfg: SteeringConfig,
+    prob: ArmProblem,
+    obstacles: Obstacles,
+    q: torch.Tensor,
+    gamma_t: float,
+    timer: _Timer,
+) -> tuple[torch.Tensor, KinematicsState | None]:
+    """One guidance correction at q_diff; also returns FK(q) when q is unchanged (every constraint inactive)."""
     h, grad, st = clearance_and_grad(prob.kin, q, obstacles, cfg.top_k, cfg.tau)
+    timer.lap("clearance")
     b = gamma_t * (cfg.d_safe - h)
+    if not bool((b > 0).any()):
+        return q, st  # safe everywhere: dq* = 0, and the kinematics at q are already known
     dq = cbf_correction(grad, b, task_metric(st.jacobian, cfg.w_pos, cfg.w_rot, cfg.lambda_cbf), cfg.cbf_eps)
-    return q + dq.clamp(-cfg.dq_cbf_max, cfg.dq_cbf_max)
+    return _clamp(q + dq.clamp(-cfg.dq_cbf_max, cfg.dq_cbf_max), prob), None
 
 
 def _clamp(q: torch.Tensor, prob: ArmProblem) -> torch.Tensor:
     # Targets a real arm will accept: the lifted sample never leaves the joint limits.
     return torch.maximum(torch.minimum(q, prob.upper), prob.lower)
+
+
+# Guidance strengths below this make corrections of order 1e-5 rad or less; those steps skip the query.
+_GAMMA_SKIP = 1e-4
 
 
 def _joint_space(
@@ -131,10 +146,11 @@ def _joint_space(
     prob: ArmProblem,
     noise: torch.Tensor,
     timer: _Timer,
-) -> tuple[torch.Tensor, torch.Tensor]:
+) -> tuple[torch.Tensor, torch.Tensor, KinematicsState]:
     kin, p0, r0 = prob.kin, _bh(prob.base_pos), _bh(prob.base_rot)
     obstacles = _obstacles_bh(prob.obstacles)
-    schedule = gamma_schedule(n_steps, 1.0, cfg.beta, cfg.c, cfg.constant_gamma)
+    strength = cfg.gamma if cfg.method == "embodisteer" else cfg.rho if cfg.method == "joint_cg" else 0.0
+    schedule = [strength * g for g in gamma_schedule(n_steps, 1.0, cfg.beta, cfg.c, cfg.constant_gamma)]
     timer.start()
     # Step 1: lift the Cartesian noise around q_start with the chunk-start Jacobian.
     noise_pos, noise_rot, _ = codec.decode(p0, r0, noise)
@@ -144,10 +160,10 @@ def _joint_space(
         lift_update(_bh(prob.q_start), _bh(st0.jacobian), xi, cfg.lambda_pinv, cfg.dq_max, cfg.alpha), prob
     )
     grip = noise[..., 9:10]
+    st = kin(q)
     timer.lap("kinematics")
     for k in range(n_steps):
         timer.start()
-        st = kin(q)
         x = torch.cat([codec.encode_pose(p0, r0, st.tcp_pos, st.tcp_rot), grip], -1)  # gripper carried as is
         timer.lap("kinematics")
         x_prev = denoise(x, k)
@@ -157,14 +173,18 @@ def _joint_space(
         xi = pose_twist(st.tcp_pos, st.tcp_rot, pos, rot)
         q = _clamp(lift_update(q, st.jacobian, xi, cfg.lambda_pinv, cfg.dq_max), prob)
         timer.lap("kinematics")
-        if cfg.method == "embodisteer" and cfg.gamma > 0:
-            q = _clamp(_cbf_step(cfg, prob, obstacles, q, cfg.gamma * schedule[k]), prob)
+        st_next = None
+        if schedule[k] >= _GAMMA_SKIP and cfg.method == "embodisteer":
+            q, st_next = _cbf_step(cfg, prob, obstacles, q, schedule[k], timer)
             timer.lap("guidance")
-        elif cfg.method == "joint_cg" and cfg.rho > 0:
+        elif schedule[k] >= _GAMMA_SKIP and cfg.method == "joint_cg":
             _, grad, _ = hinge_cost_and_grad(kin, q, obstacles, cfg.d_safe)
-            q = _clamp(q - (cfg.rho * schedule[k] * grad).clamp(-cfg.dq_cbf_max, cfg.dq_cbf_max), prob)
+            timer.lap("clearance")
+            q = _clamp(q - (schedule[k] * grad).clamp(-cfg.dq_cbf_max, cfg.dq_cbf_max), prob)
             timer.lap("guidance")
-    return q, grip
+        st = kin(q) if st_next is None else st_next
+        timer.lap("kinematics")
+    return q, grip, st
 
 
 @torch.no_grad()
@@ -192,10 +212,7 @@ def steer_chunk(
     p0, r0 = _bh(prob.base_pos), _bh(prob.base_rot)
     b = prob.q_start.shape[0]
     if cfg.method in ("joint", "joint_cg", "embodisteer"):
-        q, grip_norm = _joint_space(cfg, denoise, n_steps, codec, prob, noise, timer)
-        timer.start()
-        st = prob.kin(q)
-        timer.lap("kinematics")
+        q, grip_norm, st = _joint_space(cfg, denoise, n_steps, codec, prob, noise, timer)
         return SteeringResult(q, st.tcp_pos, st.tcp_rot, codec.grip_unnormalize(grip_norm), timer.ms)
 
     # Cartesian methods: sample, then realise with IK.
@@ -210,6 +227,7 @@ def steer_chunk(
         timer.lap("ik")
         obs = prob.obstacles.insert_dims(2) if prob.obstacles.box_center.dim() == 3 else prob.obstacles
         h, _, _ = clearance_and_grad(prob.kin, q, obs, cfg.top_k, cfg.tau)  # (B, C, H)
+        timer.lap("clearance")
         best = h.min(-1).values.argmax(-1)  # the candidate whose worst step is safest
         idx = torch.arange(b, device=noise.device)
         q, grip = q[idx, best], grip[idx, best]
@@ -220,7 +238,7 @@ def steer_chunk(
         q = _realise_ik(cfg, prob, pos, rot)
         timer.lap("ik")
         if cfg.method == "ee_cbf" and cfg.gamma > 0:
-            q = _clamp(_cbf_step(cfg, prob, _obstacles_bh(prob.obstacles), q, cfg.gamma), prob)
+            q = _cbf_step(cfg, prob, _obstacles_bh(prob.obstacles), q, cfg.gamma, timer)[0]
             timer.lap("guidance")
     timer.start()
     st = prob.kin(q)

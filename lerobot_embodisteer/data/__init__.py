@@ -1,0 +1,1 @@
+"""Demonstrations written as LeRobotDataset v3."""

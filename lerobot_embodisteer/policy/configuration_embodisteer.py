@@ -1,0 +1,114 @@
+"""`EmbodiSteerConfig`: LeRobot's DiffusionConfig with the paper's defaults, UMI-relative actions and steering.
+
+Train with `lerobot-train --policy.type=embodisteer ...`; deploy the same checkpoint on an arm with
+`lerobot-eval --policy.path=CKPT --policy.steering.method=embodisteer --policy.steering.robot=ur5 ...`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from lerobot.configs.policies import PreTrainedConfig
+from lerobot.configs.types import FeatureType, NormalizationMode, PolicyFeature
+from lerobot.policies.diffusion.configuration_diffusion import DiffusionConfig
+from lerobot.utils.constants import ACTION, OBS_STATE
+
+from lerobot_embodisteer.steering.config import SteeringConfig
+
+__all__ = ["EmbodiSteerConfig", "PRESETS", "STATE_DIM", "ACTION_SOURCES"]
+
+# observation.state and absolute actions: [position xyz (m), axis-angle (rad), gripper width] (UMI layout).
+STATE_DIM = 7
+# U-Net sizes: the paper's, one that trains on a laptop CPU, and one for tests.
+PRESETS = {
+    "paper": {"down_dims": (256, 512, 1024), "diffusion_step_embed_dim": 128},
+    "cpu": {"down_dims": (64, 128, 256), "diffusion_step_embed_dim": 64},
+    "tiny": {"down_dims": (16, 32), "diffusion_step_embed_dim": 16},
+}
+ACTION_SOURCES = ("action", "future_state")
+
+
+@PreTrainedConfig.register_subclass("embodisteer")
+@dataclass
+class EmbodiSteerConfig(DiffusionConfig):
+    """Cartesian diffusion policy over UMI-relative EE actions, deployable on any arm through `steering`."""
+
+    # Paper Table 2 defaults.
+    n_obs_steps: int = 2
+    horizon: int = 16
+    n_action_steps: int = 16  # executed per chunk: 16 in simulation, 6 on real robots
+    noise_scheduler_type: str = "DDIM"
+    num_train_timesteps: int = 50
+    beta_schedule: str = "squaredcos_cap_v2"
+    prediction_type: str = "epsilon"
+    num_inference_steps: int | None = 16
+    drop_n_last_frames: int = 0
+    # Offline by default: torchvision would download ImageNet weights.
+    pretrained_backbone_weights: str | None = None
+    # U-Net size: paper | cpu | tiny set down_dims and the step embedding; `custom` keeps the fields as given.
+    preset: str = "paper"
+    # Where the action chunk comes from: the dataset's `action` column (absolute EE targets, 7-D) or, for
+    # datasets without one (UMI's), the future `observation.state` frames.
+    action_source: str = "action"
+    # Poses and actions are made relative inside the policy (UMI), so the LeRobot normaliser leaves them alone.
+    normalization_mapping: dict[str, NormalizationMode] = field(
+        default_factory=lambda: {
+            "VISUAL": NormalizationMode.MEAN_STD,
+            "STATE": NormalizationMode.IDENTITY,
+            "ENV": NormalizationMode.MIN_MAX,
+            "ACTION": NormalizationMode.IDENTITY,
+        }
+    )
+    steering: SteeringConfig = field(default_factory=SteeringConfig)
+
+    def __post_init__(self) -> None:
+        if self.preset != "custom":
+            if self.preset not in PRESETS:
+                raise ValueError(f"policy.preset={self.preset!r} is not one of {[*PRESETS, 'custom']}")
+            for k, v in PRESETS[self.preset].items():
+                setattr(self, k, v)
+        self.down_dims = tuple(self.down_dims)
+        super().__post_init__()
+        if self.action_source not in ACTION_SOURCES:
+            raise ValueError(
+                f"policy.action_source={self.action_source!r} is not one of {list(ACTION_SOURCES)}"
+            )
+        if self.n_action_steps > self.horizon:
+            raise ValueError(
+                f"policy.n_action_steps={self.n_action_steps} exceeds policy.horizon={self.horizon}"
+            )
+        self.steering.validate()
+
+    @property
+    def observation_delta_indices(self) -> list:
+        """Past observations, plus the future states that serve as actions when action_source=future_state."""
+        extra = self.horizon if self.action_source == "future_state" else 0
+        return list(range(1 - self.n_obs_steps, 1 + extra))
+
+    @property
+    def action_delta_indices(self) -> list | None:
+        """The chunk starts at the current step (UMI), so all `horizon` actions lie ahead."""
+        return list(range(self.horizon)) if self.action_source == "action" else None
+
+    def validate_features(self) -> None:
+        """Inputs as DiffusionPolicy needs them, a 7-D UMI state, and an action size the deployment fits."""
+        if self.action_source == "future_state" and not self.output_features:
+            self.output_features = {ACTION: PolicyFeature(type=FeatureType.ACTION, shape=(STATE_DIM,))}
+        super().validate_features()
+        state = self.robot_state_feature
+        if state is None or state.shape != (STATE_DIM,):
+            raise ValueError(
+                f"{OBS_STATE} must be 7-D [x, y, z (m), axis-angle (3, rad), gripper width], got "
+                f"{None if state is None else tuple(state.shape)}"
+            )
+        act = self.action_feature
+        if act is None:
+            raise ValueError(
+                f"the policy needs an `{ACTION}` output feature (or policy.action_source=future_state)"
+            )
+        if not self.steering.uses_arm and act.shape != (STATE_DIM,):
+            raise ValueError(
+                f"with policy.steering.method=none the policy outputs 7-D absolute EE targets, but the "
+                f"`{ACTION}` feature has shape {tuple(act.shape)}; set policy.steering.method and policy.steering.robot "
+                "to output joint targets"
+            )

@@ -1,0 +1,275 @@
+"""`EmbodiSteerPolicy`: a Cartesian diffusion policy whose `select_action` runs the denoising loop itself.
+
+Training is LeRobot's DiffusionModel loss on UMI-relative 10-D actions. At inference the frozen U-Net and
+scheduler are driven step by step through `steering.sampler.steer_chunk`, so the same checkpoint gives
+absolute EE targets (steering.method=none) or joint targets for any registered arm (every other method).
+The guidance is closed form, so it runs under lerobot-eval's `torch.inference_mode()` with no autograd.
+"""
+
+from __future__ import annotations
+
+import copy
+from collections import deque
+from pathlib import Path
+
+import torch
+from lerobot.configs.types import FeatureType, PolicyFeature
+from lerobot.policies.diffusion.modeling_diffusion import DiffusionModel, DiffusionPolicy
+from lerobot.policies.pretrained import PreTrainedPolicy
+from lerobot.policies.utils import populate_queues
+from lerobot.utils.constants import ACTION, OBS_ENV_STATE, OBS_IMAGES, OBS_STATE
+from torch import Tensor
+
+from lerobot_embodisteer.embodiment.robot import Embodiment, load_embodiment
+from lerobot_embodisteer.geometry.distance import Obstacles
+from lerobot_embodisteer.geometry.poses import matrix_to_axis_angle
+from lerobot_embodisteer.policy.configuration_embodisteer import STATE_DIM, EmbodiSteerConfig
+from lerobot_embodisteer.policy.relative_stats import relative_ranges
+from lerobot_embodisteer.policy.representation import COND_STATE_DIM, StateCodec, state_pose
+from lerobot_embodisteer.scene.obstacles import Scene, load_scene, obstacles_from_flat
+from lerobot_embodisteer.steering.codec import ACTION_DIM, RelativeActionCodec
+from lerobot_embodisteer.steering.sampler import ArmProblem, SteeringResult, steer_chunk
+
+__all__ = ["EmbodiSteerPolicy"]
+
+# Methods whose result depends on the obstacles.
+_GUIDED = ("ee_sampling", "ee_cbf", "joint_cg", "embodisteer")
+
+
+def _inner_config(config: EmbodiSteerConfig) -> EmbodiSteerConfig:
+    # The U-Net sees 19-D conditioning states and 10-D relative actions, not the dataset's 7-D layout.
+    inner = copy.deepcopy(config)
+    inner.input_features = dict(config.input_features)
+    inner.input_features[OBS_STATE] = PolicyFeature(type=FeatureType.STATE, shape=(COND_STATE_DIM,))
+    inner.output_features = {ACTION: PolicyFeature(type=FeatureType.ACTION, shape=(ACTION_DIM,))}
+    return inner
+
+
+class EmbodiSteerPolicy(DiffusionPolicy):
+    """Cartesian diffusion policy + EmbodiSteer deployment (and the paper's baselines) on any arm."""
+
+    config_class = EmbodiSteerConfig
+    name = "embodisteer"
+
+    def __init__(self, config: EmbodiSteerConfig, dataset_stats=None, dataset_meta=None, **kwargs) -> None:
+        PreTrainedPolicy.__init__(self, config)
+        config.validate_features()
+        self.config = config
+        self.action_codec = RelativeActionCodec()
+        self.state_codec = StateCodec()
+        self.diffusion = DiffusionModel(_inner_config(config))
+        if dataset_meta is not None:
+            self.fit_relative_stats(Path(dataset_meta.root))
+        self._embodiment: Embodiment | None = None
+        self._scene_obstacles: Obstacles | None = None
+        self.last_result: SteeringResult | None = None
+        self.reset()
+
+    # ----- set-up -------------------------------------------------------------------------------------------
+    def fit_relative_stats(self, dataset_root: Path) -> None:
+        """Compute the relative-action and observation ranges from a LeRobotDataset folder."""
+        c = self.config
+        ranges = relative_ranges(dataset_root, c.horizon, c.n_obs_steps, c.action_source)
+        self.action_codec.set_stats(
+            ranges["action_pos_min"], ranges["action_pos_max"], ranges["grip_min"], ranges["grip_max"]
+        )
+        self.state_codec.set_stats(ranges)
+
+    def set_embodiment(self, embodiment: Embodiment | str | Path) -> None:
+        """Deploy on this arm (a loaded Embodiment, a registered name or a YAML path)."""
+        emb = embodiment if isinstance(embodiment, Embodiment) else load_embodiment(embodiment)
+        self._embodiment = emb
+        if not isinstance(embodiment, Embodiment):
+            self.config.steering.robot = str(embodiment)
+
+    def set_scene(self, scene: Scene | Obstacles | str | Path | None) -> None:
+        """Obstacles to use when the observation carries none (a Scene, an Obstacles set, a name or a path)."""
+        if scene is None or isinstance(scene, Obstacles):
+            self._scene_obstacles = scene
+            return
+        if not isinstance(scene, Scene):
+            self.config.steering.scene = str(scene)
+            scene = load_scene(scene)
+        self._scene_obstacles = scene.obstacles()
+
+    def _device_dtype(self) -> tuple[torch.device, torch.dtype]:
+        p = next(self.diffusion.parameters())
+        return p.device, p.dtype
+
+    def embodiment(self) -> Embodiment:
+        """The deployment arm, loaded on first use from steering.robot."""
+        if self._embodiment is None:
+            if not self.config.steering.robot:
+                raise ValueError(f"steering.method={self.config.steering.method!r} needs steering.robot")
+            self._embodiment = load_embodiment(self.config.steering.robot)
+        return self._embodiment
+
+    def reset(self) -> None:
+        """Clear observation and action queues (call on env.reset())."""
+        super().reset()
+        self._queues[ACTION] = deque(maxlen=self.config.n_action_steps)
+
+    # ----- training -----------------------------------------------------------------------------------------
+    def _check_ready(self) -> None:
+        self.action_codec.check_ready()
+        if not self.state_codec.is_ready():
+            raise RuntimeError(
+                "observation statistics are missing (state_codec.* buffers): train or load a checkpoint"
+            )
+
+    def _inner_obs(self, batch: dict[str, Tensor], n_obs: int) -> dict[str, Tensor]:
+        inner = {OBS_STATE: self.state_codec.encode(batch[OBS_STATE][:, :n_obs])}
+        if self.config.image_features:
+            imgs = [
+                batch[k] if batch[k].ndim == 5 else batch[k].unsqueeze(1) for k in self.config.image_features
+            ]
+            inner[OBS_IMAGES] = torch.stack([x[:, :n_obs] for x in imgs], dim=-4)
+        if self.config.env_state_feature:
+            inner[OBS_ENV_STATE] = batch[OBS_ENV_STATE][:, :n_obs]
+        return inner
+
+    def forward(self, batch: dict[str, Tensor]) -> tuple[Tensor, None]:
+        """Diffusion loss on UMI-relative actions with respect to the latest observed pose."""
+        self._check_ready()
+        n_obs, h = self.config.n_obs_steps, self.config.horizon
+        states = batch[OBS_STATE]
+        if self.config.action_source == "future_state":
+            target = states[:, n_obs : n_obs + h]
+            pad = batch[f"{OBS_STATE}_is_pad"][:, n_obs : n_obs + h]
+        else:
+            target, pad = batch[ACTION], batch["action_is_pad"]
+        if target.shape[-1] != STATE_DIM:
+            raise ValueError(f"training actions must be 7-D absolute EE targets, got {target.shape[-1]}-D")
+        p0, r0, _ = state_pose(states[:, n_obs - 1 : n_obs])
+        pos, rot, grip = state_pose(target)
+        inner = self._inner_obs(batch, n_obs)
+        inner[ACTION] = self.action_codec.encode(p0, r0, pos, rot, grip)
+        inner["action_is_pad"] = pad
+        return self.diffusion.compute_loss(inner), None
+
+    # ----- inference ----------------------------------------------------------------------------------------
+    def _validate_obs(self, batch: dict[str, Tensor]) -> None:
+        for key in [
+            OBS_STATE,
+            *self.config.image_features,
+            *([OBS_ENV_STATE] if self.config.env_state_feature else []),
+        ]:
+            if key not in batch:
+                raise KeyError(f"observation is missing {key!r}; it has {sorted(batch)}")
+            if not torch.isfinite(batch[key]).all():
+                raise ValueError(f"observation {key!r} contains NaN or inf")
+        if batch[OBS_STATE].shape[-1] != STATE_DIM:
+            raise ValueError(
+                f"{OBS_STATE} must be 7-D (UMI layout), got shape {tuple(batch[OBS_STATE].shape)}"
+            )
+
+    @torch.no_grad()
+    def select_action(self, batch: dict[str, Tensor], noise: Tensor | None = None) -> Tensor:
+        """Next action (B, 7 EE or D + 1 joint), sampling a new chunk when the queue runs out."""
+        batch = dict(batch)
+        batch.pop(ACTION, None)
+        self._validate_obs(batch)
+        if self.config.image_features:
+            batch[OBS_IMAGES] = torch.stack([batch[k] for k in self.config.image_features], dim=-4)
+        self._queues = populate_queues(self._queues, batch)
+        if len(self._queues[ACTION]) == 0:
+            actions = self.predict_action_chunk(batch, noise=noise)
+            self._queues[ACTION].extend(actions.transpose(0, 1))
+        return self._queues[ACTION].popleft()
+
+    def _arm_problem(self, batch: dict[str, Tensor], base_pos: Tensor, base_rot: Tensor) -> ArmProblem:
+        steering = self.config.steering
+        emb = self.embodiment()
+        device, dtype = base_pos.device, base_pos.dtype
+        key = steering.joint_state_key
+        if key not in batch:
+            raise KeyError(
+                f"steering needs the arm's joint positions under {key!r} (steering.joint_state_key); "
+                f"the observation has {sorted(batch)}"
+            )
+        q = batch[key].to(device=device, dtype=dtype)
+        if q.ndim == 3:  # a queued history: take the latest
+            q = q[:, -1]
+        if q.shape[-1] != emb.dof:
+            raise ValueError(
+                f"{key} has {q.shape[-1]} joints but robot {emb.name!r} has D={emb.dof} ({list(emb.descriptor.joints)})"
+            )
+        if not torch.isfinite(q).all():
+            raise ValueError(f"{key} contains NaN or inf")
+        if steering.obstacles_key in batch:
+            flat = batch[steering.obstacles_key].to(device=device, dtype=dtype)
+            obstacles = obstacles_from_flat(flat[:, -1] if flat.ndim == 3 else flat)
+        elif self._scene_obstacles is not None or steering.scene:
+            if self._scene_obstacles is None:
+                self.set_scene(steering.scene)
+            obstacles = self._scene_obstacles.to(device=device, dtype=dtype)
+        elif steering.method in _GUIDED:
+            raise KeyError(
+                f"steering.method={steering.method!r} needs obstacles: an observation key {steering.obstacles_key!r} "
+                "(steering.obstacles_key) or steering.scene"
+            )
+        else:
+            obstacles = Obstacles.create(dtype=dtype, device=device)
+        kin = emb.kinematics(dtype, device)
+        lower = torch.as_tensor(emb.lower, dtype=dtype, device=device)
+        upper = torch.as_tensor(emb.upper, dtype=dtype, device=device)
+        return ArmProblem(kin, q, base_pos, base_rot, obstacles, lower, upper)
+
+    def sample_chunk(
+        self, batch: dict[str, Tensor], noise: Tensor | None = None, timings: bool = False
+    ) -> SteeringResult:
+        """One full chunk (B, H, ...) for stacked observations (B, n_obs, ...), with the configured steering."""
+        self._check_ready()
+        steering = self.config.steering
+        device, dtype = self._device_dtype()
+        states = batch[OBS_STATE].to(dtype)
+        b = states.shape[0]
+        base_pos, base_rot, _ = state_pose(states[:, -1])
+        dm = self.diffusion
+        cond = dm._prepare_global_conditioning(self._inner_obs(batch, self.config.n_obs_steps))
+        n_rows = b * (steering.n_candidates if steering.method == "ee_sampling" else 1)
+        if noise is None:
+            noise = torch.randn(n_rows, self.config.horizon, ACTION_DIM, device=device, dtype=dtype)
+        elif noise.shape != (n_rows, self.config.horizon, ACTION_DIM):
+            raise ValueError(
+                f"noise has shape {tuple(noise.shape)}, expected {(n_rows, self.config.horizon, ACTION_DIM)}"
+            )
+        if n_rows != b:
+            cond = cond.repeat_interleave(n_rows // b, dim=0)
+        dm.noise_scheduler.set_timesteps(dm.num_inference_steps)
+        timesteps = dm.noise_scheduler.timesteps
+
+        def denoise(x: Tensor, k: int) -> Tensor:
+            t = timesteps[k]
+            eps = dm.unet(
+                x, torch.full((x.shape[0],), int(t), dtype=torch.long, device=x.device), global_cond=cond
+            )
+            return dm.noise_scheduler.step(eps, t, x).prev_sample
+
+        prob = self._arm_problem(batch, base_pos, base_rot) if steering.uses_arm else None
+        return steer_chunk(
+            steering, denoise, len(timesteps), self.action_codec, noise, prob, base_pos, base_rot, timings
+        )
+
+    @torch.no_grad()
+    def predict_action_chunk(self, batch: dict[str, Tensor], noise: Tensor | None = None) -> Tensor:
+        """The first n_action_steps of a chunk: absolute EE [pos, axis-angle, gripper] or [joints, gripper]."""
+        if any(len(q) > 0 for k, q in self._queues.items() if k != ACTION):
+            extra = {
+                k: batch[k]
+                for k in (self.config.steering.joint_state_key, self.config.steering.obstacles_key)
+                if k in batch
+            }
+            batch = {
+                k: torch.stack(list(self._queues[k]), dim=1)
+                for k in batch
+                if k in self._queues and k != ACTION
+            }
+            batch.update(extra)
+        res = self.sample_chunk(batch, noise=noise)
+        self.last_result = res
+        if res.q is None:
+            out = torch.cat([res.ee_pos, matrix_to_axis_angle(res.ee_rot), res.grip], -1)
+        else:
+            out = torch.cat([res.q, res.grip], -1)
+        return out[:, : self.config.n_action_steps]

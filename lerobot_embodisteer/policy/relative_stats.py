@@ -1,0 +1,74 @@
+"""Ranges of the UMI-relative quantities of a LeRobot dataset, computed once from its parquet files at train start.
+
+LeRobot's own statistics describe absolute values; the policy normalises *relative* actions and observations,
+whose ranges depend on the horizon, so they are computed here with the same windowing the data loader uses.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import torch
+
+from lerobot_embodisteer.geometry.poses import axis_angle_to_matrix
+
+__all__ = ["read_episode_columns", "relative_ranges"]
+
+
+def read_episode_columns(root: Path, columns: list[str]) -> dict[str, np.ndarray]:
+    """Columns of every data parquet file (episode order preserved), stacked as float64 arrays."""
+    files = sorted((Path(root) / "data").glob("*/*.parquet"))
+    if not files:
+        raise FileNotFoundError(
+            f"no parquet files under {Path(root) / 'data'}: is this a LeRobotDataset v3 root?"
+        )
+    frames = [pd.read_parquet(f, columns=[*columns, "episode_index", "frame_index"]) for f in files]
+    df = pd.concat(frames, ignore_index=True).sort_values(["episode_index", "frame_index"], kind="stable")
+    out = {c: np.stack(df[c].to_numpy()).astype(np.float64) for c in columns}
+    out["episode_index"] = df["episode_index"].to_numpy()
+    return out
+
+
+def _window(episode: np.ndarray, offsets: np.ndarray) -> np.ndarray:
+    # Index of frame t + offset, clamped to t's own episode (the loader pads by repeating edge frames).
+    n = len(episode)
+    t = np.arange(n)
+    starts = np.searchsorted(episode, episode, side="left")
+    ends = np.searchsorted(episode, episode, side="right") - 1
+    return np.clip(t[:, None] + offsets[None, :], starts[:, None], ends[:, None])
+
+
+def relative_ranges(root: Path, horizon: int, n_obs_steps: int, action_source: str) -> dict[str, np.ndarray]:
+    """Min/max of relative action positions, relative observation positions, gripper and absolute positions."""
+    cols = ["observation.state"] + (["action"] if action_source == "action" else [])
+    data = read_episode_columns(root, cols)
+    state = data["observation.state"]
+    target = data["action"] if action_source == "action" else state
+    if state.shape[1] != 7 or target.shape[1] != 7:
+        raise ValueError(
+            f"expected 7-D observation.state and action, got {state.shape[1]} and {target.shape[1]}"
+        )
+    ep = data["episode_index"]
+    first = 1 if action_source == "future_state" else 0
+    act_idx = _window(ep, np.arange(first, first + horizon))
+    obs_idx = _window(ep, np.arange(1 - n_obs_steps, 1))
+    rot = axis_angle_to_matrix(torch.from_numpy(state[:, 3:6])).numpy()  # (N, 3, 3)
+    rot_t = rot.transpose(0, 2, 1)
+
+    def rel(points: np.ndarray) -> np.ndarray:  # (N, K, 3) -> base-frame offsets
+        return np.einsum("nij,nkj->nki", rot_t, points - state[:, None, :3])
+
+    act_rel = rel(target[act_idx, :3])
+    obs_rel = rel(state[obs_idx, :3])
+    return {
+        "action_pos_min": act_rel.reshape(-1, 3).min(0),
+        "action_pos_max": act_rel.reshape(-1, 3).max(0),
+        "obs_pos_min": obs_rel.reshape(-1, 3).min(0),
+        "obs_pos_max": obs_rel.reshape(-1, 3).max(0),
+        "grip_min": np.array([min(state[:, 6].min(), target[:, 6].min())]),
+        "grip_max": np.array([max(state[:, 6].max(), target[:, 6].max())]),
+        "abs_pos_min": state[:, :3].min(0),
+        "abs_pos_max": state[:, :3].max(0),
+    }

@@ -1,0 +1,125 @@
+"""EmbodiSteerPolicy through the real LeRobot code paths: plugin discovery, lerobot-train checkpoints, CLI
+overrides of the steering config, save/load, and clear errors for bad observations."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+from lerobot.configs.policies import PreTrainedConfig
+from lerobot.datasets.lerobot_dataset import LeRobotDataset
+from lerobot.policies.factory import make_pre_post_processors
+
+from lerobot_embodisteer.embodiment.robot import load_embodiment
+from lerobot_embodisteer.policy import EmbodiSteerPolicy
+from lerobot_embodisteer.scene.obstacles import load_scene
+from lerobot_embodisteer.steering.config import ARM_METHODS
+
+
+def test_lerobot_eval_cli_finds_the_plugin_without_flags():
+    exe = Path(sys.executable).parent / "lerobot-eval"
+    proc = subprocess.run([str(exe), "--help"], capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    assert "embodisteer" in proc.stdout  # our policy type is among --policy.type's choices
+
+
+def _load(ckpt: Path, *overrides: str) -> EmbodiSteerPolicy:
+    cfg = PreTrainedConfig.from_pretrained(ckpt, cli_overrides=list(overrides))
+    cfg.device = "cpu"
+    return EmbodiSteerPolicy.from_pretrained(ckpt, config=cfg)
+
+
+def _obs(reach_dataset: Path, ckpt: Path, b: int = 2) -> dict:
+    ds = LeRobotDataset("local/synthetic_reach", root=reach_dataset)
+    rows = [ds[i] for i in range(b)]
+    raw = {
+        k: torch.stack([r[k] for r in rows]) for k in ("observation.state", "observation.environment_state")
+    }
+    pre, _ = make_pre_post_processors(PreTrainedConfig.from_pretrained(ckpt), pretrained_path=str(ckpt))
+    return pre(raw)
+
+
+def _with_arm(obs: dict, robot: str = "panda") -> dict:
+    emb = load_embodiment(robot)
+    b = obs["observation.state"].shape[0]
+    out = dict(obs)
+    out["observation.joint_pos"] = torch.tensor(np.tile(emb.q_start, (b, 1)), dtype=torch.float32)
+    out["observation.obstacles"] = torch.tensor(
+        np.tile(load_scene("shelf_and_pillar").flat_cuboids(6), (b, 1))
+    )
+    return out
+
+
+def test_checkpoint_gives_absolute_ee_targets(tiny_checkpoint, reach_dataset):
+    policy = _load(tiny_checkpoint)
+    obs = _obs(reach_dataset, tiny_checkpoint)
+    policy.reset()
+    act = policy.select_action(obs)
+    assert act.shape == (2, 7) and torch.isfinite(act).all()
+    # The action queue: the next n_action_steps - 1 calls reuse the chunk.
+    assert len(policy._queues["action"]) == policy.config.n_action_steps - 1
+
+
+@pytest.mark.parametrize("method", ARM_METHODS)
+def test_every_method_from_cli_overrides_gives_joint_targets(tiny_checkpoint, reach_dataset, method):
+    policy = _load(
+        tiny_checkpoint, f"--steering.method={method}", "--steering.robot=panda", "--steering.n_candidates=4"
+    )
+    assert policy.config.steering.method == method
+    obs = _with_arm(_obs(reach_dataset, tiny_checkpoint))
+    policy.reset()
+    with torch.inference_mode():  # as lerobot-eval calls it
+        act = policy.select_action(obs)
+    emb = load_embodiment("panda")
+    assert act.shape == (2, emb.dof + 1) and torch.isfinite(act).all()
+    q = act[:, :7].numpy()
+    assert emb.within_limits(q.astype(np.float64), tol=1e-5).all()
+
+
+def test_same_seed_same_actions_after_save_and_load(tiny_checkpoint, reach_dataset, tmp_path):
+    policy = _load(
+        tiny_checkpoint, "--steering.method=embodisteer", "--steering.robot=panda", "--steering.gamma=0.5"
+    )
+    obs = _with_arm(_obs(reach_dataset, tiny_checkpoint))
+    torch.manual_seed(7)
+    policy.reset()
+    a1 = policy.select_action(obs)
+    policy.save_pretrained(tmp_path / "saved")
+    cfg = PreTrainedConfig.from_pretrained(tmp_path / "saved")
+    assert cfg.steering == policy.config.steering and cfg.steering.gamma == 0.5
+    again = EmbodiSteerPolicy.from_pretrained(tmp_path / "saved")
+    torch.manual_seed(7)
+    again.reset()
+    a2 = again.select_action(obs)
+    assert torch.equal(a1, a2)
+
+
+def test_bad_inputs_are_named(tiny_checkpoint, reach_dataset):
+    obs = _with_arm(_obs(reach_dataset, tiny_checkpoint))
+    policy = _load(tiny_checkpoint, "--steering.method=embodisteer", "--steering.robot=panda")
+    bad = dict(obs, **{"observation.joint_pos": obs["observation.joint_pos"][:, :6]})
+    with pytest.raises(ValueError, match="has 6 joints but robot 'panda' has D=7"):
+        policy.reset(), policy.select_action(bad)
+    missing = {k: v for k, v in obs.items() if k != "observation.joint_pos"}
+    with pytest.raises(KeyError, match="observation.joint_pos"):
+        policy.reset(), policy.select_action(missing)
+    malformed = dict(obs, **{"observation.obstacles": obs["observation.obstacles"][:, :15]})
+    with pytest.raises(ValueError, match="multiple of 10"):
+        policy.reset(), policy.select_action(malformed)
+    nan = dict(obs, **{"observation.state": obs["observation.state"].clone().fill_(float("nan"))})
+    with pytest.raises(ValueError, match="observation.state.*NaN"):
+        policy.reset(), policy.select_action(nan)
+    for flag, message in (
+        ("--steering.method=fly", "steering.method='fly' is not one of"),
+        ("--steering.method=joint", "needs steering.robot"),
+    ):
+        with pytest.raises(Exception) as err:  # draccus wraps our ValueError in a ParsingError
+            _load(tiny_checkpoint, flag)
+        assert message in f"{err.value} {err.value.__cause__}"
+    unknown = _load(tiny_checkpoint, "--steering.method=joint", "--steering.robot=nosuchbot")
+    with pytest.raises(ValueError, match="unknown robot 'nosuchbot'"):
+        unknown.reset(), unknown.select_action(obs)
