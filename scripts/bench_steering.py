@@ -23,7 +23,7 @@ from lerobot_embodisteer.embodiment.robot import load_embodiment
 from lerobot_embodisteer.policy import EmbodiSteerConfig, EmbodiSteerPolicy
 from lerobot_embodisteer.scene.obstacles import load_scene
 
-PHASES = ["denoiser", "encoder", "kinematics", "ik", "clearance", "guidance"]
+PHASES = ["denoiser", "encoder", "kinematics", "ik", "clearance", "guidance", "steering"]
 LABELS = {
     "denoiser": "U-Net + scheduler",
     "encoder": "observation encoder",
@@ -31,6 +31,7 @@ LABELS = {
     "ik": "IK",
     "clearance": "clearance query",
     "guidance": "CBF / guidance",
+    "steering": "fused steering step (compiled)",
     "other": "other",
 }
 
@@ -72,9 +73,12 @@ def build_policy(device: str, robot: str, scene: str, preset: str) -> tuple[Embo
     return policy, batch
 
 
-def time_method(policy: EmbodiSteerPolicy, batch: dict, method: str, repeats: int) -> dict[str, float]:
+def time_method(
+    policy: EmbodiSteerPolicy, batch: dict, method: str, repeats: int, compile: bool = False
+) -> dict[str, float]:
     """Median per-phase milliseconds of one inference call (after warm-up)."""
     policy.config.steering.method = method
+    policy.config.steering.compile = compile
     sync = torch.cuda.synchronize if batch["observation.state"].is_cuda else (lambda: None)
     rows = []
     with torch.inference_mode():
@@ -106,6 +110,7 @@ def main() -> None:
     p.add_argument("--preset", default="paper")
     p.add_argument("--repeats", type=int, default=20)
     p.add_argument("--threads", type=int, default=0, help="torch CPU threads (0 = leave as is)")
+    p.add_argument("--compile", action="store_true", help="also time embodisteer with steering.compile=true")
     args = p.parse_args()
     if args.threads:
         torch.set_num_threads(args.threads)
@@ -113,33 +118,50 @@ def main() -> None:
     policy, batch = build_policy(args.device, args.robot, args.scene, args.preset)
     n_spheres = policy.embodiment().kinematics().n_spheres
     # Encoding is timed separately and sample_chunk encodes again: subtract it once from "other".
-    results = {m: time_method(policy, batch, m, args.repeats) for m in ("none", "ee", "joint", "embodisteer")}
+    methods = ["ee", "joint", "embodisteer"]
+    results = {m: time_method(policy, batch, m, args.repeats) for m in methods}
+    if args.compile:
+        methods.append("embodisteer_compiled")
+        results["embodisteer_compiled"] = time_method(
+            policy, batch, "embodisteer", args.repeats, compile=True
+        )
     for r in results.values():
         r["other"] = max(0.0, r["other"] - r["encoder"])
         r["total"] -= r["encoder"]
-    base = results["none"]["denoiser"] + results["none"]["encoder"]
+        # Base policy and steering of the same run: the ratio does not mix measurements.
+        r["base"] = r["denoiser"] + r["encoder"]
+        r["steer"] = r["total"] - r["base"]
+    key = "embodisteer_compiled" if args.compile else "embodisteer"
+    base = results[key]["base"]
     device_name = (
         torch.cuda.get_device_name() if args.device.startswith("cuda") else platform.processor() or "cpu"
     )
     print(f"# {args.robot}: {policy.embodiment().dof} joints, {n_spheres} spheres, {len(load_scene(args.scene).cuboids)} cuboids; "
           f"H={policy.config.horizon}, {policy.config.num_inference_steps} DDIM steps, U-Net {list(policy.config.down_dims)}; "
           f"device {args.device} ({device_name}), torch threads {torch.get_num_threads()}, median of {args.repeats}")  # fmt: skip
-    methods = ["ee", "joint", "embodisteer"]
     print(f"| component (ms) | {' | '.join(methods)} |")
     print("|---|" + "---|" * len(methods))
     for k in [*PHASES, "other", "total"]:
         print(f"| {LABELS.get(k, k)} | " + " | ".join(f"{results[m][k]:.2f}" for m in methods) + " |")
-    steering = {m: results[m]["total"] - base for m in methods}
+    steering = {m: results[m]["steer"] for m in methods}
+    print(
+        "| base policy (U-Net + encoder) | " + " | ".join(f"{results[m]['base']:.2f}" for m in methods) + " |"
+    )
     print("| steering (total - base) | " + " | ".join(f"{steering[m]:.2f}" for m in methods) + " |")
-    print(f"base policy (U-Net + encoder, no steering): {base:.2f} ms")
+    print(
+        "| ratio steering / base | "
+        + " | ".join(f"{steering[m] / results[m]['base']:.3f}" for m in methods)
+        + " |"
+    )
     summary = {
         "device": args.device,
         "device_name": device_name,
         "robot": args.robot,
         "n_spheres": n_spheres,
         "base_ms": round(base, 3),
-        "steering_ms": round(steering["embodisteer"], 3),
-        "ratio": round(steering["embodisteer"] / base, 4),
+        "method": key,
+        "steering_ms": round(steering[key], 3),
+        "ratio": round(steering[key] / base, 4),
         "total_ms": {m: round(results[m]["total"], 3) for m in methods},
         "steering_ms_by_method": {m: round(v, 3) for m, v in steering.items()},
     }

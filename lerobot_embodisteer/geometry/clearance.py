@@ -77,12 +77,12 @@ def clearance_and_grad(
 ) -> tuple[torch.Tensor, torch.Tensor, KinematicsState]:
     """h(q) and grad_q h in closed form (no autograd). q (..., D) -> h (...), grad (..., D), kinematics state."""
     state = kin(q) if state is None else state
-    d, _ = sphere_clearance(state.sphere_centers, kin.sphere_radius, obstacles, normals=False)
+    d, normal = sphere_clearance(state.sphere_centers, kin.sphere_radius, obstacles)
     h, w_k, idx = _topk(d, k, tau)
-    # Only the k active spheres carry gradient: find their normals and pull them back (k << N).
-    centers_k = state.sphere_centers.gather(-2, idx.unsqueeze(-1).expand(*idx.shape, 3))
-    _, n_k = sphere_clearance(centers_k, kin.sphere_radius[idx], obstacles)
-    grad = kin.sphere_force_to_q(state, w_k.unsqueeze(-1) * n_k, index=idx, centers=centers_k)
+    # Only the k active spheres carry gradient: pull back just their forces (k << N). Normals for all spheres
+    # cost the same few elementwise ops as for k of them; a second distance pass would cost more.
+    n_k = normal.gather(-2, idx.unsqueeze(-1).expand(*idx.shape, 3))
+    grad = kin.sphere_force_to_q(state, w_k.unsqueeze(-1) * n_k, index=idx)
     return h, grad, state
 
 

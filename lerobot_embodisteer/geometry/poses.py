@@ -76,7 +76,9 @@ def so3_log(rot: torch.Tensor) -> torch.Tensor:
     scale = torch.where(s < 1e-7, 1.0 + theta * theta / 6.0, theta / s.clamp_min(1e-30))
     w = v * scale
     near_pi = c < -0.9
-    if bool(near_pi.any()):
+    # Eager mode skips the branch when no rotation is near pi; a compiled graph always takes it (no data-dependent
+    # control flow).
+    if torch.compiler.is_compiling() or bool(near_pi.any()):
         # (R + R^T)/2 = c I + (1 - c) a a^T: the largest diagonal of a a^T names a well-conditioned column.
         aat = (
             0.5 * (rot + rot.transpose(-1, -2))

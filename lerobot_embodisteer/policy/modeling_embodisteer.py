@@ -109,6 +109,50 @@ class EmbodiSteerPolicy(DiffusionPolicy):
         super().reset()
         self._queues[ACTION] = deque(maxlen=self.config.n_action_steps)
 
+    # ----- sharing ------------------------------------------------------------------------------------------
+    def model_card(self) -> str:
+        """README.md for the Hub: what the policy is, which checkpoint it came from, and how it is deployed."""
+        c, st = self.config, self.config.steering
+        base = str(c.pretrained_path) if c.pretrained_path else "trained from scratch (no base checkpoint)"
+        feats = ", ".join(f"`{k}` {list(v.shape)}" for k, v in (c.input_features or {}).items())
+        deploy = (
+            f"`{st.method}` on the `{st.robot}` arm"
+            if st.uses_arm
+            else "Cartesian (absolute end-effector targets)"
+        )
+        return "\n".join(
+            [
+                "---",
+                "library_name: lerobot",
+                "pipeline_tag: robotics",
+                "tags: [robotics, lerobot, embodisteer, diffusion-policy]",
+                f"license: {c.license or 'apache-2.0'}",
+                "---",
+                "# EmbodiSteer Cartesian diffusion policy",
+                "",
+                "A LeRobot `embodisteer` policy: a diffusion policy over UMI-relative end-effector actions that can be",
+                "deployed zero-shot on any arm with whole-body collision guidance (lerobot-embodisteer).",
+                "",
+                f"- **Base checkpoint:** {base}",
+                f"- **Deployment:** {deploy}",
+                f"- **Steering method:** `{st.method}`; **arm:** `{st.robot or 'none'}`; **scene:** `{st.scene or 'from observation'}`",
+                f"- **Inputs:** {feats}",
+                f"- **Horizon / executed steps / inference steps:** {c.horizon} / {c.n_action_steps} / {c.num_inference_steps}",
+                "",
+                "```bash",
+                "pip install lerobot_policy_embodisteer",
+                f"lerobot-eval --policy.path=REPO_ID --policy.steering.method={st.method if st.uses_arm else 'embodisteer'} "
+                f"--policy.steering.robot={st.robot or 'ur5'} --env.type=...",
+                "```",
+                "",
+            ]
+        )
+
+    def _save_pretrained(self, save_directory: Path, **kwargs) -> None:
+        """config.json + model.safetensors (LeRobot's), plus the model card."""
+        super()._save_pretrained(save_directory, **kwargs)
+        (Path(save_directory) / "README.md").write_text(self.model_card())
+
     # ----- training -----------------------------------------------------------------------------------------
     def _check_ready(self) -> None:
         self.action_codec.check_ready()

@@ -52,6 +52,8 @@ class SteeringConfig:
     ik_damping: float = 1e-2
     ik_max_step: float = 0.2  # rad per iteration
     ik_rot_weight: float = 0.5
+    # torch.compile the joint-space step (about 3x faster per step on CPU, after a ~40 s first call per shape).
+    compile: bool = False
 
     def validate(self) -> None:
         """Clear errors for impossible settings."""

@@ -134,8 +134,70 @@ def _clamp(q: torch.Tensor, prob: ArmProblem) -> torch.Tensor:
     return torch.maximum(torch.minimum(q, prob.upper), prob.lower)
 
 
-# Guidance strengths below this make corrections of order 1e-5 rad or less; those steps skip the query.
+# Guidance strengths below this make corrections of order 1e-5 rad or less; eager steps skip the query.
 _GAMMA_SKIP = 1e-4
+
+
+class _JointStep:
+    """The joint-space update of one reverse step: decode A_{t-1}, twist, lift, guide, FK, encode A_{t-1}'.
+
+    Eager mode skips work that cannot change the result (no active constraint, negligible gamma_t);
+    compiled mode (steering.compile) runs one fused graph per step with the same math.
+    """
+
+    def __init__(
+        self, cfg: SteeringConfig, prob: ArmProblem, codec: RelativeActionCodec, timer: _Timer
+    ) -> None:
+        self.cfg, self.prob, self.codec, self.timer = cfg, prob, codec, timer
+        self.p0, self.r0 = _bh(prob.base_pos), _bh(prob.base_rot)
+        self.obstacles = _obstacles_bh(prob.obstacles)
+        self.eager = not cfg.compile
+        self.fn = self.step if self.eager else _compiled(self.step)
+
+    def encode(self, st: KinematicsState, grip: torch.Tensor) -> torch.Tensor:
+        """A_t = encode(FK(Q_t)), the gripper channel carried as is."""
+        return torch.cat([self.codec.encode_pose(self.p0, self.r0, st.tcp_pos, st.tcp_rot), grip], -1)
+
+    def step(self, q, tcp_pos, tcp_rot, jac, x_prev, gamma_t, guide: bool):
+        """-> (Q_{t-1}, its TCP pose and Jacobian, and its encoding for the next denoiser call)."""
+        cfg, prob, lap = self.cfg, self.prob, self.timer.lap if self.eager else (lambda name: None)
+        pos, rot, _ = self.codec.decode(self.p0, self.r0, x_prev)
+        xi = pose_twist(tcp_pos, tcp_rot, pos, rot)
+        q = _clamp(lift_update(q, jac, xi, cfg.lambda_pinv, cfg.dq_max), prob)
+        lap("kinematics")
+        st = None
+        if guide and cfg.method == "embodisteer":
+            h, grad, st_diff = clearance_and_grad(prob.kin, q, self.obstacles, cfg.top_k, cfg.tau)
+            lap("clearance")
+            b = gamma_t * (cfg.d_safe - h)
+            if self.eager and not bool((b > 0).any()):
+                st = st_diff  # every constraint inactive: dq* = 0 and FK(q) is already known
+            else:
+                metric = task_metric(st_diff.jacobian, cfg.w_pos, cfg.w_rot, cfg.lambda_cbf)
+                dq = cbf_correction(grad, b, metric, cfg.cbf_eps)
+                q = _clamp(q + dq.clamp(-cfg.dq_cbf_max, cfg.dq_cbf_max), prob)
+            lap("guidance")
+        elif guide and cfg.method == "joint_cg":
+            _, grad, _ = hinge_cost_and_grad(prob.kin, q, self.obstacles, cfg.d_safe)
+            lap("clearance")
+            q = _clamp(q - (gamma_t * grad).clamp(-cfg.dq_cbf_max, cfg.dq_cbf_max), prob)
+            lap("guidance")
+        st = prob.kin(q) if st is None else st
+        x = self.encode(st, x_prev[..., 9:10])
+        lap("kinematics")
+        return q, st.tcp_pos, st.tcp_rot, st.jacobian, x
+
+
+_COMPILED: dict = {}
+
+
+def _compiled(fn):
+    # One compiled graph per bound method's underlying function; torch.compile caches per input shape.
+    key = fn.__func__
+    if key not in _COMPILED:
+        _COMPILED[key] = torch.compile(fn.__func__, dynamic=False)
+    compiled = _COMPILED[key]
+    return lambda *args: compiled(fn.__self__, *args)
 
 
 def _joint_space(
@@ -147,44 +209,31 @@ def _joint_space(
     noise: torch.Tensor,
     timer: _Timer,
 ) -> tuple[torch.Tensor, torch.Tensor, KinematicsState]:
-    kin, p0, r0 = prob.kin, _bh(prob.base_pos), _bh(prob.base_rot)
-    obstacles = _obstacles_bh(prob.obstacles)
+    kin = prob.kin
     strength = cfg.gamma if cfg.method == "embodisteer" else cfg.rho if cfg.method == "joint_cg" else 0.0
     schedule = [strength * g for g in gamma_schedule(n_steps, 1.0, cfg.beta, cfg.c, cfg.constant_gamma)]
+    stepper = _JointStep(cfg, prob, codec, timer)
     timer.start()
     # Step 1: lift the Cartesian noise around q_start with the chunk-start Jacobian.
-    noise_pos, noise_rot, _ = codec.decode(p0, r0, noise)
+    noise_pos, noise_rot, _ = codec.decode(stepper.p0, stepper.r0, noise)
     st0 = kin(prob.q_start)
     xi = pose_twist(_bh(st0.tcp_pos), _bh(st0.tcp_rot), noise_pos, noise_rot)
     q = _clamp(
         lift_update(_bh(prob.q_start), _bh(st0.jacobian), xi, cfg.lambda_pinv, cfg.dq_max, cfg.alpha), prob
     )
-    grip = noise[..., 9:10]
     st = kin(q)
+    x = stepper.encode(st, noise[..., 9:10])
+    tcp_pos, tcp_rot, jac = st.tcp_pos, st.tcp_rot, st.jacobian
     timer.lap("kinematics")
     for k in range(n_steps):
         timer.start()
-        x = torch.cat([codec.encode_pose(p0, r0, st.tcp_pos, st.tcp_rot), grip], -1)  # gripper carried as is
-        timer.lap("kinematics")
         x_prev = denoise(x, k)
         timer.lap("denoiser")
-        pos, rot, _ = codec.decode(p0, r0, x_prev)
-        grip = x_prev[..., 9:10]
-        xi = pose_twist(st.tcp_pos, st.tcp_rot, pos, rot)
-        q = _clamp(lift_update(q, st.jacobian, xi, cfg.lambda_pinv, cfg.dq_max), prob)
-        timer.lap("kinematics")
-        st_next = None
-        if schedule[k] >= _GAMMA_SKIP and cfg.method == "embodisteer":
-            q, st_next = _cbf_step(cfg, prob, obstacles, q, schedule[k], timer)
-            timer.lap("guidance")
-        elif schedule[k] >= _GAMMA_SKIP and cfg.method == "joint_cg":
-            _, grad, _ = hinge_cost_and_grad(kin, q, obstacles, cfg.d_safe)
-            timer.lap("clearance")
-            q = _clamp(q - (schedule[k] * grad).clamp(-cfg.dq_cbf_max, cfg.dq_cbf_max), prob)
-            timer.lap("guidance")
-        st = kin(q) if st_next is None else st_next
-        timer.lap("kinematics")
-    return q, grip, st
+        gamma_t = torch.tensor(schedule[k], dtype=q.dtype, device=q.device)
+        guide = schedule[k] >= _GAMMA_SKIP if stepper.eager else strength > 0
+        q, tcp_pos, tcp_rot, jac, x = stepper.fn(q, tcp_pos, tcp_rot, jac, x_prev, gamma_t, guide)
+        timer.lap("steering")
+    return q, x[..., 9:10], KinematicsState(tcp_pos, tcp_rot, jac, None, None, None)
 
 
 @torch.no_grad()

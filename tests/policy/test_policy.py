@@ -27,6 +27,33 @@ def test_lerobot_eval_cli_finds_the_plugin_without_flags():
     assert "embodisteer" in proc.stdout  # our policy type is among --policy.type's choices
 
 
+def test_dataset_without_actions_trains_on_future_states(tmp_path):
+    """UMI datasets such as lerobot/umi_cup_in_the_wild have no action column: the future states serve."""
+    from conftest import run_cli
+
+    from lerobot_embodisteer.data.synthetic import write_synthetic_reach
+
+    write_synthetic_reach(tmp_path / "ds", repo_id="local/no_action", n_episodes=3, with_action=False)
+    run_cli(
+        "lerobot.scripts.lerobot_train",
+        [
+            "--policy.type=embodisteer", "--policy.preset=tiny", "--policy.action_source=future_state",
+            "--policy.device=cpu", "--policy.push_to_hub=false", "--dataset.repo_id=local/no_action",
+            f"--dataset.root={tmp_path / 'ds'}", "--steps=5", "--batch_size=4", "--num_workers=0",
+            "--save_freq=5", f"--output_dir={tmp_path / 'run'}", "--wandb.enable=false",
+        ],
+        cwd=tmp_path,
+    )  # fmt: skip
+    ckpt = tmp_path / "run" / "checkpoints" / "last" / "pretrained_model"
+    policy = _load(ckpt)
+    assert policy.config.action_source == "future_state"
+    obs = {"observation.state": torch.zeros(1, 7), "observation.environment_state": torch.zeros(1, 3)}
+    obs["observation.state"][:, :3] = torch.tensor([0.45, 0.0, 0.3])
+    policy.reset()
+    assert policy.select_action(obs).shape == (1, 7)
+    assert "**Base checkpoint:**" in (ckpt / "README.md").read_text()
+
+
 def _load(ckpt: Path, *overrides: str) -> EmbodiSteerPolicy:
     cfg = PreTrainedConfig.from_pretrained(ckpt, cli_overrides=list(overrides))
     cfg.device = "cpu"
