@@ -34,7 +34,7 @@ def cmd_robots(args: argparse.Namespace) -> int:
             n = str(read_spheres(d.spheres_path()).count)
         except DescriptorError:
             n = "missing"
-        rows.append([d.name, str(d.dof), src, d.model.license, n])
+        rows.append([d.name, str(d.dof), src, d.model.license.split(";")[0].split(" (")[0], n])
     print(_table(rows, ["name", "dof", "model source", "license", "spheres"]))
     return 0
 

@@ -89,6 +89,7 @@ class FakeHub:
         self._thread: threading.Thread | None = None
         self._timer: threading.Timer | None = None
         self._stopping = threading.Event()
+        self._stop_lock = threading.Lock()
 
     # ----- lifecycle --------------------------------------------------------------------------------------
     @property
@@ -120,9 +121,10 @@ class FakeHub:
 
     def stop(self) -> None:
         """Stop serving (idempotent; safe from any thread but the server loop's own)."""
-        if self._stopping.is_set():
-            return
-        self._stopping.set()
+        with self._stop_lock:
+            if self._stopping.is_set():
+                return
+            self._stopping.set()
         if self._timer is not None:
             self._timer.cancel()
         if self._server is not None:
@@ -130,6 +132,13 @@ class FakeHub:
             self._server.server_close()
         if self._thread is not None:
             self._thread.join(timeout=5)
+
+    def wait_stopped(self, timeout: float) -> bool:
+        """Wait until the server loop has ended (by `stop`, max_requests or lifetime_s); True if it has."""
+        if self._thread is None:
+            return True
+        self._thread.join(timeout)
+        return not self._thread.is_alive()
 
     def __enter__(self) -> FakeHub:
         return self.start()

@@ -110,7 +110,7 @@ class EmbodiSteerPolicy(DiffusionPolicy):
         self._queues[ACTION] = deque(maxlen=self.config.n_action_steps)
 
     # ----- sharing ------------------------------------------------------------------------------------------
-    def model_card(self) -> str:
+    def model_card(self, dataset_repo_id: str | None = None) -> str:
         """README.md for the Hub: what the policy is, which checkpoint it came from, and how it is deployed."""
         c, st = self.config, self.config.steering
         base = str(c.pretrained_path) if c.pretrained_path else "trained from scratch (no base checkpoint)"
@@ -127,6 +127,7 @@ class EmbodiSteerPolicy(DiffusionPolicy):
                 "pipeline_tag: robotics",
                 "tags: [robotics, lerobot, embodisteer, diffusion-policy]",
                 f"license: {c.license or 'apache-2.0'}",
+                *([f"datasets: [{dataset_repo_id}]"] if dataset_repo_id else []),
                 "---",
                 "# EmbodiSteer Cartesian diffusion policy",
                 "",
@@ -147,6 +148,14 @@ class EmbodiSteerPolicy(DiffusionPolicy):
                 "",
             ]
         )
+
+    def generate_model_card(
+        self, dataset_repo_id: str, model_type: str, license, tags, cfg=None, dataset_meta=None
+    ):
+        """lerobot-train's Hub push writes this card (instead of LeRobot's generic one)."""
+        from huggingface_hub import ModelCard
+
+        return ModelCard(self.model_card(dataset_repo_id))
 
     def _save_pretrained(self, save_directory: Path, **kwargs) -> None:
         """config.json + model.safetensors (LeRobot's), plus the model card."""

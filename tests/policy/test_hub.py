@@ -23,10 +23,12 @@ from fake_hub import FakeHub
 from lerobot.configs.types import FeatureType, PolicyFeature
 from safetensors.torch import load_file
 
+import lerobot_embodisteer
 from lerobot_embodisteer.policy import EmbodiSteerConfig, EmbodiSteerPolicy
 
 REPO_ID = "user/embodisteer-panda"
 TOKEN = "dummy"
+PACKAGE_ROOT = Path(lerobot_embodisteer.__file__).resolve().parents[1]
 
 PUSH_SCRIPT = """
 import json, sys
@@ -124,6 +126,8 @@ def _hub_env(endpoint: str, home: Path) -> dict[str, str]:
         no_proxy="127.0.0.1,localhost",
         TOKENIZERS_PARALLELISM="false",
         OMP_NUM_THREADS="1",
+        # The client imports the same lerobot_embodisteer as this process, installed or not.
+        PYTHONPATH=os.pathsep.join(filter(None, [str(PACKAGE_ROOT), os.environ.get("PYTHONPATH")])),
     )
     return env
 
@@ -250,10 +254,8 @@ def test_fake_hub_is_bounded(tmp_path):
         url = f"{hub.endpoint}/api/whoami-v2"
         assert [_get(opener, url), _get(opener, url)] == [401, 401]  # no token: the Hub's answer
         assert _get(opener, url) == 503, hub.log_text()
-        hub._thread.join(timeout=5)
-        assert not hub._thread.is_alive(), "the fake hub kept serving past max_requests"
+        assert hub.wait_stopped(5), "the fake hub kept serving past max_requests"
     with FakeHub(tmp_path / "b", lifetime_s=0.2) as hub:
-        hub._thread.join(timeout=5)
-        assert not hub._thread.is_alive(), "the fake hub kept serving past its lifetime"
+        assert hub.wait_stopped(5), "the fake hub kept serving past its lifetime"
         with pytest.raises(OSError):
             opener.open(f"{hub.endpoint}/api/whoami-v2", timeout=2)

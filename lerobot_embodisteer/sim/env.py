@@ -1,0 +1,533 @@
+"""`EmbodiSteerEnv`: the gymnasium environment (floating gripper or any registered arm, three tasks, obstacles).
+
+Control at 10 Hz with 2 ms physics substeps. Actions:
+- `control_mode="ee"`: 7-D absolute TCP target [xyz (m), axis-angle (rad), gripper width (m)] in the world
+  frame. The floating gripper follows it through a mocap weld; an arm tracks it through `solve_ik` (the
+  same batched DLS solver the EE baselines use) seeded by the current joints.
+- `control_mode="joint"` (arms only): D joint position targets + gripper width.
+Joint (or mocap) targets are interpolated linearly across the substeps; robot-obstacle contacts are checked at
+every substep.
+
+Observation (dict): `agent_pos` float32[7] = TCP position + axis-angle + measured gripper width (UMI layout);
+`environment_state` float32[14] = task object pose + target pose (xyz + quaternion wxyz each); `joint_pos`
+float32[D] (arms only); `obstacles` float32[max_cuboids * 10] (lerobot_embodisteer.scene.obstacles layout);
+`pixels` = {"wrist": uint8[H, W, 3]} when image_size > 0.
+
+info: `is_success`, `collision` (robot touched an obstacle during this step), `episode_collision`, `reward`,
+`max_reward`, `ik_error` (m, arms in ee mode). `env.scene` is the obstacle `Scene` of the episode and
+`env.embodiment` the placed arm (`sim_embodiment`), so a policy's clearance uses exactly these cuboids and
+this base pose.
+"""
+
+from __future__ import annotations
+
+import os
+
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+import math  # noqa: E402
+
+import gymnasium as gym  # noqa: E402
+import mujoco  # noqa: E402
+import numpy as np  # noqa: E402
+import torch  # noqa: E402
+from gymnasium import spaces  # noqa: E402
+
+from lerobot_embodisteer.scene.obstacles import CUBOID_DIM, Scene  # noqa: E402
+from lerobot_embodisteer.sim import layouts  # noqa: E402
+from lerobot_embodisteer.sim._math import (  # noqa: E402
+    axis_angle_to_mat,
+    mat_to_axis_angle,
+    mat_to_quat,
+    pose_quat,
+    quat_to_mat,
+    slerp,
+)
+from lerobot_embodisteer.sim.arm import (  # noqa: E402
+    ARM_PREFIX,
+    FLOATING,
+    GRIPPER_PREFIX,
+    HOME_TCP,
+    MOCAP_BODY,
+    attach_arm,
+    attach_floating_gripper,
+    build_arm_spec,
+    sim_embodiment,
+)
+from lerobot_embodisteer.sim.gripper import (  # noqa: E402
+    FINGER_ACTUATOR,
+    FINGER_BODIES,
+    FINGER_JOINTS,
+    TCP_SITE,
+    WRIST_CAM,
+    build_gripper_spec,
+)
+from lerobot_embodisteer.sim.tasks import ENV_STATE_DIM, OPEN, R_HOME, make_task  # noqa: E402
+from lerobot_embodisteer.geometry.poses import pose_twist  # noqa: E402
+from lerobot_embodisteer.steering.ik import solve_ik  # noqa: E402
+
+__all__ = ["EmbodiSteerEnv", "CONTROL_HZ", "PHYSICS_DT"]
+
+CONTROL_HZ = 10
+PHYSICS_DT = 0.002
+N_SUBSTEPS = round(1.0 / CONTROL_HZ / PHYSICS_DT)
+TABLE_TOP_Z = 0.0
+TABLE_CENTER = (0.55, 0.0)
+TABLE_HALF = (0.35, 0.5, 0.03)
+SCENE_CAM = "scene_cam"
+# Collision bits: 1 = table, fixtures and task objects; 2 = obstacles. Robot and objects carry both.
+_BIT_WORLD, _BIT_OBST = 1, 2
+# Action bounds for the EE mode (world frame), and for the gripper width.
+EE_LOW = np.array([-0.3, -0.8, -0.1, -math.pi, -math.pi, -math.pi, 0.0], dtype=np.float32)
+EE_HIGH = np.array([1.1, 0.8, 1.0, math.pi, math.pi, math.pi, 0.085], dtype=np.float32)
+_IK_ITERS = 30
+_RESET_IK_ITERS = 300
+_IK_CHUNK = 3
+_IK_POS_TOL = 2e-4
+_IK_ROT_TOL = 2e-3
+
+
+def _add_lookat_camera(scene: mujoco.MjSpec, name: str, pos, target, fovy: float = 45.0) -> None:
+    pos, target = np.asarray(pos, dtype=np.float64), np.asarray(target, dtype=np.float64)
+    back = pos - target
+    back /= np.linalg.norm(back)
+    right = np.cross([0.0, 0.0, 1.0], back)
+    right /= np.linalg.norm(right)
+    up = np.cross(back, right)
+    rot = np.stack([right, up, back], axis=1)
+    scene.worldbody.add_camera(name=name, pos=pos.tolist(), quat=mat_to_quat(rot).tolist(), fovy=fovy)
+
+
+class EmbodiSteerEnv(gym.Env):
+    """Tabletop task on the floating gripper or an arm carrying the shared gripper (see the module doc)."""
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": CONTROL_HZ}
+
+    def __init__(
+        self,
+        task: str = "place",
+        robot: str = FLOATING,
+        obstacles: str = "none",
+        control_mode: str = "ee",
+        image_size: int = 0,
+        render_mode: str | None = "rgb_array",
+        max_cuboids: int = 8,
+        render_size: tuple[int, int] = (240, 320),
+        terminate_on_success: bool = True,
+        ik_iters: int = _IK_ITERS,
+    ) -> None:
+        super().__init__()
+        if control_mode not in ("ee", "joint"):
+            raise ValueError(f"control_mode must be 'ee' or 'joint', got {control_mode!r}")
+        if robot == FLOATING and control_mode == "joint":
+            raise ValueError("control_mode='joint' needs an arm; the floating gripper takes EE targets only")
+        if render_mode not in (None, "rgb_array"):
+            raise ValueError(f"render_mode must be 'rgb_array' or None, got {render_mode!r}")
+        layouts.check_layout_name(obstacles)
+        self.task_name = task
+        self.task_obj = make_task(task)
+        self.robot = robot
+        self.obstacles_option = obstacles
+        self.control_mode = control_mode
+        self.image_size = int(image_size)
+        self.render_mode = render_mode
+        self.max_cuboids = int(max_cuboids)
+        self.render_size = tuple(render_size)
+        self.terminate_on_success = terminate_on_success
+        self.ik_iters = int(ik_iters)
+        self.task = self.task_obj.description
+        self.task_description = self.task_obj.description
+        self.embodiment = None if robot == FLOATING else sim_embodiment(robot)
+        self._build()
+        self._renderers: dict = {}
+        self.scene: Scene = Scene("none")
+        self._episode_collision = False
+        self._max_reward = 0.0
+        self._seed_counter = None
+
+        obs = {
+            "agent_pos": spaces.Box(-np.inf, np.inf, (7,), np.float32),
+            "environment_state": spaces.Box(-np.inf, np.inf, (ENV_STATE_DIM,), np.float32),
+            "obstacles": spaces.Box(-np.inf, np.inf, (self.max_cuboids * CUBOID_DIM,), np.float32),
+        }
+        if self.embodiment is not None:
+            obs["joint_pos"] = spaces.Box(-np.inf, np.inf, (self.dof,), np.float32)
+        if self.image_size > 0:
+            obs["pixels"] = spaces.Dict(
+                {"wrist": spaces.Box(0, 255, (self.image_size, self.image_size, 3), np.uint8)}
+            )
+        self.observation_space = spaces.Dict(obs)
+        if control_mode == "ee":
+            self.action_space = spaces.Box(EE_LOW, EE_HIGH, dtype=np.float32)
+        else:
+            lo = np.where(np.isfinite(self._q_lower), self._q_lower, -2 * math.pi)
+            hi = np.where(np.isfinite(self._q_upper), self._q_upper, 2 * math.pi)
+            self.action_space = spaces.Box(
+                np.append(lo, 0.0).astype(np.float32), np.append(hi, EE_HIGH[-1]).astype(np.float32)
+            )
+
+    # ----- model --------------------------------------------------------------------------------------------
+    def _build(self) -> None:
+        scene = mujoco.MjSpec()
+        scene.compiler.degree = False
+        scene.modelname = f"embodisteer_{self.task_name}_{self.robot}"
+        scene.option.timestep = PHYSICS_DT
+        scene.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
+        scene.option.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
+        scene.option.impratio = 5.0
+        vis = scene.visual
+        vis.quality.offsamples = 0
+        vis.quality.shadowsize = 0
+        vis.global_.offwidth = max(640, self.render_size[1], self.image_size)
+        vis.global_.offheight = max(480, self.render_size[0], self.image_size)
+        vis.headlight.ambient = [0.4, 0.4, 0.4]
+        vis.headlight.diffuse = [0.5, 0.5, 0.5]
+        wb = scene.worldbody
+        wb.add_light(pos=[0.4, -0.4, 1.5], dir=[0.0, 0.2, -1.0], castshadow=False, diffuse=[0.5, 0.5, 0.5])
+        wb.add_geom(name="floor", type=mujoco.mjtGeom.mjGEOM_PLANE, pos=[0, 0, -0.75], size=[3, 3, 0.1],
+                    rgba=[0.55, 0.55, 0.5, 1], contype=0, conaffinity=0)  # fmt: skip
+        tx, ty = TABLE_CENTER
+        wb.add_geom(name="table", type=mujoco.mjtGeom.mjGEOM_BOX, pos=[tx, ty, TABLE_TOP_Z - TABLE_HALF[2]],
+                    size=list(TABLE_HALF), rgba=[0.78, 0.7, 0.58, 1], contype=_BIT_WORLD,
+                    conaffinity=_BIT_WORLD, friction=[0.8, 0.005, 0.0001])  # fmt: skip
+        _add_lookat_camera(scene, SCENE_CAM, (1.25, -0.85, 0.75), (0.35, 0.0, 0.12), fovy=45.0)
+        self.task_obj.build(scene)
+        for i in range(self.max_cuboids):
+            b = wb.add_body(name=f"obstacle{i}", mocap=True, pos=[0, 0, -5.0])
+            b.add_geom(name=f"obstacle{i}", type=mujoco.mjtGeom.mjGEOM_BOX, size=[0.01, 0.01, 0.01],
+                       rgba=[0.9, 0.25, 0.2, 0.55], contype=0, conaffinity=0)  # fmt: skip
+        gspec = build_gripper_spec(
+            self.embodiment.gripper if self.embodiment is not None else _load_gripper()
+        )
+        self._gripper_desc = self.embodiment.gripper if self.embodiment is not None else _load_gripper()
+        tcp_m = self._gripper_desc.tcp_matrix()
+        self._tcp_in_base = tcp_m
+        self._base_in_tcp = np.linalg.inv(tcp_m)
+        if self.embodiment is None:
+            gpos, gquat = self._gripper_base_from_tcp(np.asarray(HOME_TCP), R_HOME)
+            attach_floating_gripper(scene, gspec, gpos, gquat)
+            prefix = GRIPPER_PREFIX
+            robot_bodies_root = GRIPPER_PREFIX + "base"
+        else:
+            build = build_arm_spec(self.embodiment, gspec)
+            attach_arm(scene, build, self.embodiment.descriptor.base_pose)
+            prefix = ARM_PREFIX + GRIPPER_PREFIX
+            robot_bodies_root = ARM_PREFIX + build.root_body
+            self._arm_build = build
+            # A pedestal under the base, for the looks only.
+            bp = np.asarray(self.embodiment.descriptor.base_pose.xyz)
+            h = (bp[2] + 0.75) / 2
+            wb.add_geom(name="pedestal", type=mujoco.mjtGeom.mjGEOM_CYLINDER, pos=[bp[0], bp[1], bp[2] - h],
+                        size=[0.09, h, 0], rgba=[0.3, 0.3, 0.33, 1], contype=0, conaffinity=0)  # fmt: skip
+        self._gprefix = prefix
+        # Robot geoms collide with the world (bit 1) and the obstacles (bit 2).
+        robot_geoms = []
+        stack = [scene.body(robot_bodies_root)]
+        while stack:
+            b = stack.pop()
+            for g in b.geoms:
+                g.contype, g.conaffinity = _BIT_WORLD | _BIT_OBST, _BIT_WORLD | _BIT_OBST
+                if self.embodiment is not None and not b.name.startswith(prefix):
+                    g.rgba = [0.72, 0.74, 0.78, 1.0]
+                robot_geoms.append(g)
+            stack.extend(b.bodies)
+        for b in scene.bodies:
+            if b.name.startswith("task/"):
+                for g in b.geoms:
+                    if b.mocap:
+                        continue
+                    g.contype, g.conaffinity = _BIT_WORLD | _BIT_OBST, _BIT_WORLD | _BIT_OBST
+        self.model = m = scene.compile()
+        self.data = mujoco.MjData(m)
+        self.task_obj.bind(m)
+        # Ids.
+        self._tcp_site = m.site(prefix + TCP_SITE).id
+        self._finger_act = m.actuator(prefix + FINGER_ACTUATOR).id
+        self._finger_qadr = m.jnt_qposadr[m.joint(prefix + FINGER_JOINTS[0]).id]
+        self._finger_qadr_r = m.jnt_qposadr[m.joint(prefix + FINGER_JOINTS[1]).id]
+        self._finger_geoms = [np.flatnonzero(m.geom_bodyid == m.body(prefix + fb).id) for fb in FINGER_BODIES]
+        self._robot_geom = np.zeros(m.ngeom, dtype=bool)
+        root_id = m.body(robot_bodies_root).id
+        for gid in range(m.ngeom):
+            b = m.geom_bodyid[gid]
+            while b != 0 and b != root_id:
+                b = m.body_parentid[b]
+            self._robot_geom[gid] = b == root_id
+        self._obst_geom = np.zeros(m.ngeom, dtype=bool)
+        self._obst_geom_ids = [m.geom(f"obstacle{i}").id for i in range(self.max_cuboids)]
+        self._obst_mocap = [m.body_mocapid[m.body(f"obstacle{i}").id] for i in range(self.max_cuboids)]
+        self._obst_geom[self._obst_geom_ids] = True
+        if self.embodiment is None:
+            self._mocap = m.body_mocapid[m.body(MOCAP_BODY).id]
+            jid = m.joint(GRIPPER_PREFIX + "free").id
+            self._free_qadr = m.jnt_qposadr[jid]
+            self._free_dadr = m.jnt_dofadr[jid]
+            self.dof = 0
+        else:
+            emb = self.embodiment
+            self.dof = emb.dof
+            self._arm_qadr = np.array(
+                [m.jnt_qposadr[m.joint(ARM_PREFIX + j).id] for j in emb.descriptor.joints]
+            )
+            self._arm_dadr = np.array(
+                [m.jnt_dofadr[m.joint(ARM_PREFIX + j).id] for j in emb.descriptor.joints]
+            )
+            self._arm_act = np.array([m.actuator(ARM_PREFIX + a).id for a in self._arm_build.actuators])
+            self._kin = emb.kinematics(torch.float64)
+            self._q_lower = emb.lower.copy()
+            self._q_upper = emb.upper.copy()
+            self._lower_t = torch.as_tensor(np.where(np.isfinite(emb.lower), emb.lower, -1e6))
+            self._upper_t = torch.as_tensor(np.where(np.isfinite(emb.upper), emb.upper, 1e6))
+
+    def _gripper_base_from_tcp(self, pos: np.ndarray, rot: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        t = np.eye(4)
+        t[:3, :3], t[:3, 3] = rot, pos
+        b = t @ self._base_in_tcp
+        return b[:3, 3].copy(), mat_to_quat(b[:3, :3])
+
+    # ----- state --------------------------------------------------------------------------------------------
+    def tcp_pos(self) -> np.ndarray:
+        """World TCP position (m)."""
+        return self.data.site_xpos[self._tcp_site].copy()
+
+    def tcp_rot(self) -> np.ndarray:
+        """World TCP orientation (3x3)."""
+        return self.data.site_xmat[self._tcp_site].reshape(3, 3).copy()
+
+    def gripper_width(self) -> float:
+        """Measured opening width (m): twice the finger travel."""
+        return float(self.data.qpos[self._finger_qadr] + self.data.qpos[self._finger_qadr_r])
+
+    def joint_pos(self) -> np.ndarray:
+        """Arm joint positions (D,) in descriptor order (empty for the floating gripper)."""
+        if self.embodiment is None:
+            return np.zeros(0)
+        return self.data.qpos[self._arm_qadr].copy()
+
+    def finger_contacts(self, *geom_ids: int) -> tuple[bool, bool]:
+        """Whether the left / right finger touches any of the given geoms."""
+        d = self.data
+        if d.ncon == 0:
+            return False, False
+        g = d.contact.geom[: d.ncon]
+        targets = np.asarray(geom_ids)
+        out = []
+        for fg in self._finger_geoms:
+            hit = (np.isin(g[:, 0], fg) & np.isin(g[:, 1], targets)) | (
+                np.isin(g[:, 1], fg) & np.isin(g[:, 0], targets)
+            )
+            out.append(bool(hit.any()))
+        return out[0], out[1]
+
+    def _robot_obstacle_contact(self) -> bool:
+        d = self.data
+        n = d.ncon
+        if n == 0:
+            return False
+        g = d.contact.geom[:n]
+        r, o = self._robot_geom, self._obst_geom
+        return bool(((r[g[:, 0]] & o[g[:, 1]]) | (r[g[:, 1]] & o[g[:, 0]])).any())
+
+    # ----- obstacles ----------------------------------------------------------------------------------------
+    def _apply_scene(self, scene: Scene) -> None:
+        m, d = self.model, self.data
+        if len(scene.cuboids) > self.max_cuboids:
+            raise ValueError(
+                f"layout has {len(scene.cuboids)} cuboids, more than max_cuboids={self.max_cuboids}"
+            )
+        for i in range(self.max_cuboids):
+            gid, mid = self._obst_geom_ids[i], self._obst_mocap[i]
+            bid = m.geom_bodyid[gid]
+            if i < len(scene.cuboids):
+                c = scene.cuboids[i]
+                pos, quat = pose_quat(c.pose)
+                half = np.asarray(c.half_extents, dtype=np.float64)
+                d.mocap_pos[mid], d.mocap_quat[mid] = pos, quat
+                m.geom_size[gid] = half
+                m.geom_rbound[gid] = float(np.linalg.norm(half))
+                m.geom_aabb[gid] = np.concatenate([np.zeros(3), half])
+                m.geom_contype[gid] = m.geom_conaffinity[gid] = _BIT_OBST
+                m.body_contype[bid] = m.body_conaffinity[bid] = _BIT_OBST
+                m.geom_rgba[gid, 3] = 0.55
+            else:
+                d.mocap_pos[mid], d.mocap_quat[mid] = (0.0, 0.0, -5.0), (1.0, 0.0, 0.0, 0.0)
+                m.geom_size[gid] = 0.01
+                m.geom_contype[gid] = m.geom_conaffinity[gid] = 0
+                m.body_contype[bid] = m.body_conaffinity[bid] = 0
+                m.geom_rgba[gid, 3] = 0.0
+        self.scene = scene
+
+    # ----- reset / step -------------------------------------------------------------------------------------
+    def _set_robot_home(self) -> None:
+        m, d = self.model, self.data
+        pos, rot = np.asarray(HOME_TCP, dtype=np.float64), R_HOME
+        half_open = OPEN / 2
+        d.qpos[self._finger_qadr] = d.qpos[self._finger_qadr_r] = half_open
+        d.ctrl[self._finger_act] = OPEN
+        if self.embodiment is None:
+            gpos, gquat = self._gripper_base_from_tcp(pos, rot)
+            d.qpos[self._free_qadr : self._free_qadr + 3] = gpos
+            d.qpos[self._free_qadr + 3 : self._free_qadr + 7] = gquat
+            d.mocap_pos[self._mocap], d.mocap_quat[self._mocap] = gpos, gquat
+            self._target = (gpos, gquat)
+        else:
+            q0 = self._solve(pos, rot, np.asarray(self.embodiment.q_start), iters=_RESET_IK_ITERS)
+            d.qpos[self._arm_qadr] = q0
+            d.ctrl[self._arm_act] = q0
+            self._target = q0
+        mujoco.mj_forward(m, d)
+
+    def _solve(self, pos: np.ndarray, rot: np.ndarray, seed: np.ndarray, iters: int) -> np.ndarray:
+        """`solve_ik` from the seed, run in chunks of a few iterations until converged (at most `iters`)."""
+        p_t = torch.as_tensor(pos, dtype=torch.float64)
+        r_t = torch.as_tensor(rot, dtype=torch.float64)
+        q = torch.as_tensor(seed, dtype=torch.float64)
+        done = 0
+        while done < iters:
+            k = min(_IK_CHUNK, iters - done)
+            q = solve_ik(self._kin, p_t, r_t, q, self._lower_t, self._upper_t, iters=k)
+            done += k
+            st = self._kin(q)
+            err = pose_twist(st.tcp_pos, st.tcp_rot, p_t, r_t)
+            if float(err[:3].norm()) < _IK_POS_TOL and float(err[3:].norm()) < _IK_ROT_TOL:
+                break
+        return q.numpy()
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        super().reset(seed=seed)
+        if seed is None:
+            seed = int(self.np_random.integers(0, 2**31 - 1))
+        self.episode_seed = int(seed)
+        m, d = self.model, self.data
+        mujoco.mj_resetData(m, d)
+        task_rng = np.random.default_rng([self.episode_seed, 0])
+        self._params = self.task_obj.sample(task_rng)
+        self.task_obj.apply(m, d, self._params)
+        self._set_robot_home()
+        layout_rng = np.random.default_rng([self.episode_seed, 1])
+        for _attempt in range(20):
+            scene = layouts.make_layout(self.obstacles_option, self.task_obj, self._params, layout_rng)
+            self._apply_scene(scene)
+            mujoco.mj_forward(m, d)
+            if not self._robot_obstacle_contact() or self.obstacles_option == "none":
+                break
+        # Let contacts settle with the robot holding still.
+        for _ in range(10):
+            mujoco.mj_step(m, d)
+        self._episode_collision = False
+        self._max_reward = 0.0
+        self._last_ik_error = 0.0
+        reward, success = self.task_obj.evaluate(self)
+        self._max_reward = reward
+        info = self._info(False, reward, success)
+        return self._obs(), info
+
+    def _info(self, collision: bool, reward: float, success: bool) -> dict:
+        return {
+            "is_success": bool(success),
+            "collision": bool(collision),
+            "episode_collision": bool(self._episode_collision),
+            "reward": float(reward),
+            "max_reward": float(self._max_reward),
+            "ik_error": float(self._last_ik_error),
+        }
+
+    def _obs(self) -> dict:
+        pos, rot = self.tcp_pos(), self.tcp_rot()
+        agent = np.concatenate([pos, mat_to_axis_angle(rot), [self.gripper_width()]]).astype(np.float32)
+        obs = {
+            "agent_pos": agent,
+            "environment_state": self.task_obj.env_state(self.model, self.data).astype(np.float32),
+            "obstacles": self.scene.flat_cuboids(self.max_cuboids).astype(np.float32),
+        }
+        if self.embodiment is not None:
+            obs["joint_pos"] = self.joint_pos().astype(np.float32)
+        if self.image_size > 0:
+            obs["pixels"] = {
+                "wrist": self._render_camera(self._gprefix + WRIST_CAM, self.image_size, self.image_size)
+            }
+        return obs
+
+    def step(self, action):
+        a = np.asarray(action, dtype=np.float64).reshape(-1)
+        if a.shape != self.action_space.shape:
+            raise ValueError(f"action has shape {a.shape}, expected {self.action_space.shape}")
+        if not np.isfinite(a).all():
+            raise ValueError("action contains NaN or inf")
+        a = np.clip(a, self.action_space.low, self.action_space.high)
+        m, d = self.model, self.data
+        d.ctrl[self._finger_act] = a[-1]
+        collision = False
+        if self.embodiment is None:
+            p0, q0 = self._target
+            p1, q1 = self._gripper_base_from_tcp(a[:3], axis_angle_to_mat(a[3:6]))
+            for k in range(1, N_SUBSTEPS + 1):
+                t = k / N_SUBSTEPS
+                d.mocap_pos[self._mocap] = p0 + t * (p1 - p0)
+                d.mocap_quat[self._mocap] = slerp(q0, q1, t)
+                mujoco.mj_step(m, d)
+                if d.ncon and not collision:
+                    collision = self._robot_obstacle_contact()
+            self._target = (p1, q1)
+        else:
+            if self.control_mode == "ee":
+                rot = axis_angle_to_mat(a[3:6])
+                q1 = self._solve(a[:3], rot, self.joint_pos(), iters=self.ik_iters)
+                st = self._kin(torch.as_tensor(q1))
+                self._last_ik_error = float(np.linalg.norm(st.tcp_pos.numpy().reshape(3) - a[:3]))
+            else:
+                q1 = a[: self.dof]
+            q0 = self._target
+            for k in range(1, N_SUBSTEPS + 1):
+                d.ctrl[self._arm_act] = q0 + (k / N_SUBSTEPS) * (q1 - q0)
+                mujoco.mj_step(m, d)
+                if d.ncon and not collision:
+                    collision = self._robot_obstacle_contact()
+            self._target = q1
+        self._episode_collision |= collision
+        reward, success = self.task_obj.evaluate(self)
+        self._max_reward = max(self._max_reward, reward)
+        terminated = bool(success and self.terminate_on_success)
+        return self._obs(), float(reward), terminated, False, self._info(collision, reward, success)
+
+    # ----- expert -------------------------------------------------------------------------------------------
+    def expert_actions(self) -> np.ndarray:
+        """The scripted expert's (T, 7) absolute EE actions for the current episode (plan from the reset state)."""
+        from lerobot_embodisteer.sim.tasks import expert_actions
+
+        return expert_actions(self.task_obj.keyframes(self._params), HOME_TCP, 0.0)
+
+    # ----- rendering ----------------------------------------------------------------------------------------
+    def _renderer(self, h: int, w: int) -> mujoco.Renderer:
+        key = (h, w)
+        if key not in self._renderers:
+            r = mujoco.Renderer(self.model, h, w)
+            r.scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = False
+            r.scene.flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = False
+            self._renderers[key] = r
+        return self._renderers[key]
+
+    def _render_camera(self, camera: str, h: int, w: int) -> np.ndarray:
+        r = self._renderer(h, w)
+        r.update_scene(self.data, camera=camera)
+        return r.render().copy()
+
+    def render(self):
+        """HxWx3 uint8 frame from the fixed scene camera."""
+        if self.render_mode is None:
+            return None
+        return self._render_camera(SCENE_CAM, *self.render_size)
+
+    def close(self) -> None:
+        for r in self._renderers.values():
+            r.close()
+        self._renderers = {}
+
+
+def _load_gripper():
+    from lerobot_embodisteer.embodiment.robot import load_gripper
+
+    return load_gripper()
+
+
+_ = quat_to_mat
