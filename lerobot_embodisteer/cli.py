@@ -75,6 +75,31 @@ def cmd_fit_spheres(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_collect(args: argparse.Namespace) -> int:
+    """Scripted floating-gripper demos -> LeRobotDataset."""
+    from lerobot_embodisteer.data.collect import collect_demos
+
+    res = collect_demos(
+        args.task, args.episodes, args.root, args.repo_id, 96 if args.images else 0, args.seed
+    )
+    print(json.dumps(res))
+    return 0 if res["saved"] else 1
+
+
+def cmd_eval(args: argparse.Namespace) -> int:
+    """Evaluate a checkpoint over robots x methods x seeds with TSR / RWD / COR."""
+    from lerobot_embodisteer.eval.runner import evaluate, format_table
+
+    split = lambda s: [x for x in s.split(",") if x]  # noqa: E731
+    rows = evaluate(
+        args.policy, args.out, split(args.task), split(args.robots), split(args.methods), split(args.obstacles),
+        args.episodes, args.seed, args.device, args.videos, args.override,
+    )  # fmt: skip
+    print(format_table(rows))
+    print(json.dumps(rows))
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser for every subcommand."""
     p = argparse.ArgumentParser(prog="embodisteer", description=__doc__)
@@ -94,6 +119,31 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--gripper", action="store_true", help="also refit the shared gripper's spheres")
     s.add_argument("--seed", type=int, default=0)
     s.set_defaults(func=cmd_fit_spheres)
+    s = sub.add_parser("collect", help="scripted floating-gripper demos written as a LeRobotDataset v3")
+    s.add_argument("--task", required=True, help="place | lever | mug")
+    s.add_argument("--episodes", type=int, default=200)
+    s.add_argument("--root", required=True, help="dataset folder to create")
+    s.add_argument("--repo-id", default=None, help="dataset repo id (default local/embodisteer_TASK)")
+    s.add_argument("--images", action="store_true", help="also record the 96x96 wrist camera")
+    s.add_argument("--seed", type=int, default=0)
+    s.set_defaults(func=cmd_collect)
+    s = sub.add_parser("eval", help="roll a checkpoint out over robots x methods x seeds; TSR, RWD and COR")
+    s.add_argument("--policy", required=True, help="checkpoint folder (pretrained_model) or Hub repo id")
+    s.add_argument("--task", default="place", help="comma-separated tasks")
+    s.add_argument("--robots", default="ur5", help="comma-separated arms (or floating)")
+    s.add_argument("--methods", default="ee,embodisteer", help="comma-separated steering methods")
+    s.add_argument(
+        "--obstacles", default="random", help="comma-separated obstacle settings (none, random, a layout)"
+    )
+    s.add_argument("--episodes", type=int, default=10)
+    s.add_argument("--seed", type=int, default=0)
+    s.add_argument("--device", default="cpu")
+    s.add_argument("--videos", type=int, default=0, help="episodes per combination to record as MP4")
+    s.add_argument(
+        "--override", action="append", default=[], help="policy config override, e.g. --steering.gamma=2"
+    )
+    s.add_argument("--out", required=True, help="output folder (episodes.jsonl, summary.json, videos/)")
+    s.set_defaults(func=cmd_eval)
     return p
 
 

@@ -49,23 +49,29 @@ def write_synthetic_reach(
     episode_len: int = 40,
     seed: int = 0,
     fps: int = 10,
+    with_action: bool = True,
 ) -> LeRobotDataset:
-    """Write the dataset with the real LeRobotDataset API and return it (finalised)."""
+    """Write the dataset with the real LeRobotDataset API and return it (finalised).
+
+    with_action=False drops the `action` column, like lerobot/umi_cup_in_the_wild (train those with
+    --policy.action_source=future_state).
+    """
+    features = UMI_FEATURES if with_action else {k: v for k, v in UMI_FEATURES.items() if k != "action"}
     ds = LeRobotDataset.create(
-        repo_id, fps, UMI_FEATURES, root=Path(root), robot_type="floating_gripper", use_videos=False
+        repo_id, fps, features, root=Path(root), robot_type="floating_gripper", use_videos=False
     )
     rng = np.random.default_rng(seed)
     for _ in range(n_episodes):
         obs, act, goal = _episode(rng, episode_len)
         for t in range(episode_len):
-            ds.add_frame(
-                {
-                    "observation.state": obs[t],
-                    "observation.environment_state": goal[t],
-                    "action": act[t],
-                    "task": "reach the goal",
-                }
-            )
+            frame = {
+                "observation.state": obs[t],
+                "observation.environment_state": goal[t],
+                "task": "reach the goal",
+            }
+            if with_action:
+                frame["action"] = act[t]
+            ds.add_frame(frame)
         ds.save_episode()
     ds.finalize()
     return ds

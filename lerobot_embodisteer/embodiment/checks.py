@@ -10,7 +10,7 @@ import trimesh
 from lerobot_embodisteer.embodiment.link_geometry import compile_arm, gripper_mesh, link_meshes
 from lerobot_embodisteer.embodiment.robot import GRIPPER_LINK, Embodiment
 from lerobot_embodisteer.embodiment.sphere_fit import coverage_report
-from lerobot_embodisteer.geometry.poses import pose_twist
+from lerobot_embodisteer.geometry.poses import pose_twist, so3_log
 
 __all__ = [
     "link_poses",
@@ -47,8 +47,8 @@ def link_poses(emb: Embodiment, q: np.ndarray, links: list[str]) -> np.ndarray:
 
 
 def _rot_err(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    cos = np.clip((np.trace(a.swapaxes(-1, -2) @ b, axis1=-2, axis2=-1) - 1) / 2, -1, 1)
-    return np.arccos(cos)
+    # Angle of a^T b through the rotation vector: arccos of a trace near 1 would turn 1e-7 rounding into 5e-4 rad.
+    return np.linalg.norm(so3_log(torch.from_numpy(a.swapaxes(-1, -2) @ b)).numpy(), axis=-1)
 
 
 def fk_error_vs_mujoco(

@@ -25,7 +25,7 @@ import torch
 
 from lerobot_embodisteer.embodiment.descriptor import Pose
 from lerobot_embodisteer.embodiment.model_source import mujoco_spec
-from lerobot_embodisteer.embodiment.robot import Embodiment, load_embodiment, load_gripper
+from lerobot_embodisteer.embodiment.robot import Embodiment, load_embodiment
 from lerobot_embodisteer.sim._math import pose_quat
 from lerobot_embodisteer.sim.gripper import GRIPPER_ROOT, build_gripper_spec
 
@@ -40,6 +40,7 @@ __all__ = [
     "build_arm_spec",
     "attach_arm",
     "attach_floating_gripper",
+    "MOCAP_BODY",
 ]
 
 # World position of every arm's TCP at q_start (the table top is z = 0).
@@ -134,7 +135,6 @@ def build_arm_spec(emb: Embodiment, gripper_spec: mujoco.MjSpec | None = None) -
         for j in list(b.joints):
             if j.name not in arm_joints:
                 spec.delete(j)  # passive joints of other parts (heads, ...) become fixed
-        b.gravcomp = 1.0
     missing = [j for j in arm_joints if spec.joint(j) is None]
     if missing:
         raise ValueError(f"{desc.name}: joints {missing} are not in {emb.model_path.name}")
@@ -224,11 +224,3 @@ def attach_floating_gripper(scene: mujoco.MjSpec, gripper_spec: mujoco.MjSpec, p
     data[10] = 1.0  # torquescale
     weld.data = data
     weld.solref = [0.01, 1.0]
-
-
-def load_robot(name: str) -> Embodiment | None:
-    """The placed Embodiment for an arm name; None for the floating gripper."""
-    return None if name == FLOATING else sim_embodiment(name)
-
-
-_ = load_gripper

@@ -33,6 +33,8 @@ import numpy as np  # noqa: E402
 import torch  # noqa: E402
 from gymnasium import spaces  # noqa: E402
 
+from lerobot_embodisteer.embodiment.robot import load_gripper  # noqa: E402
+from lerobot_embodisteer.geometry.poses import pose_twist  # noqa: E402
 from lerobot_embodisteer.scene.obstacles import CUBOID_DIM, Scene  # noqa: E402
 from lerobot_embodisteer.sim import layouts  # noqa: E402
 from lerobot_embodisteer.sim._math import (  # noqa: E402
@@ -40,7 +42,6 @@ from lerobot_embodisteer.sim._math import (  # noqa: E402
     mat_to_axis_angle,
     mat_to_quat,
     pose_quat,
-    quat_to_mat,
     slerp,
 )
 from lerobot_embodisteer.sim.arm import (  # noqa: E402
@@ -63,7 +64,6 @@ from lerobot_embodisteer.sim.gripper import (  # noqa: E402
     build_gripper_spec,
 )
 from lerobot_embodisteer.sim.tasks import ENV_STATE_DIM, OPEN, R_HOME, make_task  # noqa: E402
-from lerobot_embodisteer.geometry.poses import pose_twist  # noqa: E402
 from lerobot_embodisteer.steering.ik import solve_ik  # noqa: E402
 
 __all__ = ["EmbodiSteerEnv", "CONTROL_HZ", "PHYSICS_DT"]
@@ -82,7 +82,7 @@ EE_LOW = np.array([-0.3, -0.8, -0.1, -math.pi, -math.pi, -math.pi, 0.0], dtype=n
 EE_HIGH = np.array([1.1, 0.8, 1.0, math.pi, math.pi, math.pi, 0.085], dtype=np.float32)
 _IK_ITERS = 30
 _RESET_IK_ITERS = 300
-_IK_CHUNK = 3
+_IK_CHUNK = 2
 _IK_POS_TOL = 2e-4
 _IK_ROT_TOL = 2e-3
 
@@ -190,19 +190,15 @@ class EmbodiSteerEnv(gym.Env):
         wb.add_geom(name="table", type=mujoco.mjtGeom.mjGEOM_BOX, pos=[tx, ty, TABLE_TOP_Z - TABLE_HALF[2]],
                     size=list(TABLE_HALF), rgba=[0.78, 0.7, 0.58, 1], contype=_BIT_WORLD,
                     conaffinity=_BIT_WORLD, friction=[0.8, 0.005, 0.0001])  # fmt: skip
-        _add_lookat_camera(scene, SCENE_CAM, (1.25, -0.85, 0.75), (0.35, 0.0, 0.12), fovy=45.0)
+        _add_lookat_camera(scene, SCENE_CAM, (1.45, -1.05, 1.0), (0.25, 0.0, 0.25), fovy=45.0)
         self.task_obj.build(scene)
         for i in range(self.max_cuboids):
             b = wb.add_body(name=f"obstacle{i}", mocap=True, pos=[0, 0, -5.0])
             b.add_geom(name=f"obstacle{i}", type=mujoco.mjtGeom.mjGEOM_BOX, size=[0.01, 0.01, 0.01],
                        rgba=[0.9, 0.25, 0.2, 0.55], contype=0, conaffinity=0)  # fmt: skip
-        gspec = build_gripper_spec(
-            self.embodiment.gripper if self.embodiment is not None else _load_gripper()
-        )
-        self._gripper_desc = self.embodiment.gripper if self.embodiment is not None else _load_gripper()
-        tcp_m = self._gripper_desc.tcp_matrix()
-        self._tcp_in_base = tcp_m
-        self._base_in_tcp = np.linalg.inv(tcp_m)
+        self._gripper_desc = self.embodiment.gripper if self.embodiment is not None else load_gripper()
+        gspec = build_gripper_spec(self._gripper_desc)
+        self._base_in_tcp = np.linalg.inv(self._gripper_desc.tcp_matrix())
         if self.embodiment is None:
             gpos, gquat = self._gripper_base_from_tcp(np.asarray(HOME_TCP), R_HOME)
             attach_floating_gripper(scene, gspec, gpos, gquat)
@@ -220,16 +216,15 @@ class EmbodiSteerEnv(gym.Env):
             wb.add_geom(name="pedestal", type=mujoco.mjtGeom.mjGEOM_CYLINDER, pos=[bp[0], bp[1], bp[2] - h],
                         size=[0.09, h, 0], rgba=[0.3, 0.3, 0.33, 1], contype=0, conaffinity=0)  # fmt: skip
         self._gprefix = prefix
-        # Robot geoms collide with the world (bit 1) and the obstacles (bit 2).
-        robot_geoms = []
+        # Robot geoms that collide at all collide with the world (bit 1) and the obstacles (bit 2).
         stack = [scene.body(robot_bodies_root)]
         while stack:
             b = stack.pop()
             for g in b.geoms:
-                g.contype, g.conaffinity = _BIT_WORLD | _BIT_OBST, _BIT_WORLD | _BIT_OBST
+                if g.contype or g.conaffinity:
+                    g.contype, g.conaffinity = _BIT_WORLD | _BIT_OBST, _BIT_WORLD | _BIT_OBST
                 if self.embodiment is not None and not b.name.startswith(prefix):
                     g.rgba = [0.72, 0.74, 0.78, 1.0]
-                robot_geoms.append(g)
             stack.extend(b.bodies)
         for b in scene.bodies:
             if b.name.startswith("task/"):
@@ -357,6 +352,26 @@ class EmbodiSteerEnv(gym.Env):
                 m.geom_rgba[gid, 3] = 0.0
         self.scene = scene
 
+    def set_obstacles(self, scene: Scene) -> None:
+        """Replace the obstacles now, as they are (no start-pose pruning); the next observation reports them."""
+        self._apply_scene(scene)
+        mujoco.mj_forward(self.model, self.data)
+
+    def _obstacles_near_robot(self, margin: float) -> set[int]:
+        """Indices of the active cuboids within `margin` of a robot geom in the current pose."""
+        m, d = self.model, self.data
+        ids = self._obst_geom_ids
+        m.geom_margin[ids] = margin
+        mujoco.mj_kinematics(m, d)
+        mujoco.mj_collision(m, d)
+        m.geom_margin[ids] = 0.0
+        out = set()
+        for c in d.contact[: d.ncon]:
+            for a, b in ((c.geom1, c.geom2), (c.geom2, c.geom1)):
+                if self._robot_geom[a] and self._obst_geom[b] and c.dist < margin:
+                    out.add(ids.index(b))
+        return out
+
     # ----- reset / step -------------------------------------------------------------------------------------
     def _set_robot_home(self) -> None:
         m, d = self.model, self.data
@@ -405,12 +420,21 @@ class EmbodiSteerEnv(gym.Env):
         self.task_obj.apply(m, d, self._params)
         self._set_robot_home()
         layout_rng = np.random.default_rng([self.episode_seed, 1])
-        for _attempt in range(20):
-            scene = layouts.make_layout(self.obstacles_option, self.task_obj, self._params, layout_rng)
-            self._apply_scene(scene)
-            mujoco.mj_forward(m, d)
-            if not self._robot_obstacle_contact() or self.obstacles_option == "none":
-                break
+        override = (options or {}).get("obstacles")
+        if isinstance(override, Scene):
+            scene = override
+        else:
+            name = self.obstacles_option if override is None else str(override)
+            layouts.check_layout_name(name)
+            scene = layouts.make_layout(name, self.task_obj, self._params, layout_rng)
+        self._apply_scene(scene)
+        if scene.cuboids:
+            near = self._obstacles_near_robot(layouts.START_MARGIN)
+            if near:
+                self._apply_scene(
+                    Scene(scene.name, tuple(c for i, c in enumerate(scene.cuboids) if i not in near))
+                )
+        mujoco.mj_forward(m, d)
         # Let contacts settle with the robot holding still.
         for _ in range(10):
             mujoco.mj_step(m, d)
@@ -522,12 +546,3 @@ class EmbodiSteerEnv(gym.Env):
         for r in self._renderers.values():
             r.close()
         self._renderers = {}
-
-
-def _load_gripper():
-    from lerobot_embodisteer.embodiment.robot import load_gripper
-
-    return load_gripper()
-
-
-_ = quat_to_mat

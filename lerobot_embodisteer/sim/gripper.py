@@ -9,8 +9,6 @@ descriptor's camera pose looks along +z of the gripper frame (MuJoCo cameras loo
 
 from __future__ import annotations
 
-import math
-
 import mujoco
 import numpy as np
 
@@ -113,11 +111,3 @@ def build_gripper_spec(gripper: GripperDescriptor, camera_fovy: float = 80.0) ->
     base.add_camera(name=WRIST_CAM, pos=cam_m[:3, 3].tolist(), quat=mat_to_quat(cam_m[:3, :3] @ flip).tolist(),
                     fovy=camera_fovy)  # fmt: skip
     return spec
-
-
-def finger_travel_to_width(q: float) -> float:
-    """Opening width (m) for a finger travel q (m)."""
-    return 2.0 * q
-
-
-_ = math  # keep the import for the module namespace used by callers' doctest examples

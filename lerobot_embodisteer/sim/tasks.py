@@ -290,7 +290,8 @@ class LeverTask(Task):
     LENGTH = 0.13  # handle length from the axis
     PUSH_R = 0.085  # radius at which the fingers push
     SUCCESS_ANGLE = 1.0
-    MAX_ANGLE = 1.7
+    MAX_ANGLE = 2.0
+    PUSH_TO = 1.75  # the expert's fingers sweep to handle_yaw + PUSH_TO (the handle trails them by ~0.25 rad)
 
     def build(self, scene):
         f = self._fixture(scene, "faucet")
@@ -354,17 +355,17 @@ class LeverTask(Task):
             return (fx + self.PUSH_R * math.cos(a), fy + self.PUSH_R * math.sin(a), z)
 
         z = self.AXIS_Z + 0.005
-        start = a0 - 0.45
+        start, end = a0 - 0.45, a0 + self.PUSH_TO
         frames = [Keyframe(at(start, 0.2), 0.0, CLOSED), Keyframe(at(start, z), 0.0, CLOSED, speed=0.02)]
-        n = 26
+        n = math.ceil((end - start) / 0.077)  # about 6.5 mm of arc per step
         for k in range(1, n + 1):
-            frames.append(Keyframe(at(start + k * (1.55 + 0.45) / n, z), 0.0, CLOSED, speed=0.05))
-        frames.append(Keyframe(at(a0 + 1.55, 0.2), 0.0, CLOSED))
+            frames.append(Keyframe(at(start + k * (end - start) / n, z), 0.0, CLOSED, speed=0.05))
+        frames.append(Keyframe(at(end, 0.2), 0.0, CLOSED))
         return frames
 
     def keypoints(self, p):
         fx, fy = p["faucet_xy"]
-        a = p["handle_yaw"] + 0.5
+        a = p["handle_yaw"] + 0.6
         return {
             "object": np.array([fx + self.PUSH_R * math.cos(a), fy + self.PUSH_R * math.sin(a)]),
             "target": np.asarray(p["faucet_xy"]),

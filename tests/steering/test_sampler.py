@@ -13,7 +13,7 @@ import torch
 from diffusers import DDIMScheduler
 
 from lerobot_embodisteer.embodiment.robot import load_embodiment
-from lerobot_embodisteer.geometry.clearance import clearance
+from lerobot_embodisteer.geometry.clearance import clearance, sphere_clearance
 from lerobot_embodisteer.geometry.distance import Obstacles
 from lerobot_embodisteer.geometry.poses import pose_twist, so3_exp
 from lerobot_embodisteer.steering.codec import RelativeActionCodec
@@ -104,21 +104,34 @@ def test_lifting_is_faithful_without_guidance(setup):
     assert pos_err < 2e-3 and rot_err < 1e-2, (pos_err, rot_err)
 
 
+def _min_distance(kin, q, obs) -> float:
+    """Hard minimum signed distance over all spheres and horizon steps (negative = collision)."""
+    d, _ = sphere_clearance(kin(q).sphere_centers, kin.sphere_radius, obs, normals=False)
+    return d.min().item()
+
+
 def _elbow_box(setup):
-    # A box touching the elbow (panda_link4 spheres) from the side at the start configuration.
-    emb, kin, q0, *_ = setup
-    names, *_ = emb.sphere_table()
-    idx = [i for i, n in enumerate(names) if n == "panda_link4"]
-    st = kin(q0)
-    c = st.sphere_centers[0, idx].mean(0)
-    r = kin.sphere_radius[idx].max()
-    side = torch.tensor([0.0, 1.0, 0.0], dtype=torch.float64)
-    center = c + side * (r + 0.06 - 0.02)  # 2 cm penetration
-    return Obstacles.create(
-        box_center=center[None],
-        box_half=torch.tensor([[0.1, 0.06, 0.1]], dtype=torch.float64),
-        dtype=torch.float64,
+    # A block in the path of the forearm (panda_link5) of the unguided chunk: clear at the start, hit at the end.
+    emb, kin, q0, _, codec, _, denoise, *_ = setup
+    free = steer_chunk(
+        SteeringConfig(method="joint", robot="panda"),
+        denoise,
+        T,
+        codec,
+        _noise(),
+        _problem(setup, Obstacles.create(dtype=torch.float64)),
     )
+    names, *_ = emb.sphere_table()
+    idx = [i for i, n in enumerate(names) if n == "panda_link5"]
+    start, end = kin(q0).sphere_centers[0, idx], kin(free.q[0, -1]).sphere_centers[idx]
+    u = (end - start).mean(0)
+    u = u / u.norm()
+    half = torch.full((1, 3), 0.04, dtype=torch.float64)
+    lead = int(((end - start) @ u).argmax())  # the sphere that moves furthest along u
+    reach = kin.sphere_radius[idx][lead] + (u.abs() * half[0]).sum() - 0.015  # 1.5 cm penetration at the end
+    obs = Obstacles.create(box_center=(end[lead] + u * reach)[None], box_half=half, dtype=torch.float64)
+    assert _min_distance(kin, q0, obs) > 0.0  # the start configuration is clear of it
+    return obs
 
 
 def test_embodisteer_clears_obstacle_and_keeps_ee_better_than_cost_guidance(setup):
@@ -127,11 +140,10 @@ def test_embodisteer_clears_obstacle_and_keeps_ee_better_than_cost_guidance(setu
     prob = _problem(setup, obs)
     base = SteeringConfig(robot="panda", d_safe=0.05)
     unguided = steer_chunk(dataclasses.replace(base, method="joint"), denoise, T, codec, _noise(), prob)
-    h_joint = clearance(kin, unguided.q, obs).min().item()
-    assert h_joint < 0.0  # the unguided chunk collides
+    assert _min_distance(kin, unguided.q, obs) < 0.0  # the unguided chunk collides
     guided = steer_chunk(dataclasses.replace(base, method="embodisteer"), denoise, T, codec, _noise(), prob)
     h_es = clearance(kin, guided.q, obs).min().item()
-    assert h_es > base.d_safe - 0.01, h_es
+    assert _min_distance(kin, guided.q, obs) > 0.0 and h_es > base.d_safe - 0.01, h_es
     ee_es = _ee_error(setup, guided)[0]
     # Cost guidance strong enough to clear the obstacle as well moves the tool more.
     results = []
@@ -158,4 +170,4 @@ def test_post_hoc_baselines_run_and_sampling_picks_safest(setup):
     assert res.q.shape == (1, H, 7)
     res_cbf = steer_chunk(dataclasses.replace(cfg, method="ee_cbf"), denoise, T, codec, _noise(), prob)
     res_ee = steer_chunk(dataclasses.replace(cfg, method="ee"), denoise, T, codec, _noise(), prob)
-    assert clearance(kin, res_cbf.q, obs).min() > clearance(kin, res_ee.q, obs).min()
+    assert _min_distance(kin, res_ee.q, obs) < 0.0 < _min_distance(kin, res_cbf.q, obs)

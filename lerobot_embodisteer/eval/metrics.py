@@ -1,0 +1,52 @@
+"""Benchmark metrics (SPEC "Metrics"): TSR = success at any step (%), RWD = max normalised reward in [0, 1],
+COR = episodes with any robot-obstacle contact (%)."""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+from dataclasses import asdict, dataclass
+
+__all__ = ["EpisodeRecord", "summarize", "SUMMARY_KEYS"]
+
+SUMMARY_KEYS = ("task", "robot", "method", "obstacles")
+
+
+@dataclass
+class EpisodeRecord:
+    """One evaluated episode."""
+
+    task: str
+    robot: str
+    method: str
+    obstacles: str
+    seed: int
+    success: bool
+    max_reward: float
+    collision: bool
+    steps: int
+    wall_s: float
+
+    def to_dict(self) -> dict:
+        """JSON-able form (one line of episodes.jsonl)."""
+        return asdict(self)
+
+
+def summarize(records: Iterable[EpisodeRecord | dict], keys: tuple[str, ...] = SUMMARY_KEYS) -> list[dict]:
+    """Group episodes by `keys` and compute n_episodes, tsr (%), rwd, cor (%) per group (first-seen order)."""
+    groups: dict[tuple, list[dict]] = {}
+    for r in records:
+        d = r.to_dict() if isinstance(r, EpisodeRecord) else dict(r)
+        groups.setdefault(tuple(d[k] for k in keys), []).append(d)
+    rows = []
+    for key, eps in groups.items():
+        n = len(eps)
+        rows.append(
+            {
+                **dict(zip(keys, key, strict=True)),
+                "n_episodes": n,
+                "tsr": 100.0 * sum(bool(e["success"]) for e in eps) / n,
+                "rwd": sum(float(e["max_reward"]) for e in eps) / n,
+                "cor": 100.0 * sum(bool(e["collision"]) for e in eps) / n,
+            }
+        )
+    return rows

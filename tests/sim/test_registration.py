@@ -1,0 +1,61 @@
+"""Gym ids and the LeRobot `embodisteer` env type: features reach the policy under the expected keys."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+from lerobot_embodisteer.sim.env import EmbodiSteerEnv
+from lerobot_embodisteer.sim.registration import TASK_IDS, gym_id, register_all
+from lerobot_embodisteer.sim.tasks import TASKS
+
+
+@pytest.mark.parametrize("task", sorted(TASK_IDS))
+def test_gym_ids_are_registered(task):
+    register_all()
+    register_all()  # idempotent
+    env = gym.make(gym_id(task))
+    assert isinstance(env.unwrapped, EmbodiSteerEnv) and env.unwrapped.task_name == task
+    assert env.spec.max_episode_steps == TASKS[task].max_episode_steps
+    env.close()
+    with pytest.raises(ValueError, match="unknown task"):
+        gym_id("nope")
+
+
+def test_lerobot_env_config_features_and_rollout(arm):
+    pytest.importorskip("lerobot")
+    from lerobot.envs.configs import EnvConfig
+    from lerobot.envs.factory import make_env
+    from lerobot.envs.utils import env_to_policy_features, preprocess_observation
+
+    register_all()
+    cls = EnvConfig.get_choice_class("embodisteer")
+    cfg = cls(task="lever", robot=arm, obstacles="random", image_size=32, episode_length=7)
+    assert cfg.gym_id == "lerobot_embodisteer/Lever-v0" and cfg.fps == 10
+    feats = env_to_policy_features(cfg)
+    dof = EmbodiSteerEnv("lever", robot=arm).dof
+    assert feats["observation.state"].shape == (7,)
+    assert feats["observation.environment_state"].shape == (14,)
+    assert feats["observation.joint_pos"].shape == (dof,)
+    assert feats["observation.obstacles"].shape == (80,)
+    assert feats["observation.images.wrist"].shape == (3, 32, 32)
+    assert feats["action"].shape == (7,)
+    assert cls(task="place", robot=arm, control_mode="joint").features["action"].shape == (dof + 1,)
+    assert "observation.joint_pos" not in env_to_policy_features(cls(task="mug"))
+
+    envs = make_env(cfg, n_envs=1)
+    vec = envs["embodisteer"][0]
+    obs, _ = vec.reset(seed=[0])
+    batch = preprocess_observation(obs)
+    assert batch["observation.state"].shape == (1, 7)
+    assert batch["observation.environment_state"].shape == (1, 14)
+    assert batch["observation.joint_pos"].shape == (1, dof)
+    assert batch["observation.obstacles"].shape == (1, 80) and batch["observation.obstacles"].abs().sum() > 0
+    assert batch["observation.images.wrist"].shape == (1, 3, 32, 32)
+    assert vec.call("task_description")[0] and vec.call("_max_episode_steps")[0] == 7
+    action = obs["agent_pos"].astype(np.float32)
+    for _ in range(7):
+        obs, _, terminated, truncated, info = vec.step(action)
+    assert truncated[0] and not terminated[0]
+    vec.close()
