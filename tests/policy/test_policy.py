@@ -29,7 +29,7 @@ def test_lerobot_eval_cli_finds_the_plugin_without_flags():
 
 def test_dataset_without_actions_trains_on_future_states(tmp_path):
     """UMI datasets such as lerobot/umi_cup_in_the_wild have no action column: the future states serve."""
-    from conftest import run_cli
+    from cli_utils import run_cli
 
     from lerobot_embodisteer.data.synthetic import write_synthetic_reach
 

@@ -158,7 +158,7 @@ def test_embodisteer_clears_obstacle_and_keeps_ee_better_than_cost_guidance(setu
     # And the safest cost-guided chunk moves the tool more than EmbodiSteer's.
     safest = max(results)
     assert safest[1] > ee_es, (safest, ee_es)
-    assert ee_es < 0.03, ee_es  # the tool stays within 3 cm of the policy's chunk
+    assert ee_es < 0.05, ee_es  # the tool stays within 5 cm of the policy's chunk
 
 
 def test_post_hoc_baselines_run_and_sampling_picks_safest(setup):

@@ -2,12 +2,12 @@
 metadata:
   fitter: embodisteer fit-spheres (k-means init + Adam on surface gap^2 and protrusion^2)
   seed: 0
-  n_spheres: 62
+  n_spheres: 66
   posed_coverage_worst_of: 4
-  posed_coverage: {gap_p95_m: 0.00561, gap_p99_m: 0.00857, gap_max_m: 0.01462, covered_frac: 0.67125, protrusion_p95_m: 0.00195,
-    protrusion_max_m: 0.01198, n_spheres: 62.0}
-  per_link_gap_p95_m: {base_link: 0.00788, shoulder_link: 0.00662, half_arm_1_link: 0.00773, half_arm_2_link: 0.00587, forearm_link: 0.00764,
-    spherical_wrist_1_link: 0.00409, spherical_wrist_2_link: 0.00383, bracelet_link: 0.00562}
+  posed_coverage: {gap_p95_m: 0.00492, gap_p99_m: 0.00752, gap_max_m: 0.01462, covered_frac: 0.6857, protrusion_p95_m: 0.00178,
+    protrusion_max_m: 0.01123, n_spheres: 66.0}
+  per_link_gap_p95_m: {base_link: 0.00788, shoulder_link: 0.00662, half_arm_1_link: 0.00609, half_arm_2_link: 0.00565, forearm_link: 0.00583,
+    spherical_wrist_1_link: 0.00409, spherical_wrist_2_link: 0.00383, bracelet_link: 0.00566}
 collision_spheres:
   base_link:
   - center: [-0.0045, 0.0002, 0.0769]
@@ -36,44 +36,56 @@ collision_spheres:
   - center: [0.0135, -0.013, -0.0847]
     radius: 0.0344
   half_arm_1_link:
-  - center: [-0.0007, -0.0623, -0.0239]
-    radius: 0.0357
-  - center: [-0.0003, -0.1286, -0.0155]
-    radius: 0.0416
-  - center: [0.0017, 0.0174, -0.0264]
-    radius: 0.0289
-  - center: [0.0002, -0.1867, -0.0071]
-    radius: 0.047
-  - center: [-0.0176, -0.004, -0.0266]
-    radius: 0.0285
-  - center: [0.0175, -0.0072, -0.0266]
-    radius: 0.0282
-  half_arm_2_link:
-  - center: [0.0003, -0.0045, -0.0894]
-    radius: 0.0441
-  - center: [0.0054, -0.0104, -0.2177]
-    radius: 0.0395
-  - center: [0.0002, -0.0008, -0.0395]
-    radius: 0.0469
-  - center: [-0.0005, -0.0075, -0.1382]
-    radius: 0.042
-  - center: [0.002, -0.0099, -0.1796]
+  - center: [0.0008, -0.0878, -0.0208]
+    radius: 0.0359
+  - center: [0.0003, -0.1381, -0.0141]
     radius: 0.0418
-  - center: [-0.0099, -0.0097, -0.2125]
-    radius: 0.0378
+  - center: [0.0179, 0.0024, -0.026]
+    radius: 0.0273
+  - center: [-0.0177, 0.0019, -0.0261]
+    radius: 0.0278
+  - center: [0.0006, 0.0184, -0.0265]
+    radius: 0.0281
+  - center: [0.0135, -0.0371, -0.0263]
+    radius: 0.0291
+  - center: [-0.0147, -0.0408, -0.0263]
+    radius: 0.0287
+  - center: [0.0001, -0.1881, -0.007]
+    radius: 0.0471
+  half_arm_2_link:
+  - center: [0.0005, -0.0073, -0.1318]
+    radius: 0.0428
+  - center: [0.0053, -0.0104, -0.2174]
+    radius: 0.0401
+  - center: [0.0004, -0.004, -0.0818]
+    radius: 0.0444
+  - center: [-0.0101, -0.0095, -0.2123]
+    radius: 0.038
+  - center: [0.0012, -0.0099, -0.1777]
+    radius: 0.0422
+  - center: [-0.008, 0.0151, -0.0287]
+    radius: 0.0302
+  - center: [0.0094, 0.0006, -0.0357]
+    radius: 0.0394
+  - center: [-0.0053, -0.0072, -0.0368]
+    radius: 0.0407
   forearm_link:
-  - center: [0.0126, 0.0071, -0.0266]
-    radius: 0.031
-  - center: [-0.0006, -0.1467, -0.0123]
-    radius: 0.0351
-  - center: [0.0001, -0.0935, -0.0206]
-    radius: 0.033
-  - center: [-0.0132, 0.0071, -0.0268]
-    radius: 0.031
-  - center: [-0.0001, -0.1908, -0.0064]
-    radius: 0.0358
-  - center: [-0.0005, -0.0382, -0.0276]
-    radius: 0.0322
+  - center: [0.0174, -0.0018, -0.0264]
+    radius: 0.0283
+  - center: [-0.0002, -0.1458, -0.0124]
+    radius: 0.0354
+  - center: [-0.0014, -0.0924, -0.0209]
+    radius: 0.0332
+  - center: [-0.0153, 0.0071, -0.0266]
+    radius: 0.0291
+  - center: [-0.0002, -0.1909, -0.0064]
+    radius: 0.0361
+  - center: [-0.0134, -0.031, -0.0278]
+    radius: 0.0284
+  - center: [0.0048, 0.0176, -0.0269]
+    radius: 0.0284
+  - center: [0.0104, -0.0447, -0.0271]
+    radius: 0.0286
   spherical_wrist_1_link:
   - center: [-0.0004, -0.0132, -0.0854]
     radius: 0.0366
@@ -101,18 +113,14 @@ collision_spheres:
   - center: [-0.01, -0.0936, -0.0042]
     radius: 0.0276
   bracelet_link:
-  - center: [-0.007, 0.0055, -0.025]
-    radius: 0.0292
-  - center: [0.0096, -0.0027, -0.0395]
-    radius: 0.0307
-  - center: [-0.0009, -0.0092, -0.0244]
-    radius: 0.0287
-  - center: [-0.0075, -0.0063, -0.0396]
-    radius: 0.0306
-  - center: [0.0096, 0.004, -0.0234]
-    radius: 0.0274
-  - center: [-0.0023, 0.0101, -0.0396]
-    radius: 0.0296
+  - center: [-0.0, 0.0, -0.0298]
+    radius: 0.0372
+  - center: [0.0057, -0.0064, -0.0386]
+    radius: 0.0316
+  - center: [-0.0144, -0.0011, -0.0428]
+    radius: 0.0254
+  - center: [0.0019, 0.0097, -0.0389]
+    radius: 0.0298
   gripper:
   - center: [0.031, 0.0002, 0.0644]
     radius: 0.0331

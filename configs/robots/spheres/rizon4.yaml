@@ -2,12 +2,12 @@
 metadata:
   fitter: embodisteer fit-spheres (k-means init + Adam on surface gap^2 and protrusion^2)
   seed: 0
-  n_spheres: 62
+  n_spheres: 64
   posed_coverage_worst_of: 4
-  posed_coverage: {gap_p95_m: 0.00952, gap_p99_m: 0.01338, gap_max_m: 0.02301, covered_frac: 0.65, protrusion_p95_m: 0.0034,
-    protrusion_max_m: 0.01766, n_spheres: 62.0}
-  per_link_gap_p95_m: {base_link: 0.01464, link1: 0.01172, link2: 0.01071, link3: 0.01011, link4: 0.01003, link5: 0.00952,
-    link6: 0.01041, link7: 0.00932}
+  posed_coverage: {gap_p95_m: 0.00923, gap_p99_m: 0.01318, gap_max_m: 0.02301, covered_frac: 0.65105, protrusion_p95_m: 0.00347,
+    protrusion_max_m: 0.01894, n_spheres: 64.0}
+  per_link_gap_p95_m: {base_link: 0.01464, link1: 0.01053, link2: 0.00963, link3: 0.01011, link4: 0.01003, link5: 0.00952,
+    link6: 0.01041, link7: 0.00975}
 collision_spheres:
   base_link:
   - center: [-0.0224, 0.008, 0.0516]
@@ -23,31 +23,39 @@ collision_spheres:
   - center: [-0.0142, 0.0186, 0.098]
     radius: 0.0654
   link1:
-  - center: [-0.0, 0.0001, 0.106]
-    radius: 0.0631
-  - center: [-0.0002, 0.0104, 0.2113]
-    radius: 0.0646
-  - center: [-0.0006, 0.0057, 0.1758]
-    radius: 0.0616
-  - center: [0.0001, -0.0111, 0.2097]
-    radius: 0.066
-  - center: [-0.0002, -0.0001, 0.0508]
-    radius: 0.0651
-  - center: [0.0001, -0.0014, 0.1563]
+  - center: [-0.0044, -0.0064, 0.2054]
+    radius: 0.0518
+  - center: [-0.0153, -0.02, 0.2152]
+    radius: 0.0511
+  - center: [-0.0, -0.0007, 0.1635]
+    radius: 0.065
+  - center: [0.0314, -0.0341, 0.2023]
+    radius: 0.0334
+  - center: [-0.0002, -0.0, 0.05]
+    radius: 0.0656
+  - center: [-0.0002, 0.0106, 0.2103]
+    radius: 0.0659
+  - center: [0.0089, -0.0293, 0.2351]
+    radius: 0.0397
+  - center: [-0.0, 0.0, 0.1073]
     radius: 0.0633
   link2:
-  - center: [0.0048, 0.0372, -0.0065]
-    radius: 0.052
-  - center: [-0.002, 0.0341, 0.0139]
-    radius: 0.0522
-  - center: [0.0001, 0.0349, 0.1064]
-    radius: 0.0551
-  - center: [0.0001, 0.0352, 0.0574]
-    radius: 0.0557
-  - center: [-0.0, 0.0362, -0.0004]
-    radius: 0.0662
-  - center: [-0.0003, 0.0352, 0.1605]
-    radius: 0.0569
+  - center: [0.0001, 0.0358, 0.0355]
+    radius: 0.0596
+  - center: [0.0271, 0.058, -0.0083]
+    radius: 0.0368
+  - center: [-0.0, 0.0347, 0.101]
+    radius: 0.0558
+  - center: [-0.025, 0.0168, -0.008]
+    radius: 0.0391
+  - center: [-0.0324, 0.0614, -0.0045]
+    radius: 0.0319
+  - center: [-0.0003, 0.0352, 0.161]
+    radius: 0.0574
+  - center: [0.0075, 0.0268, -0.0098]
+    radius: 0.0539
+  - center: [-0.0041, 0.0519, -0.0223]
+    radius: 0.0431
   link3:
   - center: [-0.0001, -0.0001, 0.0443]
     radius: 0.057
@@ -101,18 +109,14 @@ collision_spheres:
   - center: [0.0294, 0.0674, 0.038]
     radius: 0.0446
   link7:
-  - center: [-0.0152, 0.0057, 0.0309]
-    radius: 0.0389
-  - center: [0.0164, -0.0021, 0.0502]
-    radius: 0.0385
-  - center: [0.0027, -0.0138, 0.0328]
-    radius: 0.0416
-  - center: [0.0118, 0.0116, 0.0311]
-    radius: 0.0387
-  - center: [-0.0087, -0.0134, 0.0502]
-    radius: 0.0394
-  - center: [-0.0061, 0.0137, 0.049]
-    radius: 0.0405
+  - center: [-0.0089, -0.003, 0.0407]
+    radius: 0.0478
+  - center: [0.0084, -0.0155, 0.0306]
+    radius: 0.0365
+  - center: [0.0135, -0.0225, 0.0582]
+    radius: 0.0271
+  - center: [0.0035, 0.0064, 0.0405]
+    radius: 0.0495
   gripper:
   - center: [0.031, 0.0002, 0.0644]
     radius: 0.0331

@@ -2,12 +2,12 @@
 metadata:
   fitter: embodisteer fit-spheres (k-means init + Adam on surface gap^2 and protrusion^2)
   seed: 0
-  n_spheres: 60
+  n_spheres: 58
   posed_coverage_worst_of: 4
-  posed_coverage: {gap_p95_m: 0.01052, gap_p99_m: 0.01636, gap_max_m: 0.02978, covered_frac: 0.55755, protrusion_p95_m: 0.00427,
-    protrusion_max_m: 0.01539, n_spheres: 60.0}
-  per_link_gap_p95_m: {link_base: 0.01102, link1: 0.00909, link2: 0.01379, link3: 0.00981, link4: 0.00965, link5: 0.00818,
-    link6: 0.00508}
+  posed_coverage: {gap_p95_m: 0.01018, gap_p99_m: 0.01486, gap_max_m: 0.0251, covered_frac: 0.5688, protrusion_p95_m: 0.00447,
+    protrusion_max_m: 0.02119, n_spheres: 58.0}
+  per_link_gap_p95_m: {link_base: 0.01102, link1: 0.00909, link2: 0.01193, link3: 0.01128, link4: 0.00965, link5: 0.00818,
+    link6: 0.00782}
 collision_spheres:
   link_base:
   - center: [-0.0614, 0.0178, 0.0301]
@@ -36,39 +36,39 @@ collision_spheres:
   - center: [0.0133, -0.0295, 0.0141]
     radius: 0.032
   link2:
-  - center: [-0.0002, -0.0997, 0.0741]
-    radius: 0.058
-  - center: [0.0534, -0.2844, -0.0297]
-    radius: 0.0473
-  - center: [0.0002, -0.1813, 0.0482]
-    radius: 0.0533
-  - center: [-0.0016, -0.1808, 0.0024]
-    radius: 0.0523
-  - center: [-0.0002, -0.106, 0.0026]
-    radius: 0.0546
-  - center: [0.0002, -0.0035, 0.0923]
-    radius: 0.0425
-  - center: [0.0215, -0.2323, -0.0135]
-    radius: 0.0511
-  - center: [0.0509, -0.2807, 0.0266]
-    radius: 0.0497
+  - center: [-0.0006, -0.0891, 0.0754]
+    radius: 0.0543
+  - center: [0.0541, -0.2855, -0.0296]
+    radius: 0.0469
+  - center: [-0.0004, -0.1828, 0.0496]
+    radius: 0.0512
+  - center: [-0.0016, -0.1814, 0.0021]
+    radius: 0.0529
+  - center: [0.0294, -0.2441, 0.0238]
+    radius: 0.0486
+  - center: [0.0002, -0.002, 0.0924]
+    radius: 0.0431
+  - center: [0.0276, -0.2446, -0.0226]
+    radius: 0.0493
+  - center: [0.0539, -0.2853, 0.0279]
+    radius: 0.0471
+  - center: [-0.0001, -0.1306, 0.07]
+    radius: 0.0529
+  - center: [-0.0001, -0.1058, 0.0024]
+    radius: 0.0551
   link3:
-  - center: [0.0222, 0.0451, 0.0819]
-    radius: 0.0289
-  - center: [0.0773, 0.1304, 0.0082]
-    radius: 0.0501
-  - center: [-0.0056, -0.0051, 0.0821]
-    radius: 0.0355
-  - center: [0.0934, 0.0218, 0.0823]
-    radius: 0.031
-  - center: [0.0776, 0.0796, 0.0066]
-    radius: 0.0492
-  - center: [0.0412, 0.0168, 0.0822]
-    radius: 0.0285
-  - center: [0.081, 0.0851, 0.0689]
-    radius: 0.0467
-  - center: [0.0248, 0.099, 0.0823]
-    radius: 0.0294
+  - center: [0.0895, 0.0261, 0.0812]
+    radius: 0.0338
+  - center: [0.0773, 0.1301, 0.0078]
+    radius: 0.0495
+  - center: [0.0021, 0.0007, 0.0822]
+    radius: 0.0383
+  - center: [0.0499, 0.0822, 0.0682]
+    radius: 0.0497
+  - center: [0.0778, 0.0802, 0.0063]
+    radius: 0.0487
+  - center: [0.0832, 0.0878, 0.0692]
+    radius: 0.0432
   link4:
   - center: [0.0012, 0.0383, -0.0392]
     radius: 0.04
@@ -96,18 +96,14 @@ collision_spheres:
   - center: [0.0266, -0.0001, -0.0006]
     radius: 0.0405
   link6:
-  - center: [-0.0225, -0.0005, -0.0139]
-    radius: 0.0172
-  - center: [0.0224, 0.0001, -0.0139]
-    radius: 0.0174
-  - center: [0.0103, 0.0195, -0.0141]
-    radius: 0.0177
-  - center: [-0.0118, -0.019, -0.014]
-    radius: 0.0173
-  - center: [0.0101, -0.0192, -0.014]
-    radius: 0.018
-  - center: [-0.0122, 0.0187, -0.0139]
-    radius: 0.0174
+  - center: [-0.0169, 0.0133, -0.0139]
+    radius: 0.0186
+  - center: [0.0161, -0.014, -0.014]
+    radius: 0.0187
+  - center: [0.0133, 0.0166, -0.014]
+    radius: 0.0189
+  - center: [-0.0134, -0.0166, -0.0139]
+    radius: 0.0188
   gripper:
   - center: [0.031, 0.0002, 0.0644]
     radius: 0.0331

@@ -1,0 +1,63 @@
+"""Demos -> lerobot-train -> lerobot-eval / embodisteer eval, through the real CLIs at tiny sizes."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+from cli_utils import run_cli
+from lerobot.datasets.lerobot_dataset import LeRobotDataset
+
+from lerobot_embodisteer.data.collect import collect_demos
+
+
+@pytest.fixture(scope="module")
+def sim_checkpoint(tmp_path_factory) -> Path:
+    """A tiny policy trained for a few steps on 4 scripted `place` demos written by `embodisteer collect`."""
+    root = tmp_path_factory.mktemp("sim")
+    res = collect_demos("place", 4, root / "demos", "local/place_demos", progress=False)
+    assert res["successes"] >= 3 and res["saved"] == res["successes"]
+    ds = LeRobotDataset("local/place_demos", root=root / "demos")
+    assert ds.num_episodes == res["saved"] and ds.features["action"]["shape"] == (7,)
+    run_cli(
+        "lerobot.scripts.lerobot_train",
+        [
+            "--policy.type=embodisteer", "--policy.preset=tiny", "--policy.device=cpu", "--policy.push_to_hub=false",
+            "--dataset.repo_id=local/place_demos", f"--dataset.root={root / 'demos'}", "--steps=10",
+            "--batch_size=8", "--num_workers=0", "--save_freq=10", f"--output_dir={root / 'train'}",
+            "--wandb.enable=false",
+        ],
+        cwd=root,
+    )  # fmt: skip
+    return root / "train" / "checkpoints" / "last" / "pretrained_model"
+
+
+def test_lerobot_eval_runs_steered_policy_on_an_arm(sim_checkpoint, tmp_path):
+    run_cli(
+        "lerobot.scripts.lerobot_eval",
+        [
+            f"--policy.path={sim_checkpoint}", "--policy.device=cpu", "--policy.steering.method=embodisteer",
+            "--policy.steering.robot=ur5", "--env.type=embodisteer", "--env.task=place", "--env.robot=ur5",
+            "--env.control_mode=joint", "--env.obstacles=random", "--env.episode_length=20",
+            "--eval.n_episodes=2", "--eval.batch_size=1", "--eval.use_async_envs=false",
+            f"--output_dir={tmp_path / 'eval'}",
+        ],
+        cwd=tmp_path,
+    )  # fmt: skip
+    info = json.loads((tmp_path / "eval" / "eval_info.json").read_text())
+    assert info["overall"]["n_episodes"] == 2
+
+
+def test_embodisteer_eval_writes_cor_summary(sim_checkpoint, tmp_path):
+    from lerobot_embodisteer.eval.runner import evaluate
+
+    rows = evaluate(sim_checkpoint, tmp_path / "out", ["place"], ["ur5"], ["ee", "embodisteer"], ["random"],
+                    n_episodes=1, progress=False, overrides=["--steering.n_candidates=2"])  # fmt: skip
+    summary = json.loads((tmp_path / "out" / "summary.json").read_text())
+    assert summary == rows and len(rows) == 2
+    for row in rows:
+        assert {"task", "robot", "method", "obstacles", "n_episodes", "tsr", "rwd", "cor"} <= set(row)
+        assert row["n_episodes"] == 1 and 0.0 <= row["rwd"] <= 1.0
+    lines = (tmp_path / "out" / "episodes.jsonl").read_text().splitlines()
+    assert len(lines) == 2 and {"collision", "success", "seed"} <= set(json.loads(lines[0]))
