@@ -6,11 +6,14 @@ joint gets a position actuator (gains from the joint-space inertia at q_start, s
 every arm), every body gets gravity compensation, the shared gripper hangs at the flange through
 `flange_to_gripper`, and contacts between bodies on the same or adjacent links are excluded.
 
-Base placement rule (the simulator's world frame: table top at z = 0, robot facing +x): each arm is translated
-(not rotated) so that its TCP at `q_start` lands on `HOME_TCP`. Descriptors put the start TCP about 0.45 m in
-front of the base, so every arm stands just behind the table with the task workspace in comfortable reach.
-`sim_embodiment(name)` returns the Embodiment with that base pose, so kinematics, IK and clearance computed
-from it agree with the simulator.
+Base placement (the simulator's world frame: table top at z = 0, robots behind the table facing +x): by
+default (`rule="descriptor"`) an arm stands at its descriptor's `base_pose`, so `load_embodiment(name)` -- what
+a policy loads -- already has the simulator's base frame and nothing needs wiring. The registered descriptors
+put the base at the origin with the start TCP 0.45-0.55 m in front of it and 0.22 m up, so the workspace
+(x = 0.35-0.55 m) is in comfortable reach of every arm; at reset the env solves IK from `q_start` to the common
+start pose `HOME_TCP`, so every embodiment starts where the floating gripper starts. `rule="home"` instead
+translates the arm so that TCP(q_start) lands on `HOME_TCP` (for user descriptors whose base frame is far
+off); then use `sim_embodiment(name, rule="home")` (or `env.embodiment`) for kinematics, IK and clearance.
 """
 
 from __future__ import annotations
@@ -43,7 +46,7 @@ __all__ = [
     "MOCAP_BODY",
 ]
 
-# World position of every arm's TCP at q_start (the table top is z = 0).
+# World position of the TCP at the start of every episode (the table top is z = 0).
 HOME_TCP = (0.45, 0.0, 0.25)
 ARM_PREFIX = "arm/"
 GRIPPER_PREFIX = "gripper/"
@@ -68,26 +71,32 @@ class ArmBuild:
     robot_bodies: list[str]
 
 
-def base_placement(emb: Embodiment) -> Pose:
-    """World pose of the arm's base in the simulator: the descriptor's base pose translated so TCP(q_start) = HOME_TCP."""
+def base_placement(emb: Embodiment, rule: str = "descriptor") -> Pose:
+    """World pose of the arm's base in the simulator (see the module doc for the two rules)."""
+    base = emb.descriptor.base_pose
+    if rule == "descriptor":
+        return base
+    if rule != "home":
+        raise ValueError(f"base placement rule must be 'descriptor' or 'home', got {rule!r}")
     kin = emb.kinematics(torch.float64)
     st = kin(torch.as_tensor(emb.q_start, dtype=torch.float64))
     offset = np.asarray(HOME_TCP) - st.tcp_pos.numpy().reshape(3)
-    base = emb.descriptor.base_pose
     return Pose(tuple(float(v) for v in np.asarray(base.xyz) + offset), base.rpy)
 
 
-def sim_embodiment(name_or_path: str | Path | Embodiment) -> Embodiment:
-    """The arm as the simulator places it: same descriptor, `base_pose` = `base_placement(...)`.
+def sim_embodiment(name_or_path: str | Path | Embodiment, rule: str = "descriptor") -> Embodiment:
+    """The arm as the simulator places it: the same descriptor with `base_pose = base_placement(emb, rule)`.
 
-    Use this Embodiment (not `load_embodiment(name)`) for IK, steering and clearance against the sim's world frame.
+    With the default rule this equals `load_embodiment(name)` (spheres loaded when the file exists).
     """
     emb = (
         name_or_path
         if isinstance(name_or_path, Embodiment)
         else load_embodiment(name_or_path, require_spheres=False)
     )
-    desc = dataclasses.replace(emb.descriptor, base_pose=base_placement(emb))
+    if rule == "descriptor":
+        return emb
+    desc = dataclasses.replace(emb.descriptor, base_pose=base_placement(emb, rule))
     return dataclasses.replace(emb, descriptor=desc, _kin_cache={})
 
 

@@ -15,8 +15,8 @@ float32[D] (arms only); `obstacles` float32[max_cuboids * 10] (lerobot_embodiste
 
 info: `is_success`, `collision` (robot touched an obstacle during this step), `episode_collision`, `reward`,
 `max_reward`, `ik_error` (m, arms in ee mode). `env.scene` is the obstacle `Scene` of the episode and
-`env.embodiment` the placed arm (`sim_embodiment`), so a policy's clearance uses exactly these cuboids and
-this base pose.
+`env.embodiment` the placed arm (`sim_embodiment`; with the default `base_rule="descriptor"` it is
+`load_embodiment(robot)`), so a policy's clearance uses exactly these cuboids and this base pose.
 """
 
 from __future__ import annotations
@@ -115,6 +115,7 @@ class EmbodiSteerEnv(gym.Env):
         render_size: tuple[int, int] = (240, 320),
         terminate_on_success: bool = True,
         ik_iters: int = _IK_ITERS,
+        base_rule: str = "descriptor",
     ) -> None:
         super().__init__()
         if control_mode not in ("ee", "joint"):
@@ -137,7 +138,7 @@ class EmbodiSteerEnv(gym.Env):
         self.ik_iters = int(ik_iters)
         self.task = self.task_obj.description
         self.task_description = self.task_obj.description
-        self.embodiment = None if robot == FLOATING else sim_embodiment(robot)
+        self.embodiment = None if robot == FLOATING else sim_embodiment(robot, base_rule)
         self._build()
         self._renderers: dict = {}
         self.scene: Scene = Scene("none")
@@ -438,6 +439,7 @@ class EmbodiSteerEnv(gym.Env):
         # Let contacts settle with the robot holding still.
         for _ in range(10):
             mujoco.mj_step(m, d)
+        mujoco.mj_kinematics(m, d)
         self._episode_collision = False
         self._max_reward = 0.0
         self._last_ik_error = 0.0
@@ -509,6 +511,7 @@ class EmbodiSteerEnv(gym.Env):
                     collision = self._robot_obstacle_contact()
             self._target = q1
         self._episode_collision |= collision
+        mujoco.mj_kinematics(m, d)  # poses of the integrated state (mj_step leaves them one substep behind)
         reward, success = self.task_obj.evaluate(self)
         self._max_reward = max(self._max_reward, reward)
         terminated = bool(success and self.terminate_on_success)

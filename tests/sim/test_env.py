@@ -211,3 +211,29 @@ def test_replay_summary_reports_rates():
     s = replay_summary("floating", "lever", "random", range(2))
     assert s["n_episodes"] == 2 and s["tsr"] == 100.0 and s["cor"] == 0.0 and s["rwd"] == 1.0
     assert [e["seed"] for e in s["episodes"]] == [0, 1]
+
+
+def test_policy_kinematics_match_the_simulator(arm):
+    """What a policy loads (`load_embodiment`) maps the observed joints to the observed TCP pose."""
+    import torch
+
+    from lerobot_embodisteer.embodiment.robot import load_embodiment
+    from lerobot_embodisteer.sim._math import axis_angle_to_mat
+    from lerobot_embodisteer.sim.arm import base_placement, sim_embodiment
+
+    env = EmbodiSteerEnv("mug", robot=arm)
+    obs, _ = env.reset(seed=4)
+    for a in env.expert_actions()[:12]:
+        obs, *_ = env.step(a)
+    emb = load_embodiment(arm, require_spheres=False)
+    st = emb.kinematics(torch.float64)(torch.as_tensor(obs["joint_pos"], dtype=torch.float64))
+    np.testing.assert_allclose(st.tcp_pos.numpy().reshape(3), obs["agent_pos"][:3], atol=1e-4)
+    np.testing.assert_allclose(
+        st.tcp_rot.numpy().reshape(3, 3), axis_angle_to_mat(obs["agent_pos"][3:6]), atol=1e-4
+    )
+    # The alternative rule moves the base so that TCP(q_start) is the common start point.
+    placed = sim_embodiment(emb, rule="home")
+    st0 = placed.kinematics(torch.float64)(torch.as_tensor(placed.q_start, dtype=torch.float64))
+    np.testing.assert_allclose(st0.tcp_pos.numpy().reshape(3), HOME_TCP, atol=1e-9)
+    assert base_placement(emb) == emb.descriptor.base_pose
+    env.close()
