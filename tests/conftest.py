@@ -9,6 +9,7 @@ import pytest
 import torch
 
 os.environ.setdefault("HF_HUB_OFFLINE", "1")
+os.environ.setdefault("MUJOCO_GL", "egl")
 torch.set_num_threads(1)
 
 # A 5-joint arm with fixed links between joints, odd axes and rpy offsets, one prismatic joint and a
