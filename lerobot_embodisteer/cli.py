@@ -100,6 +100,14 @@ def cmd_eval(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_bench(args: argparse.Namespace) -> int:
+    """Runtime breakdown of ee / joint / embodisteer per inference call."""
+    from lerobot_embodisteer.eval.bench import main as bench_main
+
+    bench_main(args)
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser for every subcommand."""
     p = argparse.ArgumentParser(prog="embodisteer", description=__doc__)
@@ -144,6 +152,12 @@ def build_parser() -> argparse.ArgumentParser:
     )
     s.add_argument("--out", required=True, help="output folder (episodes.jsonl, summary.json, videos/)")
     s.set_defaults(func=cmd_eval)
+    from lerobot_embodisteer.eval.bench import build_parser as bench_parser
+
+    s = bench_parser(
+        sub.add_parser("bench", help="runtime breakdown per inference call (ee, joint, embodisteer)")
+    )
+    s.set_defaults(func=cmd_bench)
     return p
 
 

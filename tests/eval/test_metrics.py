@@ -19,3 +19,15 @@ def test_summarize_groups_and_percentages():
     assert abs(ee["cor"] - 200 / 3) < 1e-9
     assert es == {"task": "place", "robot": "ur5", "method": "embodisteer", "obstacles": "random",
                   "n_episodes": 2, "tsr": 100.0, "rwd": 0.9, "cor": 0.0}  # fmt: skip
+
+
+def test_bench_prints_breakdown_and_json(capsys):
+    import json
+
+    from lerobot_embodisteer.eval.bench import build_parser, main
+
+    summary = main(build_parser().parse_args(["--preset", "tiny", "--repeats", "1", "--robot", "panda"]))
+    out = capsys.readouterr().out.strip().splitlines()
+    assert json.loads(out[-1]) == summary
+    assert {"device", "base_ms", "steering_ms", "ratio"} <= set(summary) and summary["base_ms"] > 0
+    assert any(line.startswith("| clearance query |") for line in out)

@@ -1,0 +1,181 @@
+"""Runtime breakdown per inference call in the paper's form (Appendix B.3), for ee, joint and embodisteer.
+
+Panda, H = 16, 16 DDIM steps, U-Net down dims [256, 512, 1024] (the paper's preset, random weights: timing does
+not depend on them), the arm's ~60+ collision spheres, a 4-cuboid scene, batch 1. Runs on CUDA when present.
+The last line printed is one JSON object with device, base_ms, steering_ms and ratio (for embodisteer).
+
+    embodisteer bench [--device cpu|cuda] [--repeats 20] [--robot panda] [--threads 1] [--compile]
+    python scripts/bench_steering.py ...   (the same)
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import platform
+import statistics
+import time
+
+import torch
+
+# LeRobot and the policy are imported inside the functions: `embodisteer --help` must stay fast.
+
+PHASES = ["denoiser", "encoder", "kinematics", "ik", "clearance", "guidance", "steering"]
+LABELS = {
+    "denoiser": "U-Net + scheduler",
+    "encoder": "observation encoder",
+    "kinematics": "kinematic mapping",
+    "ik": "IK",
+    "clearance": "clearance query",
+    "guidance": "CBF / guidance",
+    "steering": "fused steering step (compiled)",
+    "other": "other",
+}
+
+
+def build_policy(device: str, robot: str, scene: str, preset: str) -> tuple:
+    """A paper-sized policy with synthetic normalisation ranges, and one observation batch for it."""
+    from lerobot.configs.types import FeatureType, PolicyFeature
+
+    from lerobot_embodisteer.embodiment.robot import load_embodiment
+    from lerobot_embodisteer.policy import EmbodiSteerConfig, EmbodiSteerPolicy
+    from lerobot_embodisteer.scene.obstacles import load_scene
+
+    cfg = EmbodiSteerConfig(
+        preset=preset,
+        device=device,
+        input_features={
+            "observation.state": PolicyFeature(FeatureType.STATE, (7,)),
+            "observation.environment_state": PolicyFeature(FeatureType.ENV, (10,)),
+        },
+        output_features={"action": PolicyFeature(FeatureType.ACTION, (7,))},
+    )
+    policy = EmbodiSteerPolicy(cfg).to(device).eval()
+    policy.action_codec.set_stats([-0.2] * 3, [0.2] * 3, [0.0], [0.085])
+    policy.state_codec.set_stats(
+        {"obs_pos_min": [-0.02] * 3, "obs_pos_max": [0.02] * 3, "abs_pos_min": [0.2, -0.4, 0.0],
+         "abs_pos_max": [0.8, 0.4, 0.6], "grip_min": [0.0], "grip_max": [0.085]}
+    )  # fmt: skip
+    emb = load_embodiment(robot)
+    policy.set_embodiment(emb)
+    kin = emb.kinematics(torch.float32, device)
+    q0 = torch.tensor(emb.q_start, dtype=torch.float32, device=device)[None]
+    st = kin(q0)
+    from lerobot_embodisteer.geometry.poses import matrix_to_axis_angle
+
+    state = torch.cat(
+        [st.tcp_pos, matrix_to_axis_angle(st.tcp_rot), torch.tensor([[0.04]], device=device)], -1
+    )
+    sc = load_scene(scene)
+    batch = {
+        "observation.state": state[:, None].repeat(1, cfg.n_obs_steps, 1),
+        "observation.environment_state": torch.zeros(1, cfg.n_obs_steps, 10, device=device),
+        "observation.joint_pos": q0,
+        "observation.obstacles": torch.tensor(sc.flat_cuboids(max(4, len(sc.cuboids))), device=device)[None],
+    }
+    return policy, batch
+
+
+def time_method(policy, batch: dict, method: str, repeats: int, compile: bool = False) -> dict[str, float]:
+    """Median per-phase milliseconds of one inference call (after warm-up)."""
+    policy.config.steering.method = method
+    policy.config.steering.compile = compile
+    sync = torch.cuda.synchronize if batch["observation.state"].is_cuda else (lambda: None)
+    rows = []
+    with torch.inference_mode():
+        for i in range(repeats + 3):
+            sync()
+            t0 = time.perf_counter()
+            t_enc = time.perf_counter()
+            policy.diffusion._prepare_global_conditioning(policy._inner_obs(batch, policy.config.n_obs_steps))
+            sync()
+            enc_ms = 1e3 * (time.perf_counter() - t_enc)
+            res = policy.sample_chunk(batch, timings=True)
+            sync()
+            total = 1e3 * (time.perf_counter() - t0)
+            if i >= 3:
+                row = {k: res.timings_ms.get(k, 0.0) for k in PHASES}
+                row["encoder"] = enc_ms
+                row["total"] = total
+                row["other"] = total - sum(row[k] for k in PHASES)
+                rows.append(row)
+    return {k: statistics.median(r[k] for r in rows) for k in [*PHASES, "other", "total"]}
+
+
+def build_parser(p: argparse.ArgumentParser | None = None) -> argparse.ArgumentParser:
+    """The benchmark's options (shared by the script and `embodisteer bench`)."""
+    p = p or argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--device", default="cuda" if torch.cuda.is_available() else "cpu")
+    p.add_argument("--robot", default="panda")
+    p.add_argument("--scene", default="shelf_and_pillar")
+    p.add_argument("--preset", default="paper")
+    p.add_argument("--repeats", type=int, default=20)
+    p.add_argument("--threads", type=int, default=0, help="torch CPU threads (0 = leave as is)")
+    p.add_argument("--compile", action="store_true", help="also time embodisteer with steering.compile=true")
+    return p
+
+
+def main(args: argparse.Namespace | None = None) -> dict:
+    """Print the breakdown table and the JSON summary line; returns the summary."""
+    from lerobot_embodisteer.scene.obstacles import load_scene
+
+    args = args or build_parser().parse_args()
+    if args.threads:
+        torch.set_num_threads(args.threads)
+    torch.manual_seed(0)
+    policy, batch = build_policy(args.device, args.robot, args.scene, args.preset)
+    n_spheres = policy.embodiment().kinematics().n_spheres
+    # Encoding is timed separately and sample_chunk encodes again: subtract it once from "other".
+    methods = ["ee", "joint", "embodisteer"]
+    results = {m: time_method(policy, batch, m, args.repeats) for m in methods}
+    if args.compile:
+        methods.append("embodisteer_compiled")
+        results["embodisteer_compiled"] = time_method(
+            policy, batch, "embodisteer", args.repeats, compile=True
+        )
+    for r in results.values():
+        r["other"] = max(0.0, r["other"] - r["encoder"])
+        r["total"] -= r["encoder"]
+        # Base policy and steering of the same run: the ratio does not mix measurements.
+        r["base"] = r["denoiser"] + r["encoder"]
+        r["steer"] = r["total"] - r["base"]
+    key = "embodisteer_compiled" if args.compile else "embodisteer"
+    base = results[key]["base"]
+    device_name = (
+        torch.cuda.get_device_name() if args.device.startswith("cuda") else platform.processor() or "cpu"
+    )
+    print(f"# {args.robot}: {policy.embodiment().dof} joints, {n_spheres} spheres, {len(load_scene(args.scene).cuboids)} cuboids; "
+          f"H={policy.config.horizon}, {policy.config.num_inference_steps} DDIM steps, U-Net {list(policy.config.down_dims)}; "
+          f"device {args.device} ({device_name}), torch threads {torch.get_num_threads()}, median of {args.repeats}")  # fmt: skip
+    print(f"| component (ms) | {' | '.join(methods)} |")
+    print("|---|" + "---|" * len(methods))
+    for k in [*PHASES, "other", "total"]:
+        print(f"| {LABELS.get(k, k)} | " + " | ".join(f"{results[m][k]:.2f}" for m in methods) + " |")
+    steering = {m: results[m]["steer"] for m in methods}
+    print(
+        "| base policy (U-Net + encoder) | " + " | ".join(f"{results[m]['base']:.2f}" for m in methods) + " |"
+    )
+    print("| steering (total - base) | " + " | ".join(f"{steering[m]:.2f}" for m in methods) + " |")
+    print(
+        "| ratio steering / base | "
+        + " | ".join(f"{steering[m] / results[m]['base']:.3f}" for m in methods)
+        + " |"
+    )
+    summary = {
+        "device": args.device,
+        "device_name": device_name,
+        "robot": args.robot,
+        "n_spheres": n_spheres,
+        "base_ms": round(base, 3),
+        "method": key,
+        "steering_ms": round(steering[key], 3),
+        "ratio": round(steering[key] / base, 4),
+        "total_ms": {m: round(results[m]["total"], 3) for m in methods},
+        "steering_ms_by_method": {m: round(v, 3) for m, v in steering.items()},
+    }
+    print(json.dumps(summary))
+    return summary
+
+
+if __name__ == "__main__":
+    main()
