@@ -96,6 +96,17 @@ class Embodiment:
             self._kin_cache[key] = kin.to(device)
         return self._kin_cache[key]
 
+    def limit_tensors(
+        self, dtype: torch.dtype = torch.float32, device: torch.device | str = "cpu"
+    ) -> tuple[torch.Tensor, torch.Tensor]:
+        """Joint limits (D,) as tensors, built once per dtype/device (inference calls reuse them)."""
+        key = ("limits", dtype, str(device))
+        if key not in self._kin_cache:
+            self._kin_cache[key] = tuple(
+                torch.as_tensor(x, dtype=dtype, device=device) for x in (self.lower, self.upper)
+            )
+        return self._kin_cache[key]
+
     def sample_q(self, n: int, rng: np.random.Generator) -> np.ndarray:
         """Uniform random configurations within limits (continuous joints over [-pi, pi])."""
         lo = np.where(self.continuous, -math.pi, self.lower)

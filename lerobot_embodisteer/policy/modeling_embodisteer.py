@@ -264,8 +264,7 @@ class EmbodiSteerPolicy(DiffusionPolicy):
         else:
             obstacles = Obstacles.create(dtype=dtype, device=device)
         kin = emb.kinematics(dtype, device)
-        lower = torch.as_tensor(emb.lower, dtype=dtype, device=device)
-        upper = torch.as_tensor(emb.upper, dtype=dtype, device=device)
+        lower, upper = emb.limit_tensors(dtype, device)
         return ArmProblem(kin, q, base_pos, base_rot, obstacles, lower, upper)
 
     def sample_chunk(

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import torch
 import yaml
-from conftest import TOY_JOINTS
+from toy_arm import TOY_JOINTS
 
 from lerobot_embodisteer.embodiment.checks import check_robot
 from lerobot_embodisteer.embodiment.fitting import fit_robot_spheres

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import torch
-from conftest import TOY_JOINTS
+from toy_arm import TOY_JOINTS
 
 from lerobot_embodisteer.embodiment.descriptor import ModelSource
 from lerobot_embodisteer.embodiment.model_source import build_pk_chain

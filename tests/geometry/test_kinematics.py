@@ -6,7 +6,7 @@ import mujoco
 import numpy as np
 import pytest
 import torch
-from conftest import TOY_JOINTS
+from toy_arm import TOY_JOINTS
 
 from lerobot_embodisteer.embodiment.descriptor import ModelSource, Pose
 from lerobot_embodisteer.embodiment.model_source import build_pk_chain, mujoco_spec
