@@ -100,6 +100,48 @@ def cmd_eval(args: argparse.Namespace) -> int:
     return 0
 
 
+def _split(s: str) -> list[str]:
+    return [x.strip() for x in s.split(",") if x.strip()]
+
+
+def cmd_reproduce(args: argparse.Namespace) -> int:
+    """Demos -> lerobot-train -> six methods on the arms -> results.json / results.md / plots (resumable)."""
+    from lerobot_embodisteer.eval.reproduce import ReproduceConfig, reproduce
+
+    ckpts = {}
+    for spec in args.checkpoint:
+        task, sep, path = spec.partition("=")
+        if not sep:
+            raise SystemExit(f"embodisteer: error: --checkpoint expects TASK=PATH, got {spec!r}")
+        ckpts[task] = path
+    defaults = ReproduceConfig(out=args.out)
+    cfg = ReproduceConfig(
+        out=args.out,
+        tasks=_split(args.tasks) if args.tasks else defaults.tasks,
+        robots=_split(args.robots) if args.robots else defaults.robots,
+        methods=_split(args.methods) if args.methods else defaults.methods,
+        obstacles=_split(args.obstacles),
+        episodes=args.episodes, seed=args.seed, demos=args.demos, images=args.images, preset=args.preset,
+        steps=args.steps, batch_size=args.batch_size, lr=args.lr, n_action_steps=args.n_action_steps,
+        device=args.device, jobs=args.jobs, checkpoints=ckpts, ablations=list(args.ablation),
+        ablation_robots=_split(args.ablation_robots) if args.ablation_robots else [],
+        overrides=list(args.override),
+    )  # fmt: skip
+    try:
+        res = reproduce(cfg)
+    except ValueError as err:
+        print(f"embodisteer: error: {err}", file=sys.stderr)
+        return 2
+    from lerobot_embodisteer.eval.report import main_table, targets_table
+
+    print(main_table(res["rows"]))
+    print()
+    print(targets_table(res["targets"]))
+    print(f"\nwrote {cfg.out / 'results.md'}, results.json and plots/")
+    print(json.dumps({"out": str(cfg.out), "targets": res["targets"]}))
+    return 0
+
+
 def cmd_bench(args: argparse.Namespace) -> int:
     """Runtime breakdown of ee / joint / embodisteer per inference call."""
     from lerobot_embodisteer.eval.bench import main as bench_main
@@ -152,6 +194,43 @@ def build_parser() -> argparse.ArgumentParser:
     )
     s.add_argument("--out", required=True, help="output folder (episodes.jsonl, summary.json, videos/)")
     s.set_defaults(func=cmd_eval)
+    s = sub.add_parser(
+        "reproduce",
+        help="the paper end to end: demos -> lerobot-train -> six methods x arms x tasks -> tables and plots",
+    )
+    s.add_argument("--out", required=True, help="output folder; stages whose outputs exist are skipped")
+    s.add_argument("--tasks", default="", help="comma-separated tasks (default place,lever,mug)")
+    s.add_argument("--robots", default="", help="comma-separated arms (default: all registered)")
+    s.add_argument("--methods", default="", help="comma-separated methods (default: the six of the paper)")
+    s.add_argument(
+        "--obstacles", default="none,random", help="obstacle settings (none, random, a layout name)"
+    )
+    s.add_argument(
+        "--episodes", type=int, default=10, help="episodes (seeds) per task x arm x method x setting"
+    )
+    s.add_argument("--seed", type=int, default=0, help="first seed (demos and evaluation)")
+    s.add_argument("--demos", type=int, default=200, help="scripted demos per task")
+    s.add_argument("--images", action="store_true", help="record and train on the wrist camera too")
+    s.add_argument("--preset", default="cpu", help="U-Net size: paper | cpu | tiny")
+    s.add_argument("--steps", type=int, default=6000, help="lerobot-train steps per task")
+    s.add_argument("--batch-size", type=int, default=32)
+    s.add_argument("--lr", type=float, default=5e-4)
+    s.add_argument("--n-action-steps", type=int, default=8, help="actions executed per chunk")
+    s.add_argument("--device", default="cpu", help="cpu | cuda (training and evaluation)")
+    s.add_argument("--jobs", type=int, default=1, help="parallel evaluation processes")
+    s.add_argument(
+        "--checkpoint",
+        action="append",
+        default=[],
+        help="TASK=PATH: evaluate this checkpoint instead of training",
+    )
+    s.add_argument(
+        "--ablation", action="append", default=[],
+        help="gamma | lambda_cbf | schedule | rho, optionally NAME=v1,v2 (repeatable)",
+    )  # fmt: skip
+    s.add_argument("--ablation-robots", default="", help="arms for the ablations (default: --robots)")
+    s.add_argument("--override", action="append", default=[], help="policy override for every evaluation")
+    s.set_defaults(func=cmd_reproduce)
     from lerobot_embodisteer.eval.bench import build_parser as bench_parser
 
     s = bench_parser(

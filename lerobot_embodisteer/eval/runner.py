@@ -36,8 +36,12 @@ def evaluate(
     videos: int = 0,
     overrides: Sequence[str] = (),
     progress: bool = True,
+    runner: PolicyRunner | None = None,
 ) -> list[dict]:
-    """Evaluate every combination on the same seeds (paired comparison); returns the summary rows."""
+    """Evaluate every combination on the same seeds (paired comparison); returns the summary rows.
+
+    `runner` reuses an already loaded checkpoint (its overrides apply; `checkpoint` and `overrides` are then unused).
+    """
     from lerobot_embodisteer.sim.registration import gym_id
 
     bad = [m for m in methods if m not in METHODS]
@@ -45,7 +49,7 @@ def evaluate(
         raise ValueError(f"unknown method(s) {bad}; choose from {list(METHODS)}")
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    runner = PolicyRunner(checkpoint, device, list(overrides))
+    runner = runner or PolicyRunner(checkpoint, device, list(overrides))
     records: list[EpisodeRecord] = []
     combos = [
         (t, r, m, o)

@@ -1,0 +1,185 @@
+"""Tables in the paper's layout from summary rows (task, robot, method, obstacles, n_episodes, tsr, rwd, cor).
+
+- `main_table`: its Table 1, methods x tasks (TSR / RWD / COR) plus the average, averaged over arms, once per
+  obstacle setting;
+- `per_arm_table`: its Table 3 (full per-robot results), one block per task and obstacle setting;
+- `ablation_table`: one row per swept value, averaged over arms and tasks;
+- `check_targets`: the issue's acceptance targets, measured on the rows.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Sequence
+from statistics import mean
+
+__all__ = [
+    "METHOD_NAMES",
+    "METHOD_ORDER",
+    "average",
+    "ordered",
+    "main_table",
+    "per_arm_table",
+    "ablation_table",
+    "check_targets",
+    "targets_table",
+]
+
+METHOD_ORDER = ("none", "ee", "joint", "ee_sampling", "ee_cbf", "joint_cg", "embodisteer")
+METHOD_NAMES = {
+    "none": "Cartesian (floating)",
+    "ee": "EE",
+    "joint": "Joint",
+    "ee_sampling": "EE w/ Sampling",
+    "ee_cbf": "EE w/ CBF",
+    "joint_cg": "Joint w/ CG",
+    "embodisteer": "EmbodiSteer",
+}
+
+
+def ordered(values: Iterable[str], order: Sequence[str] = ()) -> list[str]:
+    """Distinct values, those in `order` first (in that order), the rest as first seen."""
+    seen = list(dict.fromkeys(values))
+    return sorted(seen, key=lambda v: (order.index(v) if v in order else len(order), seen.index(v)))
+
+
+def average(rows: Iterable[dict], **match: str) -> dict | None:
+    """Mean tsr / rwd / cor (and summed n_episodes) of the rows whose fields equal `match`; None if none."""
+    sel = [r for r in rows if all(r.get(k) == v for k, v in match.items())]
+    if not sel:
+        return None
+    return {
+        "n_episodes": sum(int(r["n_episodes"]) for r in sel),
+        "n_rows": len(sel),
+        **{k: mean(float(r[k]) for r in sel) for k in ("tsr", "rwd", "cor")},
+    }
+
+
+def _cells(avg: dict | None, with_cor: bool) -> list[str]:
+    if avg is None:
+        return ["", "", ""]
+    return [f"{avg['tsr']:.1f}", f"{avg['rwd']:.3f}".lstrip("0"), f"{avg['cor']:.1f}" if with_cor else "--"]
+
+
+def _bold_best(table: list[list[str]], cols: Sequence[int], lower_is_better: Sequence[bool]) -> None:
+    for c, low in zip(cols, lower_is_better, strict=True):
+        vals = [(float(r[c]), i) for i, r in enumerate(table) if r[c] not in ("", "--")]
+        if len(vals) < 2:
+            continue
+        best = min(v for v, _ in vals) if low else max(v for v, _ in vals)
+        for v, i in vals:
+            if v == best:
+                table[i][c] = f"**{table[i][c]}**"
+
+
+def _markdown(header: list[str], body: list[list[str]]) -> str:
+    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    lines += ["| " + " | ".join(r) + " |" for r in body]
+    return "\n".join(lines)
+
+
+def main_table(rows: Sequence[dict]) -> str:
+    """Table 1: per obstacle setting and method, TSR / RWD / COR per task and their average over arms."""
+    tasks = ordered(r["task"] for r in rows)
+    header = ["Obstacles", "Method"]
+    for t in [*tasks, "Average"]:
+        header += [f"{t} TSR", f"{t} RWD", f"{t} COR"]
+    blocks = []
+    for obst in ordered((r["obstacles"] for r in rows), ("none",)):
+        with_cor = obst != "none"
+        block = []
+        for m in ordered((r["method"] for r in rows if r["obstacles"] == obst), METHOD_ORDER):
+            line = ["w/o obs." if obst == "none" else f"w/ obs. ({obst})", METHOD_NAMES.get(m, m)]
+            for t in tasks:
+                line += _cells(average(rows, obstacles=obst, method=m, task=t), with_cor)
+            line += _cells(average(rows, obstacles=obst, method=m), with_cor)
+            block.append(line)
+        n = len(tasks) + 1
+        _bold_best(
+            block,
+            [2 + 3 * i + j for i in range(n) for j in range(3 if with_cor else 2)],
+            [j == 2 for _ in range(n) for j in range(3 if with_cor else 2)],
+        )
+        blocks += block
+    return _markdown(header, blocks)
+
+
+def per_arm_table(rows: Sequence[dict]) -> str:
+    """Table 3: TSR / RWD / COR per arm, for each task, obstacle setting and method, with the arm average."""
+    robots = ordered(r["robot"] for r in rows)
+    out = []
+    for task in ordered(r["task"] for r in rows):
+        header = ["Obstacles", "Method", *robots, "Average"]
+        body = []
+        for obst in ordered((r["obstacles"] for r in rows if r["task"] == task), ("none",)):
+            methods = [r["method"] for r in rows if r["task"] == task and r["obstacles"] == obst]
+            for m in ordered(methods, METHOD_ORDER):
+                line = ["w/o obs." if obst == "none" else obst, METHOD_NAMES.get(m, m)]
+                for rb in [*robots, None]:
+                    match = {"task": task, "obstacles": obst, "method": m, **({"robot": rb} if rb else {})}
+                    a = average(rows, **match)
+                    if a is None:
+                        line.append("")
+                    elif obst == "none":
+                        line.append(f"{a['tsr']:.0f} / {a['rwd']:.2f}")
+                    else:
+                        line.append(f"{a['tsr']:.0f} / {a['rwd']:.2f} / {a['cor']:.0f}")
+                body.append(line)
+        out.append(f"**{task}** (cells: TSR % / RWD / COR %)\n\n" + _markdown(header, body))
+    return "\n\n".join(out)
+
+
+def ablation_table(rows: Sequence[dict]) -> str:
+    """One line per (ablation, value): TSR / RWD / COR averaged over the arms and tasks it ran on."""
+    body = []
+    for name in ordered(r["ablation"] for r in rows):
+        sub = [r for r in rows if r["ablation"] == name]
+        for value in ordered(r["value"] for r in sub):
+            a = average(sub, value=value)
+            method = sub[0]["method"]
+            body.append(
+                [name, value, METHOD_NAMES.get(method, method), f"{a['tsr']:.1f}", f"{a['rwd']:.3f}",
+                 f"{a['cor']:.1f}", str(a["n_episodes"])]
+            )  # fmt: skip
+    return _markdown(["Ablation", "Value", "Method", "TSR", "RWD", "COR", "episodes"], body)
+
+
+def check_targets(rows: Sequence[dict]) -> list[dict]:
+    """The acceptance targets of the reproduction, measured on rows with and without obstacles."""
+    obstacle_settings = [o for o in ordered(r["obstacles"] for r in rows) if o != "none"]
+    obs_rows = [r for r in rows if r["obstacles"] in obstacle_settings]
+    out: list[dict] = []
+    ee, es = average(obs_rows, method="ee"), average(obs_rows, method="embodisteer")
+    if ee and es:
+        rel = 100.0 * (ee["cor"] - es["cor"]) / ee["cor"] if ee["cor"] > 0 else float("nan")
+        out.append(
+            {"target": "COR reduction of embodisteer vs ee, relative (%)", "goal": ">= 60",
+             "measured": round(rel, 1), "ok": rel >= 60.0}
+        )  # fmt: skip
+        gain = es["tsr"] - ee["tsr"]
+        out.append(
+            {"target": "TSR gain of embodisteer over ee (points)", "goal": ">= 20",
+             "measured": round(gain, 1), "ok": gain >= 20.0}
+        )  # fmt: skip
+    per_method = {m: average(obs_rows, method=m) for m in ordered(r["method"] for r in obs_rows)}
+    if es and len(per_method) > 1:
+        best = max(per_method, key=lambda m: per_method[m]["tsr"])
+        out.append(
+            {"target": "embodisteer has the best average TSR with obstacles", "goal": "embodisteer",
+             "measured": f"{best} ({per_method[best]['tsr']:.1f})", "ok": per_method[best]["tsr"] <= es["tsr"]}
+        )  # fmt: skip
+    ee0, j0 = average(rows, method="ee", obstacles="none"), average(rows, method="joint", obstacles="none")
+    if ee0 and j0:
+        gap = j0["tsr"] - ee0["tsr"]
+        out.append(
+            {"target": "without obstacles, joint TSR within 3 points of ee", "goal": ">= -3",
+             "measured": round(gap, 1), "ok": gap >= -3.0}
+        )  # fmt: skip
+    return out
+
+
+def targets_table(checks: Sequence[dict]) -> str:
+    """The target checks as a Markdown table."""
+    return _markdown(
+        ["Target", "Goal", "Measured", "Met"],
+        [[c["target"], str(c["goal"]), str(c["measured"]), "yes" if c["ok"] else "**no**"] for c in checks],
+    )

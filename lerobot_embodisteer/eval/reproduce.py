@@ -1,0 +1,426 @@
+"""`embodisteer reproduce`: demos -> lerobot-train -> evaluation of the six methods -> the paper's tables and plots.
+
+Every stage writes into one output folder and is skipped when its output already exists, so an interrupted run
+resumes where it stopped (delete a stage's folder to redo it):
+
+    OUT/data/TASK/                       scripted floating-gripper demos (LeRobotDataset v3)
+    OUT/train/TASK/                      the real `lerobot-train` run (log in OUT/train/TASK.log)
+    OUT/eval/TASK/ROBOT/summary.json     methods x obstacle settings on fixed seeds (+ episodes.jsonl)
+    OUT/ablations/NAME=VALUE/TASK/ROBOT/ the same for each swept steering value
+    OUT/results.json, results.md, plots/ the tables (paper Table 1 and Table 3), the targets, Figure-4-style bars
+
+Without obstacles only `ee` and `joint` are evaluated (as in the paper); with obstacles every selected method.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import platform
+import re
+import subprocess
+import sys
+import time
+from collections.abc import Sequence
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import asdict, dataclass, field
+from datetime import UTC, datetime
+from pathlib import Path
+
+from tqdm import tqdm
+
+from lerobot_embodisteer.eval.ablations import Ablation, parse_ablation
+from lerobot_embodisteer.eval.report import (
+    ablation_table,
+    check_targets,
+    main_table,
+    per_arm_table,
+    targets_table,
+)
+
+__all__ = ["ReproduceConfig", "reproduce", "ALL_TASKS", "ALL_METHODS", "NO_OBSTACLE_METHODS"]
+
+ALL_TASKS = ("place", "lever", "mug")
+ALL_METHODS = ("ee", "ee_sampling", "ee_cbf", "joint", "joint_cg", "embodisteer")
+NO_OBSTACLE_METHODS = ("ee", "joint")
+
+
+def _all_robots() -> list[str]:
+    from lerobot_embodisteer.embodiment.registry import list_robots
+
+    return list_robots()
+
+
+@dataclass
+class ReproduceConfig:
+    """What to run; the defaults are the full benchmark with a CPU-sized policy."""
+
+    out: Path
+    tasks: list[str] = field(default_factory=lambda: list(ALL_TASKS))
+    robots: list[str] = field(default_factory=_all_robots)
+    methods: list[str] = field(default_factory=lambda: list(ALL_METHODS))
+    obstacles: list[str] = field(default_factory=lambda: ["none", "random"])
+    episodes: int = 10
+    seed: int = 0
+    demos: int = 200
+    images: bool = False
+    preset: str = "cpu"
+    steps: int = 6000
+    batch_size: int = 32
+    lr: float = 5e-4
+    n_action_steps: int = 8
+    device: str = "cpu"
+    jobs: int = 1
+    checkpoints: dict[str, str] = field(default_factory=dict)  # task -> existing checkpoint (skips training)
+    ablations: list[str] = field(default_factory=list)
+    ablation_robots: list[str] = field(default_factory=list)  # default: the evaluated robots
+    overrides: list[str] = field(default_factory=list)  # extra --policy.* overrides for every evaluation
+    progress: bool = True
+
+    def validate(self) -> None:
+        """Name the bad field and the allowed values."""
+        from lerobot_embodisteer.steering.config import METHODS
+
+        bad = [t for t in self.tasks if t not in ALL_TASKS]
+        if bad:
+            raise ValueError(f"tasks {bad} unknown; choose from {list(ALL_TASKS)}")
+        robots = set(_all_robots())
+        bad = [
+            r for r in [*self.robots, *self.ablation_robots] if r not in robots and not r.endswith(".yaml")
+        ]
+        if bad:
+            raise ValueError(f"robots {bad} unknown; choose from {sorted(robots)} or a descriptor YAML path")
+        bad = [m for m in self.methods if m not in METHODS or m == "none"]
+        if bad:
+            raise ValueError(f"methods {bad} unknown; choose from {[m for m in METHODS if m != 'none']}")
+        for name in ("episodes", "demos", "steps", "batch_size", "jobs"):
+            if getattr(self, name) < 1:
+                raise ValueError(f"{name} must be >= 1, got {getattr(self, name)}")
+        bad = [t for t in self.checkpoints if t not in self.tasks]
+        if bad:
+            raise ValueError(f"checkpoints given for tasks {bad} that are not selected ({self.tasks})")
+        for a in self.ablations:
+            parse_ablation(a)
+
+
+# ----- stages ------------------------------------------------------------------------------------------------
+def collect_stage(cfg: ReproduceConfig, task: str) -> Path:
+    """Scripted demos for `task` (skipped when the dataset exists)."""
+    from lerobot_embodisteer.data.collect import collect_demos
+
+    root = cfg.out / "data" / task
+    if (root / "meta" / "info.json").is_file():
+        return root
+    if root.exists():  # a half-written dataset from an interrupted run
+        import shutil
+
+        shutil.rmtree(root)
+    res = collect_demos(
+        task,
+        cfg.demos,
+        root,
+        f"local/embodisteer_{task}",
+        96 if cfg.images else 0,
+        cfg.seed,
+        progress=cfg.progress,
+    )
+    if not res["saved"]:
+        raise RuntimeError(f"the scripted expert produced no successful {task} demo: {res}")
+    return root
+
+
+def train_command(cfg: ReproduceConfig, task: str, data_root: Path, out_dir: Path) -> list[str]:
+    """The `lerobot-train` command line for one task."""
+    return [
+        sys.executable, "-m", "lerobot.scripts.lerobot_train",
+        "--policy.type=embodisteer", f"--policy.preset={cfg.preset}", f"--policy.device={cfg.device}",
+        "--policy.push_to_hub=false", f"--policy.optimizer_lr={cfg.lr}",
+        f"--policy.n_action_steps={cfg.n_action_steps}",
+        f"--dataset.repo_id=local/embodisteer_{task}", f"--dataset.root={data_root}",
+        f"--steps={cfg.steps}", f"--batch_size={cfg.batch_size}", "--num_workers=1",
+        f"--save_freq={cfg.steps}", f"--log_freq={max(1, cfg.steps // 20)}", f"--output_dir={out_dir}",
+        "--wandb.enable=false", f"--seed={cfg.seed}",
+    ]  # fmt: skip
+
+
+def train_stage(cfg: ReproduceConfig, task: str, data_root: Path) -> Path:
+    """Train one Cartesian policy with the real lerobot-train (skipped when its checkpoint exists)."""
+    if task in cfg.checkpoints:
+        return Path(cfg.checkpoints[task])
+    out_dir = cfg.out / "train" / task
+    ckpt = out_dir / "checkpoints" / "last" / "pretrained_model"
+    if (ckpt / "model.safetensors").is_file():
+        return ckpt
+    if out_dir.exists():  # lerobot-train refuses to overwrite an output folder
+        import shutil
+
+        shutil.rmtree(out_dir)
+    out_dir.parent.mkdir(parents=True, exist_ok=True)
+    log_path = cfg.out / "train" / f"{task}.log"
+    env = {**os.environ, "HF_HUB_OFFLINE": "1"}
+    bar = tqdm(total=cfg.steps, desc=f"train {task}", disable=not cfg.progress)
+    with open(log_path, "w") as log:
+        proc = subprocess.Popen(
+            train_command(cfg, task, data_root, out_dir), stdout=log, stderr=subprocess.STDOUT, env=env,
+            cwd=cfg.out,
+        )  # fmt: skip
+        while proc.poll() is None:
+            time.sleep(2.0)
+            bar.n = min(cfg.steps, _train_progress(log_path))
+            bar.refresh()
+    bar.n = cfg.steps if proc.returncode == 0 else bar.n
+    bar.close()
+    if proc.returncode != 0 or not (ckpt / "model.safetensors").is_file():
+        tail = log_path.read_text(errors="replace")[-2000:]
+        raise RuntimeError(
+            f"lerobot-train failed for {task} (exit {proc.returncode}); see {log_path}:\n{tail}"
+        )
+    return ckpt
+
+
+def _train_progress(log_path: Path) -> int:
+    # lerobot-train's own tqdm bar ("Training:  12%| 345/6000") is the only progress it reports.
+    with open(log_path, "rb") as f:
+        f.seek(max(0, f.seek(0, 2) - 4000))
+        tail = f.read().decode(errors="replace")
+    hits = re.findall(r"\|\s*(\d+)/\d+ \[", tail)
+    return int(hits[-1]) if hits else 0
+
+
+@dataclass
+class EvalUnit:
+    """One (task, robot) evaluation of a checkpoint with a fixed steering override set."""
+
+    checkpoint: str
+    out_dir: str
+    task: str
+    robot: str
+    methods: list[str]
+    obstacles: list[str]
+    episodes: int
+    seed: int
+    device: str
+    overrides: list[str]
+
+    @property
+    def summary_path(self) -> Path:
+        """Where the unit's summary rows go."""
+        return Path(self.out_dir) / "summary.json"
+
+
+def run_unit(unit: EvalUnit) -> list[dict]:
+    """Evaluate one unit (in a worker process when jobs > 1); returns its rows."""
+    import torch
+
+    from lerobot_embodisteer.eval.rollout import PolicyRunner
+    from lerobot_embodisteer.eval.runner import evaluate
+
+    if os.environ.get("EMBODISTEER_WORKER"):
+        torch.set_num_threads(1)  # parallel workers share the cores
+    runner = PolicyRunner(unit.checkpoint, unit.device, unit.overrides)
+    rows: list[dict] = []
+    tmp = Path(unit.out_dir)
+    for obst in unit.obstacles:
+        methods = [m for m in unit.methods if obst != "none" or m in NO_OBSTACLE_METHODS]
+        if methods:
+            rows += evaluate(
+                unit.checkpoint, tmp / obst, [unit.task], [unit.robot], methods, [obst], unit.episodes, unit.seed,
+                unit.device, progress=False, runner=runner,
+            )  # fmt: skip
+    unit.summary_path.write_text(json.dumps(rows, indent=2))
+    return rows
+
+
+def _worker_init() -> None:
+    os.environ["EMBODISTEER_WORKER"] = "1"
+
+
+def run_units(units: Sequence[EvalUnit], jobs: int, desc: str, progress: bool) -> list[dict]:
+    """Run every unit whose summary is missing (jobs processes), and return all rows in unit order."""
+    todo = [u for u in units if not u.summary_path.is_file()]
+    bar = tqdm(
+        total=len(units), initial=len(units) - len(todo), desc=desc, unit="arm-task", disable=not progress
+    )
+    if jobs <= 1 or len(todo) <= 1:
+        for u in todo:
+            bar.set_postfix_str(f"{u.task}/{u.robot}")
+            run_unit(u)
+            bar.update(1)
+    else:
+        import multiprocessing as mp
+
+        with ProcessPoolExecutor(jobs, mp_context=mp.get_context("spawn"), initializer=_worker_init) as pool:
+            futures = {pool.submit(run_unit, u): u for u in todo}
+            for fut in as_completed(futures):
+                fut.result()
+                u = futures[fut]
+                bar.set_postfix_str(f"{u.task}/{u.robot}")
+                bar.update(1)
+    bar.close()
+    return [row for u in units for row in json.loads(u.summary_path.read_text())]
+
+
+def eval_units(cfg: ReproduceConfig, ckpts: dict[str, Path]) -> list[EvalUnit]:
+    """The main benchmark: every task x robot with every method and obstacle setting."""
+    return [
+        EvalUnit(
+            str(ckpts[t]),
+            str(cfg.out / "eval" / t / r),
+            t,
+            r,
+            list(cfg.methods),
+            list(cfg.obstacles),
+            cfg.episodes,
+            cfg.seed,
+            cfg.device,
+            list(cfg.overrides),
+        )  # fmt: skip
+        for t in cfg.tasks
+        for r in cfg.robots
+    ]
+
+
+def ablation_units(cfg: ReproduceConfig, ckpts: dict[str, Path], ab: Ablation) -> list[tuple[str, EvalUnit]]:
+    """(value, unit) pairs of one ablation: its method, with obstacles, on the ablation robots."""
+    robots = cfg.ablation_robots or cfg.robots
+    obst = [o for o in cfg.obstacles if o != "none"] or ["random"]
+    return [
+        (
+            value,
+            EvalUnit(
+                str(ckpts[t]),
+                str(cfg.out / "ablations" / f"{ab.name}={value}" / t / r),
+                t,
+                r,
+                [ab.method],
+                obst,
+                cfg.episodes,
+                cfg.seed,
+                cfg.device,
+                [*cfg.overrides, *ab.overrides(value)],
+            ),  # fmt: skip
+        )
+        for value in ab.values
+        for t in cfg.tasks
+        for r in robots
+    ]
+
+
+# ----- the whole pipeline ------------------------------------------------------------------------------------
+def machine_info(device: str) -> dict:
+    """Where the numbers come from."""
+    import torch
+
+    info = {
+        "platform": platform.platform(),
+        "processor": platform.processor() or platform.machine(),
+        "cpu_count": os.cpu_count(),
+        "python": platform.python_version(),
+        "torch": torch.__version__,
+        "device": device,
+    }
+    if device.startswith("cuda") and torch.cuda.is_available():
+        info["gpu"] = torch.cuda.get_device_name(0)
+    try:
+        import lerobot
+        import mujoco
+
+        info["lerobot"], info["mujoco"] = lerobot.__version__, mujoco.__version__
+    except ImportError:  # pragma: no cover - both are hard dependencies
+        pass
+    return info
+
+
+def reproduce(cfg: ReproduceConfig) -> dict:
+    """Run (or resume) every stage and write results.json, results.md and the plots; returns results.json."""
+    cfg.validate()
+    cfg.out = Path(cfg.out).resolve()
+    cfg.out.mkdir(parents=True, exist_ok=True)
+    t0 = time.perf_counter()
+    ckpts: dict[str, Path] = {}
+    for task in cfg.tasks:
+        data = collect_stage(cfg, task) if task not in cfg.checkpoints else None
+        ckpts[task] = train_stage(cfg, task, data)
+    rows = run_units(eval_units(cfg, ckpts), cfg.jobs, "evaluate", cfg.progress)
+    ablation_rows: list[dict] = []
+    for spec in cfg.ablations:
+        ab = parse_ablation(spec)
+        pairs = ablation_units(cfg, ckpts, ab)
+        run_units([u for _, u in pairs], cfg.jobs, f"ablation {ab.name}", cfg.progress)
+        for value, u in pairs:
+            for row in json.loads(u.summary_path.read_text()):
+                ablation_rows.append({"ablation": ab.name, "value": value, **row})
+    results = {
+        "meta": {
+            "created": datetime.now(UTC).isoformat(timespec="seconds"),
+            "machine": machine_info(cfg.device),
+            "seeds": [cfg.seed, cfg.seed + cfg.episodes - 1],
+            "episodes_per_row": cfg.episodes,
+            "config": {
+                k: (str(v) if isinstance(v, Path) else v) for k, v in asdict(cfg).items() if k != "progress"
+            },
+            "checkpoints": {t: str(p) for t, p in ckpts.items()},
+            "wall_s": round(time.perf_counter() - t0, 1),
+        },
+        "rows": rows,
+        "ablations": ablation_rows,
+        "targets": check_targets(rows),
+    }
+    write_reports(results, cfg.out)
+    return results
+
+
+def _machine_line(m: dict) -> str:
+    gpu = f", {m['gpu']}" if "gpu" in m else ""
+    return (
+        f"{m['cpu_count']} CPU cores ({m['processor']}), {m['platform']}; device {m['device']}{gpu}; Python "
+        f"{m['python']}, torch {m['torch']}, LeRobot {m.get('lerobot', '?')}, MuJoCo {m.get('mujoco', '?')}"
+    )
+
+
+def write_reports(results: dict, out: Path) -> None:
+    """results.json, results.md and plots/ from a results dict."""
+    from lerobot_embodisteer.eval.plots import plot_per_arm
+
+    out = Path(out)
+    (out / "results.json").write_text(json.dumps(results, indent=2))
+    rows, meta = results["rows"], results["meta"]
+    plots = []
+    for obst in dict.fromkeys(r["obstacles"] for r in rows):
+        plots.append(plot_per_arm(rows, out / "plots" / f"per_arm_{obst}.png", obst).relative_to(out))
+    cfgd = meta["config"]
+    md = [
+        "# EmbodiSteer reproduction: results",
+        "",
+        f"Generated by `embodisteer reproduce` on {meta['created']} in {meta['wall_s'] / 60:.1f} min.",
+        "",
+        f"- Machine: {_machine_line(meta['machine'])}",
+        f"- Seeds {meta['seeds'][0]}..{meta['seeds'][1]} ({meta['episodes_per_row']} episodes per task x arm x method x "
+        f"obstacle setting, the same seeds for every method); obstacles: {', '.join(cfgd['obstacles'])}",
+        f"- Policy: {cfgd['preset']} preset, {cfgd['demos']} demos per task, {cfgd['steps']} lerobot-train steps "
+        f"(batch {cfgd['batch_size']}, lr {cfgd['lr']}), n_action_steps {cfgd['n_action_steps']}, "
+        f"{'wrist images + ' if cfgd['images'] else ''}state observations",
+        f"- Tasks: {', '.join(cfgd['tasks'])}; arms: {', '.join(cfgd['robots'])}",
+        "",
+        "## Main table (paper Table 1: averaged over arms)",
+        "",
+        main_table(rows),
+        "",
+        "## Targets",
+        "",
+        targets_table(results["targets"]),
+        "",
+        "## Per arm (paper Table 3)",
+        "",
+        per_arm_table(rows),
+        "",
+    ]
+    if results.get("ablations"):
+        md += [
+            "## Ablations (with obstacles, averaged over arms and tasks)",
+            "",
+            ablation_table(results["ablations"]),
+            "",
+        ]
+    md += ["## Plots", "", *[f"![{p.stem}]({p.as_posix()})" for p in plots], ""]
+    (out / "results.md").write_text("\n".join(md))
