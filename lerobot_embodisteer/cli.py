@@ -142,6 +142,35 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_demo(args: argparse.Namespace) -> int:
+    """The embedded checkpoint: ee vs embodisteer on three arms with obstacles; TSR/COR table + video + .rrd."""
+    from lerobot_embodisteer.eval.demo import run_demo
+    from lerobot_embodisteer.eval.runner import format_table
+
+    res = run_demo(
+        args.out, _split(args.robots), args.task, args.obstacles, args.episodes, args.seed, args.policy,
+        args.device, record=not args.no_rrd,
+    )  # fmt: skip
+    print(format_table(res["rows"]))
+    print(
+        f"\nvideos: {len(res['videos'])} in {args.out}/videos"
+        + (f"; rerun: {res['rrd']}" if "rrd" in res else "")
+    )
+    print(json.dumps({k: res[k] for k in ("robots", "ee", "embodisteer")}))
+    return 0
+
+
+def cmd_record(args: argparse.Namespace) -> int:
+    """One episode as a rerun .rrd file (arm spheres by clearance, obstacles, base vs steered chunks, denoising)."""
+    from lerobot_embodisteer.eval.rollout import PolicyRunner
+    from lerobot_embodisteer.viz.recording import record_episode
+
+    runner = PolicyRunner(args.policy, args.device, list(args.override))
+    res = record_episode(runner, args.task, args.robot, args.method, args.obstacles, args.seed, args.out)
+    print(json.dumps(res))
+    return 0
+
+
 def cmd_bench(args: argparse.Namespace) -> int:
     """Runtime breakdown of ee / joint / embodisteer per inference call."""
     from lerobot_embodisteer.eval.bench import main as bench_main
@@ -231,6 +260,30 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--ablation-robots", default="", help="arms for the ablations (default: --robots)")
     s.add_argument("--override", action="append", default=[], help="policy override for every evaluation")
     s.set_defaults(func=cmd_reproduce)
+    s = sub.add_parser(
+        "demo", help="the main job: embedded checkpoint, ee vs embodisteer on 3 arms with obstacles"
+    )
+    s.add_argument("--out", default="embodisteer_demo", help="output folder (videos, .rrd, summary)")
+    s.add_argument("--robots", default="ur5,panda,xarm6", help="comma-separated arms")
+    s.add_argument("--task", default="place")
+    s.add_argument("--obstacles", default="random")
+    s.add_argument("--episodes", type=int, default=5, help="episodes (seeds) per arm and method")
+    s.add_argument("--seed", type=int, default=0)
+    s.add_argument("--policy", default=None, help="another checkpoint instead of the embedded one")
+    s.add_argument("--device", default="cpu")
+    s.add_argument("--no-rrd", action="store_true", help="skip the rerun recording")
+    s.set_defaults(func=cmd_demo)
+    s = sub.add_parser("record", help="record one episode as a rerun .rrd file (headless)")
+    s.add_argument("--policy", required=True, help="checkpoint folder or Hub repo id")
+    s.add_argument("--task", default="place")
+    s.add_argument("--robot", default="ur5")
+    s.add_argument("--method", default="embodisteer")
+    s.add_argument("--obstacles", default="random")
+    s.add_argument("--seed", type=int, default=0)
+    s.add_argument("--device", default="cpu")
+    s.add_argument("--override", action="append", default=[], help="policy config override")
+    s.add_argument("--out", required=True, help="the .rrd file to write")
+    s.set_defaults(func=cmd_record)
     from lerobot_embodisteer.eval.bench import build_parser as bench_parser
 
     s = bench_parser(

@@ -63,6 +63,7 @@ class EmbodiSteerPolicy(DiffusionPolicy):
         self._embodiment: Embodiment | None = None
         self._scene_obstacles: Obstacles | None = None
         self.last_result: SteeringResult | None = None
+        self.record_trace = False  # keep every reverse step's EE positions in last_result (visualisation)
         self.reset()
 
     # ----- set-up -------------------------------------------------------------------------------------------
@@ -268,7 +269,11 @@ class EmbodiSteerPolicy(DiffusionPolicy):
         return ArmProblem(kin, q, base_pos, base_rot, obstacles, lower, upper)
 
     def sample_chunk(
-        self, batch: dict[str, Tensor], noise: Tensor | None = None, timings: bool = False
+        self,
+        batch: dict[str, Tensor],
+        noise: Tensor | None = None,
+        timings: bool = False,
+        trace: bool | None = None,
     ) -> SteeringResult:
         """One full chunk (B, H, ...) for stacked observations (B, n_obs, ...), with the configured steering."""
         self._check_ready()
@@ -299,8 +304,18 @@ class EmbodiSteerPolicy(DiffusionPolicy):
             return dm.noise_scheduler.step(eps, t, x).prev_sample
 
         prob = self._arm_problem(batch, base_pos, base_rot) if steering.uses_arm else None
+        trace = self.record_trace if trace is None else trace
         return steer_chunk(
-            steering, denoise, len(timesteps), self.action_codec, noise, prob, base_pos, base_rot, timings
+            steering,
+            denoise,
+            len(timesteps),
+            self.action_codec,
+            noise,
+            prob,
+            base_pos,
+            base_rot,
+            timings,
+            trace,
         )
 
     @torch.no_grad()

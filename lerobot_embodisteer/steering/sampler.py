@@ -60,6 +60,8 @@ class SteeringResult:
     ee_rot: torch.Tensor  # (B, H, 3, 3)
     grip: torch.Tensor  # (B, H, 1), unnormalised
     timings_ms: dict[str, float] = field(default_factory=dict)
+    # (S + 1, B', H, 3): the chunk's EE positions from the initial noise through every reverse step (trace=True).
+    trace_ee_pos: torch.Tensor | None = None
 
 
 class _Timer:
@@ -95,12 +97,16 @@ def _obstacles_bh(obstacles: Obstacles) -> Obstacles:
     return obstacles.insert_dims(1) if obstacles.box_center.dim() == 3 else obstacles
 
 
-def _cartesian_sample(denoise: DenoiseFn, noise: torch.Tensor, n_steps: int, timer: _Timer) -> torch.Tensor:
+def _cartesian_sample(
+    denoise: DenoiseFn, noise: torch.Tensor, n_steps: int, timer: _Timer, trace: list | None = None
+) -> torch.Tensor:
     x = noise
     for k in range(n_steps):
         timer.start()
         x = denoise(x, k)
         timer.lap("denoiser")
+        if trace is not None:
+            trace.append(x)
     return x
 
 
@@ -208,6 +214,7 @@ def _joint_space(
     prob: ArmProblem,
     noise: torch.Tensor,
     timer: _Timer,
+    trace: list | None = None,
 ) -> tuple[torch.Tensor, torch.Tensor, KinematicsState]:
     kin = prob.kin
     strength = cfg.gamma if cfg.method == "embodisteer" else cfg.rho if cfg.method == "joint_cg" else 0.0
@@ -225,6 +232,8 @@ def _joint_space(
     x = stepper.encode(st, noise[..., 9:10])
     tcp_pos, tcp_rot, jac = st.tcp_pos, st.tcp_rot, st.jacobian
     timer.lap("kinematics")
+    if trace is not None:
+        trace.append(tcp_pos)
     for k in range(n_steps):
         timer.start()
         x_prev = denoise(x, k)
@@ -233,6 +242,8 @@ def _joint_space(
         guide = schedule[k] >= _GAMMA_SKIP if stepper.eager else strength > 0
         q, tcp_pos, tcp_rot, jac, x = stepper.fn(q, tcp_pos, tcp_rot, jac, x_prev, gamma_t, guide)
         timer.lap("steering")
+        if trace is not None:
+            trace.append(tcp_pos)
     return q, x[..., 9:10], KinematicsState(tcp_pos, tcp_rot, jac, None, None, None)
 
 
@@ -247,25 +258,40 @@ def steer_chunk(
     base_pos: torch.Tensor | None = None,
     base_rot: torch.Tensor | None = None,
     timings: bool = False,
+    trace: bool = False,
 ) -> SteeringResult:
-    """Sample one action chunk per batch row with `cfg.method`. noise: (B, H, 10), or (B * C, H, 10) for ee_sampling."""
+    """Sample one action chunk per batch row with `cfg.method`. noise: (B, H, 10), or (B * C, H, 10) for ee_sampling.
+
+    trace=True also returns the EE positions of the chunk after every reverse step (for visualisation).
+    """
     timer = _Timer(timings, noise.device)
+    steps: list | None = [] if trace else None
+
+    def cartesian_trace(p0: torch.Tensor, r0: torch.Tensor) -> torch.Tensor | None:
+        if steps is None:
+            return None
+        rep = noise.shape[0] // p0.shape[0]  # ee_sampling: C candidates per row
+        p0, r0 = p0.repeat_interleave(rep, 0), r0.repeat_interleave(rep, 0)
+        return torch.stack([codec.decode(p0, r0, x)[0] for x in [noise, *steps]])
+
     if cfg.method == "none" or prob is None:
         if cfg.method != "none":
             raise ValueError(
                 f"steering.method={cfg.method!r} needs an arm problem (robot, joints, obstacles)"
             )
-        x0 = _cartesian_sample(denoise, noise, n_steps, timer)
+        x0 = _cartesian_sample(denoise, noise, n_steps, timer, steps)
         pos, rot, grip = codec.decode(_bh(base_pos), _bh(base_rot), x0)
-        return SteeringResult(None, pos, rot, grip, timer.ms)
+        return SteeringResult(None, pos, rot, grip, timer.ms, cartesian_trace(_bh(base_pos), _bh(base_rot)))
     p0, r0 = _bh(prob.base_pos), _bh(prob.base_rot)
     b = prob.q_start.shape[0]
     if cfg.method in ("joint", "joint_cg", "embodisteer"):
-        q, grip_norm, st = _joint_space(cfg, denoise, n_steps, codec, prob, noise, timer)
-        return SteeringResult(q, st.tcp_pos, st.tcp_rot, codec.grip_unnormalize(grip_norm), timer.ms)
+        q, grip_norm, st = _joint_space(cfg, denoise, n_steps, codec, prob, noise, timer, steps)
+        tr = torch.stack(steps) if steps is not None else None
+        return SteeringResult(q, st.tcp_pos, st.tcp_rot, codec.grip_unnormalize(grip_norm), timer.ms, tr)
 
     # Cartesian methods: sample, then realise with IK.
-    x0 = _cartesian_sample(denoise, noise, n_steps, timer)
+    x0 = _cartesian_sample(denoise, noise, n_steps, timer, steps)
+    tr = cartesian_trace(p0, r0)
     if cfg.method == "ee_sampling":
         c = noise.shape[0] // b
         x0 = x0.reshape(b, c, *x0.shape[1:])
@@ -292,4 +318,4 @@ def steer_chunk(
     timer.start()
     st = prob.kin(q)
     timer.lap("kinematics")
-    return SteeringResult(q, st.tcp_pos, st.tcp_rot, grip, timer.ms)
+    return SteeringResult(q, st.tcp_pos, st.tcp_rot, grip, timer.ms, tr)

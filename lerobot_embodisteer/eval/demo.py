@@ -1,0 +1,73 @@
+"""`embodisteer demo`: the embedded checkpoint, `ee` vs `embodisteer` on three arms with obstacles, in minutes.
+
+No training and no download: the checkpoint under `lerobot_embodisteer/assets/policies/TASK` was produced by
+`embodisteer reproduce` (its README.md says how) and ships inside the wheel. Writes into the output folder
+episodes.jsonl / summary.json per method, one MP4 per arm and method, and one rerun `.rrd` of an embodisteer
+episode; the last line printed is one JSON object with the robots and the TSR / COR of both methods.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Sequence
+from importlib import resources
+from pathlib import Path
+
+__all__ = ["DEFAULT_ROBOTS", "DEFAULT_TASK", "embedded_checkpoint", "run_demo"]
+
+DEFAULT_TASK = "place"
+DEFAULT_ROBOTS = ("ur5", "panda", "xarm6")
+
+
+def embedded_checkpoint(task: str = DEFAULT_TASK) -> Path:
+    """The folder of the checkpoint shipped for `task` (config.json, model.safetensors, processors)."""
+    root = Path(str(resources.files("lerobot_embodisteer") / "assets" / "policies"))
+    path = root / task
+    if not (path / "model.safetensors").is_file():
+        have = (
+            sorted(p.name for p in root.iterdir() if (p / "model.safetensors").is_file())
+            if root.is_dir()
+            else []
+        )
+        raise FileNotFoundError(f"no embedded checkpoint for task {task!r}; embedded: {have}")
+    return path
+
+
+def run_demo(
+    out: str | Path,
+    robots: Sequence[str] = DEFAULT_ROBOTS,
+    task: str = DEFAULT_TASK,
+    obstacles: str = "random",
+    episodes: int = 5,
+    seed: int = 0,
+    checkpoint: str | Path | None = None,
+    device: str = "cpu",
+    record: bool = True,
+    progress: bool = True,
+) -> dict:
+    """Evaluate ee and embodisteer on the same seeds; returns {"robots", "ee", "embodisteer", "rows", ...}."""
+    from lerobot_embodisteer.eval.report import average
+    from lerobot_embodisteer.eval.rollout import PolicyRunner
+    from lerobot_embodisteer.eval.runner import evaluate
+
+    out = Path(out)
+    ckpt = Path(checkpoint) if checkpoint else embedded_checkpoint(task)
+    runner = PolicyRunner(ckpt, device)
+    rows = evaluate(
+        ckpt, out, [task], list(robots), ["ee", "embodisteer"], [obstacles], episodes, seed, device,
+        videos=1, progress=progress, runner=runner,
+    )  # fmt: skip
+    result = {"robots": list(robots)}
+    for m in ("ee", "embodisteer"):
+        a = average(rows, method=m)
+        result[m] = {"tsr": round(a["tsr"], 1), "cor": round(a["cor"], 1)}
+    extra = {"task": task, "obstacles": obstacles, "episodes": episodes, "seeds": [seed, seed + episodes - 1],
+             "checkpoint": str(ckpt), "rows": rows}  # fmt: skip
+    if record:
+        from lerobot_embodisteer.viz.recording import record_episode
+
+        rrd = out / f"{task}_{robots[0]}_embodisteer_{obstacles}_{seed}.rrd"
+        extra["rrd"] = record_episode(runner, task, robots[0], "embodisteer", obstacles, seed, rrd)["rrd"]
+    extra["videos"] = sorted(str(p) for p in (out / "videos").glob("*.mp4"))
+    (out / "demo.json").write_text(json.dumps({**result, **extra}, indent=2))
+    return {**result, **extra}

@@ -1,0 +1,1 @@
+"""rerun visualisation of episodes and chunks."""
