@@ -3,34 +3,8 @@
 from __future__ import annotations
 
 import json
-from pathlib import Path
 
-import pytest
 from cli_utils import run_cli
-from lerobot.datasets.lerobot_dataset import LeRobotDataset
-
-from lerobot_embodisteer.data.collect import collect_demos
-
-
-@pytest.fixture(scope="module")
-def sim_checkpoint(tmp_path_factory) -> Path:
-    """A tiny policy trained for a few steps on 4 scripted `place` demos written by `embodisteer collect`."""
-    root = tmp_path_factory.mktemp("sim")
-    res = collect_demos("place", 4, root / "demos", "local/place_demos", progress=False)
-    assert res["successes"] >= 3 and res["saved"] == res["successes"]
-    ds = LeRobotDataset("local/place_demos", root=root / "demos")
-    assert ds.num_episodes == res["saved"] and ds.features["action"]["shape"] == (7,)
-    run_cli(
-        "lerobot.scripts.lerobot_train",
-        [
-            "--policy.type=embodisteer", "--policy.preset=tiny", "--policy.device=cpu", "--policy.push_to_hub=false",
-            "--dataset.repo_id=local/place_demos", f"--dataset.root={root / 'demos'}", "--steps=10",
-            "--batch_size=8", "--num_workers=0", "--save_freq=10", f"--output_dir={root / 'train'}",
-            "--wandb.enable=false",
-        ],
-        cwd=root,
-    )  # fmt: skip
-    return root / "train" / "checkpoints" / "last" / "pretrained_model"
 
 
 def test_lerobot_eval_runs_steered_policy_on_an_arm(sim_checkpoint, tmp_path):

@@ -1,0 +1,41 @@
+"""`embodisteer demo`: the embedded checkpoint ships with the package; the demo prints the documented JSON."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+from cli_utils import run_cli
+
+from lerobot_embodisteer.eval.demo import DEFAULT_TASK, embedded_checkpoint, run_demo
+
+
+def test_embedded_checkpoint_is_a_lerobot_checkpoint():
+    from lerobot.configs.policies import PreTrainedConfig
+
+    path = embedded_checkpoint()
+    cfg = PreTrainedConfig.from_pretrained(path)
+    assert cfg.type == "embodisteer" and (path / "README.md").is_file()
+    assert (path / "model.safetensors").stat().st_size < 12_000_000  # "a few MB" in the repository
+    with pytest.raises(FileNotFoundError, match="embedded"):
+        embedded_checkpoint("toast")
+
+
+def test_demo_runs_and_reports(sim_checkpoint, tmp_path):
+    res = run_demo(tmp_path / "demo", ["ur5"], DEFAULT_TASK, "random", 1, checkpoint=sim_checkpoint,
+                   progress=False)  # fmt: skip
+    assert (
+        res["robots"] == ["ur5"]
+        and set(res["ee"]) == {"tsr", "cor"}
+        and set(res["embodisteer"]) == {"tsr", "cor"}
+    )
+    assert len(res["videos"]) == 2 and res["rrd"].endswith(".rrd")
+    assert json.loads((tmp_path / "demo" / "demo.json").read_text())["robots"] == ["ur5"]
+
+
+def test_demo_cli_last_line_is_json(tmp_path):
+    proc = run_cli("lerobot_embodisteer.cli", ["demo", "--robots", "ur5", "--episodes", "1", "--no-rrd",
+                                               "--out", str(tmp_path / "d")], cwd=tmp_path)  # fmt: skip
+    last = json.loads(proc.stdout.strip().splitlines()[-1])
+    assert set(last) == {"robots", "ee", "embodisteer"} and last["robots"] == ["ur5"]
+    assert "| task | robot | method |" in proc.stdout

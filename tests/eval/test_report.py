@@ -1,0 +1,90 @@
+"""Tables and target checks from hand-made summary rows (values chosen so every average is known)."""
+
+from __future__ import annotations
+
+import pytest
+
+from lerobot_embodisteer.eval.report import (
+    ablation_table,
+    average,
+    check_targets,
+    main_table,
+    ordered,
+    per_arm_table,
+)
+
+
+def _row(task, robot, method, obstacles, tsr, cor, rwd=0.5, n=10):
+    return dict(
+        task=task, robot=robot, method=method, obstacles=obstacles, n_episodes=n, tsr=tsr, rwd=rwd, cor=cor
+    )
+
+
+@pytest.fixture
+def rows() -> list[dict]:
+    out = []
+    for task in ("place", "lever"):
+        for robot, k in (("ur5", 0), ("panda", 10)):
+            out += [
+                _row(task, robot, "ee", "none", 90 + k / 10, 0),
+                _row(task, robot, "joint", "none", 88 + k / 10, 0),
+                _row(task, robot, "ee", "random", 30 + k, 60),
+                _row(task, robot, "ee_cbf", "random", 50, 20),
+                _row(task, robot, "embodisteer", "random", 60 + k, 10 + k),
+            ]
+    return out
+
+
+def test_average_and_order(rows):
+    a = average(rows, method="embodisteer", obstacles="random")
+    assert a["tsr"] == pytest.approx(65.0) and a["cor"] == pytest.approx(15.0) and a["n_episodes"] == 40
+    assert average(rows, method="joint_cg") is None
+    assert ordered(["b", "a", "c", "a"], ("c", "a")) == ["c", "a", "b"]
+
+
+def test_main_table_layout(rows):
+    table = main_table(rows).splitlines()
+    assert table[0].startswith("| Obstacles | Method | place TSR | place RWD | place COR | lever TSR")
+    assert table[0].endswith("Average TSR | Average RWD | Average COR |")
+    body = {tuple(c.strip() for c in line.split("|")[1:3]): line for line in table[2:]}
+    assert set(body) == {("w/o obs.", "EE"), ("w/o obs.", "Joint"), ("w/ obs. (random)", "EE"),
+                         ("w/ obs. (random)", "EE w/ CBF"), ("w/ obs. (random)", "EmbodiSteer")}  # fmt: skip
+    cells = [c.strip() for c in body[("w/ obs. (random)", "EmbodiSteer")].split("|")[3:-1]]
+    assert cells[-3:] == ["**65.0**", "**.500**", "**15.0**"]  # best TSR, tied RWD and lowest COR in bold
+    assert "--" in body[("w/o obs.", "EE")]  # no COR without obstacles
+    # w/o-obstacle rows come first, then the obstacle block in method order
+    assert list(body)[0] == ("w/o obs.", "EE") and list(body)[-1] == ("w/ obs. (random)", "EmbodiSteer")
+
+
+def test_per_arm_table_cells(rows):
+    text = per_arm_table(rows)
+    assert "**place**" in text and "**lever**" in text
+    line = next(ln for ln in text.splitlines() if "EmbodiSteer" in ln)
+    assert "| 60 / 0.50 / 10 | 70 / 0.50 / 20 | 65 / 0.50 / 15 |" in line
+
+
+def test_targets(rows):
+    checks = {c["target"]: c for c in check_targets(rows)}
+    cor = checks["COR reduction of embodisteer vs ee, relative (%)"]
+    assert cor["measured"] == pytest.approx(100 * (60 - 15) / 60, abs=0.1) and cor["ok"]
+    gain = checks["TSR gain of embodisteer over ee (points)"]
+    assert gain["measured"] == pytest.approx(30.0) and gain["ok"]
+    assert checks["embodisteer has the best average TSR with obstacles"]["ok"]
+    gap = checks["without obstacles, joint TSR within 3 points of ee"]
+    assert gap["measured"] == pytest.approx(-2.0) and gap["ok"]
+
+
+def test_targets_report_misses(rows):
+    worse = [dict(r, tsr=r["tsr"] - 40) if r["method"] == "embodisteer" else r for r in rows]
+    checks = {c["target"]: c for c in check_targets(worse)}
+    assert not checks["TSR gain of embodisteer over ee (points)"]["ok"]
+    best = checks["embodisteer has the best average TSR with obstacles"]
+    assert not best["ok"] and best["measured"].startswith("ee_cbf")
+
+
+def test_ablation_table():
+    rows = [dict(_row("place", r, "embodisteer", "random", t, c), ablation="gamma", value=v)
+            for v, t, c in (("0.0", 40, 50), ("1.0", 60, 10)) for r in ("ur5", "panda")]  # fmt: skip
+    lines = ablation_table(rows).splitlines()
+    assert lines[2] == "| gamma | 0.0 | EmbodiSteer | 40.0 | 0.500 | 50.0 | 20 |"
+    assert lines[3] == "| gamma | 1.0 | EmbodiSteer | 60.0 | 0.500 | 10.0 | 20 |"

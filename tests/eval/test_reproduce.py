@@ -1,0 +1,71 @@
+"""`embodisteer reproduce` end to end at tiny sizes: real demos, real lerobot-train, evaluation, reports, resume."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from lerobot_embodisteer.eval.reproduce import ReproduceConfig, reproduce
+
+
+def _cfg(out: Path, **kw) -> ReproduceConfig:
+    base = dict(
+        out=out, tasks=["place"], robots=["ur5"], methods=["ee", "embodisteer"], obstacles=["none", "random"],
+        episodes=1, demos=3, preset="tiny", steps=4, batch_size=4, ablations=["gamma=0,1"], progress=False,
+        overrides=["--n_action_steps=16"],
+    )  # fmt: skip
+    base.update(kw)
+    return ReproduceConfig(**base)
+
+
+def test_reproduce_pipeline_and_resume(tmp_path):
+    out = tmp_path / "run"
+    res = reproduce(_cfg(out))
+    ckpt = out / "train" / "place" / "checkpoints" / "last" / "pretrained_model"
+    assert (ckpt / "model.safetensors").is_file() and (
+        out / "data" / "place" / "meta" / "info.json"
+    ).is_file()
+    saved = json.loads((out / "results.json").read_text())
+    assert saved["rows"] == res["rows"]
+    # without obstacles only ee and joint run (embodisteer == joint there); with obstacles every method
+    assert [(r["method"], r["obstacles"]) for r in res["rows"]] == [
+        ("ee", "none"),
+        ("ee", "random"),
+        ("embodisteer", "random"),
+    ]
+    for r in res["rows"]:
+        assert r["n_episodes"] == 1 and {"task", "robot", "tsr", "rwd", "cor"} <= set(r)
+    assert [(a["ablation"], a["value"]) for a in res["ablations"]] == [("gamma", "0"), ("gamma", "1")]
+    meta = res["meta"]
+    assert meta["seeds"] == [0, 0] and meta["machine"]["cpu_count"] >= 1 and meta["config"]["steps"] == 4
+    md = (out / "results.md").read_text()
+    for needle in ("Table 1", "Table 3", "## Targets", "## Ablations", "plots/per_arm_random.png"):
+        assert needle in md
+    assert (out / "plots" / "per_arm_random.png").stat().st_size > 1000
+    log = (out / "train" / "place.log").read_text()
+    assert "End of training" in log  # it really was lerobot-train
+
+    # Resume: every stage is found and skipped (nothing retrained or re-evaluated), reports are rewritten.
+    stamp = (ckpt / "model.safetensors").stat().st_mtime_ns
+    unit = out / "eval" / "place" / "ur5" / "summary.json"
+    unit_stamp = unit.stat().st_mtime_ns
+    res2 = reproduce(_cfg(out))
+    assert (ckpt / "model.safetensors").stat().st_mtime_ns == stamp and unit.stat().st_mtime_ns == unit_stamp
+    assert res2["rows"] == res["rows"]
+
+
+def test_config_errors_name_the_field(tmp_path):
+    with pytest.raises(ValueError, match="tasks"):
+        _cfg(tmp_path, tasks=["toast"]).validate()
+    with pytest.raises(ValueError, match="robots"):
+        _cfg(tmp_path, robots=["r2d2"]).validate()
+    with pytest.raises(ValueError, match="methods"):
+        _cfg(tmp_path, methods=["ee", "magic"]).validate()
+    with pytest.raises(ValueError, match="episodes"):
+        _cfg(tmp_path, episodes=0).validate()
+    with pytest.raises(ValueError, match="ablation"):
+        _cfg(tmp_path, ablations=["beta"]).validate()
+    with pytest.raises(ValueError, match="checkpoints"):
+        _cfg(tmp_path, checkpoints={"mug": "x"}).validate()
