@@ -125,7 +125,8 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
         steps=args.steps, batch_size=args.batch_size, lr=args.lr, n_action_steps=args.n_action_steps,
         device=args.device, jobs=args.jobs, checkpoints=ckpts, ablations=list(args.ablation),
         ablation_robots=_split(args.ablation_robots) if args.ablation_robots else [],
-        overrides=list(args.override),
+        overrides=list(args.override), floating=not args.no_floating,
+        embed_task=None if args.embed_task in ("", "none") else args.embed_task,
     )  # fmt: skip
     try:
         res = reproduce(cfg)
@@ -259,6 +260,12 @@ def build_parser() -> argparse.ArgumentParser:
     )  # fmt: skip
     s.add_argument("--ablation-robots", default="", help="arms for the ablations (default: --robots)")
     s.add_argument("--override", action="append", default=[], help="policy override for every evaluation")
+    s.add_argument("--no-floating", action="store_true", help="skip the base policy on the floating gripper")
+    s.add_argument(
+        "--embed-task",
+        default="place",
+        help="export this task's checkpoint (float16) to OUT/embedded/ ('none': skip)",
+    )
     s.set_defaults(func=cmd_reproduce)
     s = sub.add_parser(
         "demo", help="the main job: embedded checkpoint, ee vs embodisteer on 3 arms with obstacles"

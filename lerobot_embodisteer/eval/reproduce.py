@@ -75,6 +75,8 @@ class ReproduceConfig:
     ablations: list[str] = field(default_factory=list)
     ablation_robots: list[str] = field(default_factory=list)  # default: the evaluated robots
     overrides: list[str] = field(default_factory=list)  # extra --policy.* overrides for every evaluation
+    floating: bool = True  # also run the base policy on the floating gripper it was trained on
+    embed_task: str | None = "place"  # export this task's checkpoint compactly to OUT/embedded/TASK
     progress: bool = True
 
     def validate(self) -> None:
@@ -96,6 +98,8 @@ class ReproduceConfig:
         for name in ("episodes", "demos", "steps", "batch_size", "jobs"):
             if getattr(self, name) < 1:
                 raise ValueError(f"{name} must be >= 1, got {getattr(self, name)}")
+        if self.embed_task is not None and self.embed_task not in self.tasks:
+            self.embed_task = None  # the default task is not part of this run: nothing to embed
         bad = [t for t in self.checkpoints if t not in self.tasks]
         if bad:
             raise ValueError(f"checkpoints given for tasks {bad} that are not selected ({self.tasks})")
@@ -221,7 +225,7 @@ def run_unit(unit: EvalUnit) -> list[dict]:
     rows: list[dict] = []
     tmp = Path(unit.out_dir)
     for obst in unit.obstacles:
-        methods = [m for m in unit.methods if obst != "none" or m in NO_OBSTACLE_METHODS]
+        methods = [m for m in unit.methods if obst != "none" or m in (*NO_OBSTACLE_METHODS, "none")]
         if methods:
             rows += evaluate(
                 unit.checkpoint, tmp / obst, [unit.task], [unit.robot], methods, [obst], unit.episodes, unit.seed,
@@ -306,6 +310,38 @@ def ablation_units(cfg: ReproduceConfig, ckpts: dict[str, Path], ab: Ablation) -
     ]
 
 
+def embed_stage(cfg: ReproduceConfig, ckpts: dict[str, Path], rows: list[dict]) -> Path:
+    """Compact copy of the embed task's checkpoint with its provenance (what `embodisteer demo` ships)."""
+    from lerobot_embodisteer.eval.report import average
+    from lerobot_embodisteer.policy.export import export_compact
+
+    task = cfg.embed_task
+    base = average(rows, task=task, robot="floating", method="none")
+    obst = next((o for o in cfg.obstacles if o != "none"), "none")
+    ee = average(rows, task=task, method="ee", obstacles=obst)
+    es = average(rows, task=task, method="embodisteer", obstacles=obst)
+
+    def fmt(a: dict | None) -> str:
+        return (
+            "not evaluated"
+            if a is None
+            else f"TSR {a['tsr']:.1f} %, COR {a['cor']:.1f} % ({a['n_episodes']} episodes)"
+        )
+
+    provenance = "\n".join(
+        [
+            f"Trained by `embodisteer reproduce` ({datetime.now(UTC).date()}) on {cfg.demos} scripted floating-gripper "
+            f"`{task}` demos: `--policy.preset={cfg.preset}`, {cfg.steps} lerobot-train steps, batch {cfg.batch_size}, "
+            f"lr {cfg.lr}, n_action_steps {cfg.n_action_steps}, seed {cfg.seed}. Weight matrices stored in float16.",
+            "",
+            f"- floating gripper, no obstacles: {fmt(base)}",
+            f"- `ee` on {', '.join(cfg.robots)}, obstacles `{obst}`: {fmt(ee)}",
+            f"- `embodisteer` on the same arms and seeds: {fmt(es)}",
+        ]
+    )
+    return export_compact(ckpts[task], cfg.out / "embedded" / task, provenance)
+
+
 # ----- the whole pipeline ------------------------------------------------------------------------------------
 def machine_info(device: str) -> dict:
     """Where the numbers come from."""
@@ -342,6 +378,7 @@ def reproduce(cfg: ReproduceConfig) -> dict:
         data = collect_stage(cfg, task) if task not in cfg.checkpoints else None
         ckpts[task] = train_stage(cfg, task, data)
     rows = run_units(eval_units(cfg, ckpts), cfg.jobs, "evaluate", cfg.progress)
+    embedded = embed_stage(cfg, ckpts, rows) if cfg.embed_task else None
     ablation_rows: list[dict] = []
     for spec in cfg.ablations:
         ab = parse_ablation(spec)
@@ -360,6 +397,7 @@ def reproduce(cfg: ReproduceConfig) -> dict:
                 k: (str(v) if isinstance(v, Path) else v) for k, v in asdict(cfg).items() if k != "progress"
             },
             "checkpoints": {t: str(p) for t, p in ckpts.items()},
+            "embedded": str(embedded) if embedded else None,
             "wall_s": round(time.perf_counter() - t0, 1),
         },
         "rows": rows,

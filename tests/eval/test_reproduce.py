@@ -44,6 +44,10 @@ def test_reproduce_pipeline_and_resume(tmp_path):
     for needle in ("Table 1", "Table 3", "## Targets", "## Ablations", "plots/per_arm_random.png"):
         assert needle in md
     assert (out / "plots" / "per_arm_random.png").stat().st_size > 1000
+    embedded = out / "embedded" / "place"
+    assert (
+        res["meta"]["embedded"] == str(embedded) and "## Provenance" in (embedded / "README.md").read_text()
+    )
     log = (out / "train" / "place.log").read_text()
     assert "End of training" in log  # it really was lerobot-train
 
