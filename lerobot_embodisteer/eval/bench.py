@@ -112,6 +112,9 @@ def build_parser(p: argparse.ArgumentParser | None = None) -> argparse.ArgumentP
     p.add_argument("--repeats", type=int, default=20)
     p.add_argument("--threads", type=int, default=0, help="torch CPU threads (0 = leave as is)")
     p.add_argument("--compile", action="store_true", help="also time embodisteer with steering.compile=true")
+    p.add_argument(
+        "--out", default=None, help="also write the table and the JSON summary to this Markdown file"
+    )
     return p
 
 
@@ -144,19 +147,21 @@ def main(args: argparse.Namespace | None = None) -> dict:
     device_name = (
         torch.cuda.get_device_name() if args.device.startswith("cuda") else platform.processor() or "cpu"
     )
-    print(f"# {args.robot}: {policy.embodiment().dof} joints, {n_spheres} spheres, {len(load_scene(args.scene).cuboids)} cuboids; "
+    lines: list[str] = []
+    emit = lines.append  # the table is printed once complete, and optionally saved
+    emit(f"# {args.robot}: {policy.embodiment().dof} joints, {n_spheres} spheres, {len(load_scene(args.scene).cuboids)} cuboids; "
           f"H={policy.config.horizon}, {policy.config.num_inference_steps} DDIM steps, U-Net {list(policy.config.down_dims)}; "
           f"device {args.device} ({device_name}), torch threads {torch.get_num_threads()}, median of {args.repeats}")  # fmt: skip
-    print(f"| component (ms) | {' | '.join(methods)} |")
-    print("|---|" + "---|" * len(methods))
+    emit(f"| component (ms) | {' | '.join(methods)} |")
+    emit("|---|" + "---|" * len(methods))
     for k in [*PHASES, "other", "total"]:
-        print(f"| {LABELS.get(k, k)} | " + " | ".join(f"{results[m][k]:.2f}" for m in methods) + " |")
+        emit(f"| {LABELS.get(k, k)} | " + " | ".join(f"{results[m][k]:.2f}" for m in methods) + " |")
     steering = {m: results[m]["steer"] for m in methods}
-    print(
+    emit(
         "| base policy (U-Net + encoder) | " + " | ".join(f"{results[m]['base']:.2f}" for m in methods) + " |"
     )
-    print("| steering (total - base) | " + " | ".join(f"{steering[m]:.2f}" for m in methods) + " |")
-    print(
+    emit("| steering (total - base) | " + " | ".join(f"{steering[m]:.2f}" for m in methods) + " |")
+    emit(
         "| ratio steering / base | "
         + " | ".join(f"{steering[m] / results[m]['base']:.3f}" for m in methods)
         + " |"
@@ -173,7 +178,14 @@ def main(args: argparse.Namespace | None = None) -> dict:
         "total_ms": {m: round(results[m]["total"], 3) for m in methods},
         "steering_ms_by_method": {m: round(v, 3) for m, v in steering.items()},
     }
-    print(json.dumps(summary))
+    emit(json.dumps(summary))
+    text = "\n".join(lines)
+    print(text)
+    if getattr(args, "out", None):
+        from pathlib import Path
+
+        Path(args.out).parent.mkdir(parents=True, exist_ok=True)
+        Path(args.out).write_text(text + "\n")
     return summary
 
 
