@@ -125,6 +125,7 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
         steps=args.steps, batch_size=args.batch_size, lr=args.lr, n_action_steps=args.n_action_steps,
         device=args.device, jobs=args.jobs, checkpoints=ckpts, ablations=list(args.ablation),
         ablation_robots=_split(args.ablation_robots) if args.ablation_robots else [],
+        ablation_episodes=args.ablation_episodes,
         overrides=list(args.override), floating=not args.no_floating,
         embed_task=None if args.embed_task in ("", "none") else args.embed_task,
     )  # fmt: skip
@@ -259,6 +260,9 @@ def build_parser() -> argparse.ArgumentParser:
         help="gamma | lambda_cbf | schedule | rho, optionally NAME=v1,v2 (repeatable)",
     )  # fmt: skip
     s.add_argument("--ablation-robots", default="", help="arms for the ablations (default: --robots)")
+    s.add_argument(
+        "--ablation-episodes", type=int, default=None, help="episodes per ablation row (default: --episodes)"
+    )
     s.add_argument("--override", action="append", default=[], help="policy override for every evaluation")
     s.add_argument("--no-floating", action="store_true", help="skip the base policy on the floating gripper")
     s.add_argument(

@@ -74,6 +74,7 @@ class ReproduceConfig:
     checkpoints: dict[str, str] = field(default_factory=dict)  # task -> existing checkpoint (skips training)
     ablations: list[str] = field(default_factory=list)
     ablation_robots: list[str] = field(default_factory=list)  # default: the evaluated robots
+    ablation_episodes: int | None = None  # default: episodes
     overrides: list[str] = field(default_factory=list)  # extra --policy.* overrides for every evaluation
     floating: bool = True  # also run the base policy on the floating gripper it was trained on
     embed_task: str | None = "place"  # export this task's checkpoint compactly to OUT/embedded/TASK
@@ -265,46 +266,46 @@ def run_units(units: Sequence[EvalUnit], jobs: int, desc: str, progress: bool) -
 
 
 def eval_units(cfg: ReproduceConfig, ckpts: dict[str, Path]) -> list[EvalUnit]:
-    """The main benchmark: every task x robot with every method and obstacle setting."""
-    return [
-        EvalUnit(
-            str(ckpts[t]),
-            str(cfg.out / "eval" / t / r),
-            t,
-            r,
-            list(cfg.methods),
-            list(cfg.obstacles),
-            cfg.episodes,
-            cfg.seed,
-            cfg.device,
-            list(cfg.overrides),
-        )  # fmt: skip
-        for t in cfg.tasks
-        for r in cfg.robots
-    ]
+    """The main benchmark: every task x robot with every method and obstacle setting (+ the floating gripper)."""
+    units = []
+    for t in cfg.tasks:
+        if cfg.floating:
+            units.append(
+                _unit(cfg, ckpts[t], cfg.out / "eval" / t / "floating", t, "floating", ["none"], ["none"])
+            )
+        for r in cfg.robots:
+            units.append(_unit(cfg, ckpts[t], cfg.out / "eval" / t / r, t, r, cfg.methods, cfg.obstacles))
+    return units
+
+
+def _unit(cfg, ckpt, out, task, robot, methods, obstacles, episodes=None, extra=()) -> EvalUnit:
+    return EvalUnit(
+        str(ckpt), str(out), task, robot, list(methods), list(obstacles), episodes or cfg.episodes, cfg.seed,
+        cfg.device, [*cfg.overrides, *extra],
+    )  # fmt: skip
 
 
 def ablation_units(cfg: ReproduceConfig, ckpts: dict[str, Path], ab: Ablation) -> list[tuple[str, EvalUnit]]:
     """(value, unit) pairs of one ablation: its method, with obstacles, on the ablation robots."""
     robots = cfg.ablation_robots or cfg.robots
     obst = [o for o in cfg.obstacles if o != "none"] or ["random"]
+    root = cfg.out / "ablations"
     return [
         (
-            value,
-            EvalUnit(
-                str(ckpts[t]),
-                str(cfg.out / "ablations" / f"{ab.name}={value}" / t / r),
+            v,
+            _unit(
+                cfg,
+                ckpts[t],
+                root / f"{ab.name}={v}" / t / r,
                 t,
                 r,
                 [ab.method],
                 obst,
-                cfg.episodes,
-                cfg.seed,
-                cfg.device,
-                [*cfg.overrides, *ab.overrides(value)],
-            ),  # fmt: skip
-        )
-        for value in ab.values
+                cfg.ablation_episodes,
+                ab.overrides(v),
+            ),
+        )  # fmt: skip
+        for v in ab.values
         for t in cfg.tasks
         for r in robots
     ]
