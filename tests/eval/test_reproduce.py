@@ -29,11 +29,13 @@ def test_reproduce_pipeline_and_resume(tmp_path):
     ).is_file()
     saved = json.loads((out / "results.json").read_text())
     assert saved["rows"] == res["rows"]
-    # without obstacles only ee and joint run (embodisteer == joint there); with obstacles every method
-    assert [(r["method"], r["obstacles"]) for r in res["rows"]] == [
-        ("ee", "none"),
-        ("ee", "random"),
-        ("embodisteer", "random"),
+    # the base policy on its training embodiment first; without obstacles only ee and joint run on arms
+    # (embodisteer == joint there); with obstacles every method
+    assert [(r["robot"], r["method"], r["obstacles"]) for r in res["rows"]] == [
+        ("floating", "none", "none"),
+        ("ur5", "ee", "none"),
+        ("ur5", "ee", "random"),
+        ("ur5", "embodisteer", "random"),
     ]
     for r in res["rows"]:
         assert r["n_episodes"] == 1 and {"task", "robot", "tsr", "rwd", "cor"} <= set(r)
@@ -48,6 +50,8 @@ def test_reproduce_pipeline_and_resume(tmp_path):
     assert (
         res["meta"]["embedded"] == str(embedded) and "## Provenance" in (embedded / "README.md").read_text()
     )
+    embedded = out / "embedded" / "place"
+    assert res["meta"]["embedded"] == str(embedded) and "## Provenance" in (embedded / "README.md").read_text()
     log = (out / "train" / "place.log").read_text()
     assert "End of training" in log  # it really was lerobot-train
 
