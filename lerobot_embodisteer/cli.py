@@ -125,7 +125,8 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
         steps=args.steps, batch_size=args.batch_size, lr=args.lr, n_action_steps=args.n_action_steps,
         device=args.device, jobs=args.jobs, checkpoints=ckpts, ablations=list(args.ablation),
         ablation_robots=_split(args.ablation_robots) if args.ablation_robots else [],
-        ablation_episodes=args.ablation_episodes,
+        ablation_episodes=args.ablation_episodes, eval_batch=args.eval_batch,
+        ablation_tasks=_split(args.ablation_tasks) if args.ablation_tasks else [],
         overrides=list(args.override), floating=not args.no_floating,
         embed_task=None if args.embed_task in ("", "none") else args.embed_task,
     )  # fmt: skip
@@ -260,6 +261,10 @@ def build_parser() -> argparse.ArgumentParser:
         help="gamma | lambda_cbf | schedule | rho, optionally NAME=v1,v2 (repeatable)",
     )  # fmt: skip
     s.add_argument("--ablation-robots", default="", help="arms for the ablations (default: --robots)")
+    s.add_argument("--ablation-tasks", default="", help="tasks for the ablations (default: --tasks)")
+    s.add_argument(
+        "--eval-batch", type=int, default=10, help="episodes run in lockstep (batched policy calls)"
+    )
     s.add_argument(
         "--ablation-episodes", type=int, default=None, help="episodes per ablation row (default: --episodes)"
     )

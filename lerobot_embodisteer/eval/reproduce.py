@@ -75,6 +75,8 @@ class ReproduceConfig:
     ablations: list[str] = field(default_factory=list)
     ablation_robots: list[str] = field(default_factory=list)  # default: the evaluated robots
     ablation_episodes: int | None = None  # default: episodes
+    ablation_tasks: list[str] = field(default_factory=list)  # default: the evaluated tasks
+    eval_batch: int = 10  # episodes run in lockstep with batched policy calls
     overrides: list[str] = field(default_factory=list)  # extra --policy.* overrides for every evaluation
     floating: bool = True  # also run the base policy on the floating gripper it was trained on
     embed_task: str | None = "place"  # export this task's checkpoint compactly to OUT/embedded/TASK
@@ -84,7 +86,7 @@ class ReproduceConfig:
         """Name the bad field and the allowed values."""
         from lerobot_embodisteer.steering.config import METHODS
 
-        bad = [t for t in self.tasks if t not in ALL_TASKS]
+        bad = [t for t in [*self.tasks, *self.ablation_tasks] if t not in ALL_TASKS]
         if bad:
             raise ValueError(f"tasks {bad} unknown; choose from {list(ALL_TASKS)}")
         robots = set(_all_robots())
@@ -96,7 +98,10 @@ class ReproduceConfig:
         bad = [m for m in self.methods if m not in METHODS or m == "none"]
         if bad:
             raise ValueError(f"methods {bad} unknown; choose from {[m for m in METHODS if m != 'none']}")
-        for name in ("episodes", "demos", "steps", "batch_size", "jobs"):
+        bad = [t for t in self.ablation_tasks if t not in self.tasks]
+        if bad:
+            raise ValueError(f"ablation_tasks {bad} are not among the evaluated tasks {self.tasks}")
+        for name in ("episodes", "demos", "steps", "batch_size", "jobs", "eval_batch"):
             if getattr(self, name) < 1:
                 raise ValueError(f"{name} must be >= 1, got {getattr(self, name)}")
         if self.embed_task is not None and self.embed_task not in self.tasks:
@@ -206,6 +211,7 @@ class EvalUnit:
     seed: int
     device: str
     overrides: list[str]
+    batch_size: int = 1
 
     @property
     def summary_path(self) -> Path:
@@ -230,7 +236,7 @@ def run_unit(unit: EvalUnit) -> list[dict]:
         if methods:
             rows += evaluate(
                 unit.checkpoint, tmp / obst, [unit.task], [unit.robot], methods, [obst], unit.episodes, unit.seed,
-                unit.device, progress=False, runner=runner,
+                unit.device, progress=False, runner=runner, batch_size=unit.batch_size,
             )  # fmt: skip
     unit.summary_path.write_text(json.dumps(rows, indent=2))
     return rows
@@ -281,7 +287,7 @@ def eval_units(cfg: ReproduceConfig, ckpts: dict[str, Path]) -> list[EvalUnit]:
 def _unit(cfg, ckpt, out, task, robot, methods, obstacles, episodes=None, extra=()) -> EvalUnit:
     return EvalUnit(
         str(ckpt), str(out), task, robot, list(methods), list(obstacles), episodes or cfg.episodes, cfg.seed,
-        cfg.device, [*cfg.overrides, *extra],
+        cfg.device, [*cfg.overrides, *extra], cfg.eval_batch,
     )  # fmt: skip
 
 
@@ -306,7 +312,7 @@ def ablation_units(cfg: ReproduceConfig, ckpts: dict[str, Path], ab: Ablation) -
             ),
         )  # fmt: skip
         for v in ab.values
-        for t in cfg.tasks
+        for t in cfg.ablation_tasks or cfg.tasks
         for r in robots
     ]
 

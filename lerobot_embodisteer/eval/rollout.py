@@ -15,7 +15,7 @@ from lerobot.policies.factory import make_pre_post_processors
 from lerobot_embodisteer.eval.metrics import EpisodeRecord
 from lerobot_embodisteer.policy import EmbodiSteerPolicy
 
-__all__ = ["PolicyRunner", "load_policy", "rollout"]
+__all__ = ["PolicyRunner", "load_policy", "rollout", "rollout_batch", "stack_observations"]
 
 
 class PolicyRunner:
@@ -44,6 +44,14 @@ class PolicyRunner:
             self.policy.set_embodiment(self._embodiments[st.robot])
 
     @torch.no_grad()
+    def act_batch(self, observations: list[dict]) -> np.ndarray:
+        """B unbatched observations (one per env, in lockstep) -> (B, action_dim) actions."""
+        batch = self.pre(preprocess_observation(stack_observations(observations)))
+        with torch.inference_mode():
+            action = self.policy.select_action(batch)
+        return self.post(action).cpu().numpy()
+
+    @torch.no_grad()
     def act(self, obs: dict) -> np.ndarray:
         """One environment observation (unbatched numpy dict) -> one action (numpy)."""
         batch = preprocess_observation(obs)
@@ -52,6 +60,17 @@ class PolicyRunner:
             action = self.policy.select_action(batch)
         action = self.post(action)
         return action.squeeze(0).cpu().numpy()
+
+
+def stack_observations(observations: list[dict]) -> dict:
+    """Unbatched env observations -> one batched dict (what a gymnasium vector env returns)."""
+    out = {}
+    for key, value in observations[0].items():
+        if isinstance(value, dict):
+            out[key] = {k: np.stack([o[key][k] for o in observations]) for k in value}
+        else:
+            out[key] = np.stack([o[key] for o in observations])
+    return out
 
 
 def load_policy(path: str | Path, device: str = "cpu", overrides: list[str] | None = None) -> PolicyRunner:
@@ -81,3 +100,46 @@ def rollout(env, runner: PolicyRunner, seed: int, task: str, robot: str, method:
             break
     return EpisodeRecord(task, robot, method, obstacles, int(seed), success, max_reward, collision, steps,
                          time.perf_counter() - t0)  # fmt: skip
+
+
+def rollout_batch(envs: list, runner: PolicyRunner, seeds: list[int], task: str, robot: str, method: str,
+                  obstacles: str, frames: list[list] | None = None) -> list[EpisodeRecord]:  # fmt: skip
+    """len(envs) episodes in lockstep with one batched policy call per step (same results per episode as
+    `rollout` up to the sampling noise); an env stops being stepped once it terminates."""
+    if len(envs) != len(seeds):
+        raise ValueError(f"{len(envs)} envs but {len(seeds)} seeds")
+    t0 = time.perf_counter()
+    runner.policy.reset()
+    obs, infos = zip(*[env.reset(seed=int(s)) for env, s in zip(envs, seeds, strict=True)], strict=True)
+    obs = list(obs)
+    b = len(envs)
+    success = [bool(i["is_success"]) for i in infos]
+    max_reward = [float(i.get("reward", 0.0)) for i in infos]
+    collision, done, steps = [False] * b, [False] * b, [0] * b
+    limit = getattr(envs[0], "_max_episode_steps", None) or envs[0].spec.max_episode_steps
+    record = frames is not None
+    if record:
+        for i, f in enumerate(frames):
+            f.append(envs[i].render())
+    for _ in range(limit):
+        actions = runner.act_batch(obs)
+        for i, env in enumerate(envs):
+            if done[i]:
+                continue
+            obs[i], reward, terminated, truncated, info = env.step(actions[i])
+            steps[i] += 1
+            success[i] |= bool(info["is_success"])
+            collision[i] |= bool(info["collision"])
+            max_reward[i] = max(max_reward[i], float(reward))
+            done[i] = bool(terminated or truncated)
+            if record and i < len(frames):
+                frames[i].append(env.render())
+        if all(done):
+            break
+    wall = (time.perf_counter() - t0) / b
+    return [
+        EpisodeRecord(
+            task, robot, method, obstacles, int(s), success[i], max_reward[i], collision[i], steps[i], wall
+        )
+        for i, s in enumerate(seeds)
+    ]

@@ -12,7 +12,7 @@ import gymnasium as gym
 from tqdm import tqdm
 
 from lerobot_embodisteer.eval.metrics import EpisodeRecord, summarize
-from lerobot_embodisteer.eval.rollout import PolicyRunner, rollout
+from lerobot_embodisteer.eval.rollout import PolicyRunner, rollout, rollout_batch
 from lerobot_embodisteer.steering.config import METHODS
 
 __all__ = ["evaluate", "format_table"]
@@ -37,10 +37,12 @@ def evaluate(
     overrides: Sequence[str] = (),
     progress: bool = True,
     runner: PolicyRunner | None = None,
+    batch_size: int = 1,
 ) -> list[dict]:
     """Evaluate every combination on the same seeds (paired comparison); returns the summary rows.
 
     `runner` reuses an already loaded checkpoint (its overrides apply; `checkpoint` and `overrides` are then unused).
+    batch_size > 1 runs that many episodes in lockstep with batched policy calls (much faster on CPU and GPU).
     """
     from lerobot_embodisteer.sim.registration import gym_id
 
@@ -59,29 +61,36 @@ def evaluate(
     bar = tqdm(total=len(combos) * n_episodes, desc="eval", disable=not progress)
     with open(out / "episodes.jsonl", "w") as log:
         for task, robot, method, obst in combos:
-            env = gym.make(
-                gym_id(task),
-                robot=robot,
-                obstacles=obst,
-                control_mode=_control_mode(method, robot),
-                image_size=_image_size(runner),
-            )
+            n_env = max(1, min(batch_size, n_episodes))
+            envs = [
+                gym.make(gym_id(task), robot=robot, obstacles=obst, control_mode=_control_mode(method, robot),
+                         image_size=_image_size(runner))
+                for _ in range(n_env)
+            ]  # fmt: skip
             runner.configure(method, robot)
-            for i in range(n_episodes):
-                frames = [] if i < videos else None
-                rec = rollout(env, runner, seed + i, task, robot, method, obst, frames)
-                records.append(rec)
-                log.write(json.dumps(rec.to_dict()) + "\n")
-                log.flush()
-                if frames:
-                    from lerobot.utils.io_utils import write_video
+            for start in range(0, n_episodes, n_env):
+                seeds = [seed + i for i in range(start, min(start + n_env, n_episodes))]
+                frames = [[] for s in seeds if s - seed < videos] or None
+                if n_env == 1:
+                    fr0 = frames[0] if frames else None
+                    recs = [rollout(envs[0], runner, seeds[0], task, robot, method, obst, fr0)]
+                else:
+                    recs = rollout_batch(envs[: len(seeds)], runner, seeds, task, robot, method, obst, frames)
+                padded = [*(frames or []), *([None] * (len(recs) - len(frames or [])))]
+                for rec, fr in zip(recs, padded, strict=True):
+                    records.append(rec)
+                    log.write(json.dumps(rec.to_dict()) + "\n")
+                    if fr:
+                        from lerobot.utils.io_utils import write_video
 
-                    vdir = out / "videos"
-                    vdir.mkdir(exist_ok=True)
-                    write_video(vdir / f"{task}_{robot}_{method}_{obst}_{seed + i}.mp4", frames, fps=10)
-                bar.update(1)
+                        vdir = out / "videos"
+                        vdir.mkdir(exist_ok=True)
+                        write_video(vdir / f"{task}_{robot}_{method}_{obst}_{rec.seed}.mp4", fr, fps=10)
+                log.flush()
+                bar.update(len(recs))
                 bar.set_postfix_str(f"{task}/{robot}/{method}")
-            env.close()
+            for env in envs:
+                env.close()
     bar.close()
     rows = summarize(records)
     (out / "summary.json").write_text(json.dumps(rows, indent=2))

@@ -51,7 +51,9 @@ def test_reproduce_pipeline_and_resume(tmp_path):
         res["meta"]["embedded"] == str(embedded) and "## Provenance" in (embedded / "README.md").read_text()
     )
     embedded = out / "embedded" / "place"
-    assert res["meta"]["embedded"] == str(embedded) and "## Provenance" in (embedded / "README.md").read_text()
+    assert (
+        res["meta"]["embedded"] == str(embedded) and "## Provenance" in (embedded / "README.md").read_text()
+    )
     log = (out / "train" / "place.log").read_text()
     assert "End of training" in log  # it really was lerobot-train
 
