@@ -55,7 +55,7 @@ def run_demo(
     runner = PolicyRunner(ckpt, device)
     rows = evaluate(
         ckpt, out, [task], list(robots), ["ee", "embodisteer"], [obstacles], episodes, seed, device,
-        videos=1, progress=progress, runner=runner,
+        videos=1, progress=progress, runner=runner, batch_size=min(episodes, 10),
     )  # fmt: skip
     result = {"robots": list(robots)}
     for m in ("ee", "embodisteer"):

@@ -16,13 +16,10 @@ from __future__ import annotations
 
 import json
 import os
-import platform
 import re
 import subprocess
 import sys
 import time
-from collections.abc import Sequence
-from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import asdict, dataclass, field
 from datetime import UTC, datetime
 from pathlib import Path
@@ -30,19 +27,14 @@ from pathlib import Path
 from tqdm import tqdm
 
 from lerobot_embodisteer.eval.ablations import Ablation, parse_ablation
-from lerobot_embodisteer.eval.report import (
-    ablation_table,
-    check_targets,
-    main_table,
-    per_arm_table,
-    targets_table,
-)
+from lerobot_embodisteer.eval.eval_units import EvalUnit, run_units
+from lerobot_embodisteer.eval.report import check_targets
+from lerobot_embodisteer.eval.results_files import machine_info, write_reports
 
-__all__ = ["ReproduceConfig", "reproduce", "ALL_TASKS", "ALL_METHODS", "NO_OBSTACLE_METHODS"]
+__all__ = ["ReproduceConfig", "reproduce", "ALL_TASKS", "ALL_METHODS"]
 
 ALL_TASKS = ("place", "lever", "mug")
 ALL_METHODS = ("ee", "ee_sampling", "ee_cbf", "joint", "joint_cg", "embodisteer")
-NO_OBSTACLE_METHODS = ("ee", "joint")
 
 
 def _all_robots() -> list[str]:
@@ -197,80 +189,6 @@ def _train_progress(log_path: Path) -> int:
     return int(hits[-1]) if hits else 0
 
 
-@dataclass
-class EvalUnit:
-    """One (task, robot) evaluation of a checkpoint with a fixed steering override set."""
-
-    checkpoint: str
-    out_dir: str
-    task: str
-    robot: str
-    methods: list[str]
-    obstacles: list[str]
-    episodes: int
-    seed: int
-    device: str
-    overrides: list[str]
-    batch_size: int = 1
-
-    @property
-    def summary_path(self) -> Path:
-        """Where the unit's summary rows go."""
-        return Path(self.out_dir) / "summary.json"
-
-
-def run_unit(unit: EvalUnit) -> list[dict]:
-    """Evaluate one unit (in a worker process when jobs > 1); returns its rows."""
-    import torch
-
-    from lerobot_embodisteer.eval.rollout import PolicyRunner
-    from lerobot_embodisteer.eval.runner import evaluate
-
-    if os.environ.get("EMBODISTEER_WORKER"):
-        torch.set_num_threads(1)  # parallel workers share the cores
-    runner = PolicyRunner(unit.checkpoint, unit.device, unit.overrides)
-    rows: list[dict] = []
-    tmp = Path(unit.out_dir)
-    for obst in unit.obstacles:
-        methods = [m for m in unit.methods if obst != "none" or m in (*NO_OBSTACLE_METHODS, "none")]
-        if methods:
-            rows += evaluate(
-                unit.checkpoint, tmp / obst, [unit.task], [unit.robot], methods, [obst], unit.episodes, unit.seed,
-                unit.device, progress=False, runner=runner, batch_size=unit.batch_size,
-            )  # fmt: skip
-    unit.summary_path.write_text(json.dumps(rows, indent=2))
-    return rows
-
-
-def _worker_init() -> None:
-    os.environ["EMBODISTEER_WORKER"] = "1"
-
-
-def run_units(units: Sequence[EvalUnit], jobs: int, desc: str, progress: bool) -> list[dict]:
-    """Run every unit whose summary is missing (jobs processes), and return all rows in unit order."""
-    todo = [u for u in units if not u.summary_path.is_file()]
-    bar = tqdm(
-        total=len(units), initial=len(units) - len(todo), desc=desc, unit="arm-task", disable=not progress
-    )
-    if jobs <= 1 or len(todo) <= 1:
-        for u in todo:
-            bar.set_postfix_str(f"{u.task}/{u.robot}")
-            run_unit(u)
-            bar.update(1)
-    else:
-        import multiprocessing as mp
-
-        with ProcessPoolExecutor(jobs, mp_context=mp.get_context("spawn"), initializer=_worker_init) as pool:
-            futures = {pool.submit(run_unit, u): u for u in todo}
-            for fut in as_completed(futures):
-                fut.result()
-                u = futures[fut]
-                bar.set_postfix_str(f"{u.task}/{u.robot}")
-                bar.update(1)
-    bar.close()
-    return [row for u in units for row in json.loads(u.summary_path.read_text())]
-
-
 def eval_units(cfg: ReproduceConfig, ckpts: dict[str, Path]) -> list[EvalUnit]:
     """The main benchmark: every task x robot with every method and obstacle setting (+ the floating gripper)."""
     units = []
@@ -350,30 +268,6 @@ def embed_stage(cfg: ReproduceConfig, ckpts: dict[str, Path], rows: list[dict]) 
 
 
 # ----- the whole pipeline ------------------------------------------------------------------------------------
-def machine_info(device: str) -> dict:
-    """Where the numbers come from."""
-    import torch
-
-    info = {
-        "platform": platform.platform(),
-        "processor": platform.processor() or platform.machine(),
-        "cpu_count": os.cpu_count(),
-        "python": platform.python_version(),
-        "torch": torch.__version__,
-        "device": device,
-    }
-    if device.startswith("cuda") and torch.cuda.is_available():
-        info["gpu"] = torch.cuda.get_device_name(0)
-    try:
-        import lerobot
-        import mujoco
-
-        info["lerobot"], info["mujoco"] = lerobot.__version__, mujoco.__version__
-    except ImportError:  # pragma: no cover - both are hard dependencies
-        pass
-    return info
-
-
 def reproduce(cfg: ReproduceConfig) -> dict:
     """Run (or resume) every stage and write results.json, results.md and the plots; returns results.json."""
     cfg.validate()
@@ -413,59 +307,3 @@ def reproduce(cfg: ReproduceConfig) -> dict:
     }
     write_reports(results, cfg.out)
     return results
-
-
-def _machine_line(m: dict) -> str:
-    gpu = f", {m['gpu']}" if "gpu" in m else ""
-    return (
-        f"{m['cpu_count']} CPU cores ({m['processor']}), {m['platform']}; device {m['device']}{gpu}; Python "
-        f"{m['python']}, torch {m['torch']}, LeRobot {m.get('lerobot', '?')}, MuJoCo {m.get('mujoco', '?')}"
-    )
-
-
-def write_reports(results: dict, out: Path) -> None:
-    """results.json, results.md and plots/ from a results dict."""
-    from lerobot_embodisteer.eval.plots import plot_per_arm
-
-    out = Path(out)
-    (out / "results.json").write_text(json.dumps(results, indent=2))
-    rows, meta = results["rows"], results["meta"]
-    plots = []
-    for obst in dict.fromkeys(r["obstacles"] for r in rows):
-        plots.append(plot_per_arm(rows, out / "plots" / f"per_arm_{obst}.png", obst).relative_to(out))
-    cfgd = meta["config"]
-    md = [
-        "# EmbodiSteer reproduction: results",
-        "",
-        f"Generated by `embodisteer reproduce` on {meta['created']} in {meta['wall_s'] / 60:.1f} min.",
-        "",
-        f"- Machine: {_machine_line(meta['machine'])}",
-        f"- Seeds {meta['seeds'][0]}..{meta['seeds'][1]} ({meta['episodes_per_row']} episodes per task x arm x method x "
-        f"obstacle setting, the same seeds for every method); obstacles: {', '.join(cfgd['obstacles'])}",
-        f"- Policy: {cfgd['preset']} preset, {cfgd['demos']} demos per task, {cfgd['steps']} lerobot-train steps "
-        f"(batch {cfgd['batch_size']}, lr {cfgd['lr']}), n_action_steps {cfgd['n_action_steps']}, "
-        f"{'wrist images + ' if cfgd['images'] else ''}state observations",
-        f"- Tasks: {', '.join(cfgd['tasks'])}; arms: {', '.join(cfgd['robots'])}",
-        "",
-        "## Main table (paper Table 1: averaged over arms)",
-        "",
-        main_table(rows),
-        "",
-        "## Targets",
-        "",
-        targets_table(results["targets"]),
-        "",
-        "## Per arm (paper Table 3)",
-        "",
-        per_arm_table(rows),
-        "",
-    ]
-    if results.get("ablations"):
-        md += [
-            "## Ablations (with obstacles, averaged over arms and tasks)",
-            "",
-            ablation_table(results["ablations"]),
-            "",
-        ]
-    md += ["## Plots", "", *[f"![{p.stem}]({p.as_posix()})" for p in plots], ""]
-    (out / "results.md").write_text("\n".join(md))
