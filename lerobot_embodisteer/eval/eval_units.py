@@ -7,7 +7,7 @@ import json
 import os
 from collections.abc import Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 from pathlib import Path
 
 from tqdm import tqdm
@@ -39,6 +39,20 @@ class EvalUnit:
         """Where the unit's summary rows go."""
         return Path(self.out_dir) / "summary.json"
 
+    def key(self) -> dict:
+        """What the rows depend on (a finished unit with another key is run again, not reused)."""
+        d = asdict(self)
+        for k in ("out_dir", "batch_size"):
+            d.pop(k)
+        return d
+
+    def is_done(self) -> bool:
+        """Whether summary.json exists and was written for this very unit."""
+        key_path = Path(self.out_dir) / "unit.json"
+        if not (self.summary_path.is_file() and key_path.is_file()):
+            return False
+        return json.loads(key_path.read_text()) == self.key()
+
 
 def run_unit(unit: EvalUnit) -> list[dict]:
     """Evaluate one unit (in a worker process when jobs > 1); returns its rows."""
@@ -60,6 +74,7 @@ def run_unit(unit: EvalUnit) -> list[dict]:
                 unit.device, progress=False, runner=runner, batch_size=unit.batch_size,
             )  # fmt: skip
     unit.summary_path.write_text(json.dumps(rows, indent=2))
+    (Path(unit.out_dir) / "unit.json").write_text(json.dumps(unit.key(), indent=2))
     return rows
 
 
@@ -68,8 +83,8 @@ def _worker_init() -> None:
 
 
 def run_units(units: Sequence[EvalUnit], jobs: int, desc: str, progress: bool) -> list[dict]:
-    """Run every unit whose summary is missing (jobs processes), and return all rows in unit order."""
-    todo = [u for u in units if not u.summary_path.is_file()]
+    """Run every unit not done yet (jobs processes), and return all rows in unit order."""
+    todo = [u for u in units if not u.is_done()]
     bar = tqdm(
         total=len(units), initial=len(units) - len(todo), desc=desc, unit="arm-task", disable=not progress
     )

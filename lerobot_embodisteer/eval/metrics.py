@@ -1,5 +1,6 @@
 """Benchmark metrics (SPEC "Metrics"): TSR = success at any step (%), RWD = max normalised reward in [0, 1],
-COR = episodes with any robot-obstacle contact (%)."""
+COR = episodes with any robot-obstacle contact (%); SSR = collision-free success (%), ours: in this simulator an
+arm can brush an obstacle and still finish the task, so TSR alone does not show what a collision costs."""
 
 from __future__ import annotations
 
@@ -32,7 +33,7 @@ class EpisodeRecord:
 
 
 def summarize(records: Iterable[EpisodeRecord | dict], keys: tuple[str, ...] = SUMMARY_KEYS) -> list[dict]:
-    """Group episodes by `keys` and compute n_episodes, tsr (%), rwd, cor (%) per group (first-seen order)."""
+    """Group episodes by `keys` and compute n_episodes, tsr (%), rwd, cor (%), ssr (%) per group (first-seen order)."""
     groups: dict[tuple, list[dict]] = {}
     for r in records:
         d = r.to_dict() if isinstance(r, EpisodeRecord) else dict(r)
@@ -47,6 +48,7 @@ def summarize(records: Iterable[EpisodeRecord | dict], keys: tuple[str, ...] = S
                 "tsr": 100.0 * sum(bool(e["success"]) for e in eps) / n,
                 "rwd": sum(float(e["max_reward"]) for e in eps) / n,
                 "cor": 100.0 * sum(bool(e["collision"]) for e in eps) / n,
+                "ssr": 100.0 * sum(bool(e["success"]) and not bool(e["collision"]) for e in eps) / n,
             }
         )
     return rows

@@ -20,6 +20,7 @@ __all__ = [
     "main_table",
     "per_arm_table",
     "ablation_table",
+    "safe_success_table",
     "check_targets",
     "targets_table",
 ]
@@ -51,6 +52,7 @@ def average(rows: Iterable[dict], **match: str) -> dict | None:
         "n_episodes": sum(int(r["n_episodes"]) for r in sel),
         "n_rows": len(sel),
         **{k: mean(float(r[k]) for r in sel) for k in ("tsr", "rwd", "cor")},
+        **({"ssr": mean(float(r["ssr"]) for r in sel)} if all("ssr" in r for r in sel) else {}),
     }
 
 
@@ -128,6 +130,17 @@ def per_arm_table(rows: Sequence[dict]) -> str:
     return "\n\n".join(out)
 
 
+def safe_success_table(rows: Sequence[dict]) -> str:
+    """Per obstacle setting and method, averaged over arms and tasks: TSR, COR and collision-free success."""
+    body = []
+    for obst in ordered((r["obstacles"] for r in rows), ("none",)):
+        for m in ordered((r["method"] for r in rows if r["obstacles"] == obst), METHOD_ORDER):
+            a = average(rows, obstacles=obst, method=m)
+            ssr = f"{a['ssr']:.1f}" if "ssr" in a else ""
+            body.append([obst, METHOD_NAMES.get(m, m), f"{a['tsr']:.1f}", f"{a['cor']:.1f}", ssr])
+    return _markdown(["Obstacles", "Method", "TSR", "COR", "SSR (success without collision)"], body)
+
+
 def ablation_table(rows: Sequence[dict]) -> str:
     """One line per (ablation, value): TSR / RWD / COR averaged over the arms and tasks it ran on."""
     body = []
@@ -136,11 +149,12 @@ def ablation_table(rows: Sequence[dict]) -> str:
         for value in ordered(r["value"] for r in sub):
             a = average(sub, value=value)
             method = sub[0]["method"]
+            ssr = f"{a['ssr']:.1f}" if "ssr" in a else ""
             body.append(
                 [name, value, METHOD_NAMES.get(method, method), f"{a['tsr']:.1f}", f"{a['rwd']:.3f}",
-                 f"{a['cor']:.1f}", str(a["n_episodes"])]
+                 f"{a['cor']:.1f}", ssr, str(a["n_episodes"])]
             )  # fmt: skip
-    return _markdown(["Ablation", "Value", "Method", "TSR", "RWD", "COR", "episodes"], body)
+    return _markdown(["Ablation", "Value", "Method", "TSR", "RWD", "COR", "SSR", "episodes"], body)
 
 
 def check_targets(rows: Sequence[dict]) -> list[dict]:

@@ -7,7 +7,13 @@ import os
 import platform
 from pathlib import Path
 
-from lerobot_embodisteer.eval.report import ablation_table, main_table, per_arm_table, targets_table
+from lerobot_embodisteer.eval.report import (
+    ablation_table,
+    main_table,
+    per_arm_table,
+    safe_success_table,
+    targets_table,
+)
 
 __all__ = ["machine_info", "write_reports"]
 
@@ -71,6 +77,13 @@ def write_reports(results: dict, out: Path) -> None:
         "## Main table (paper Table 1: averaged over arms)",
         "",
         main_table(rows),
+        "",
+        "## Collision-free success (averaged over arms and tasks)",
+        "",
+        "TSR counts an episode as solved even when the arm touched an obstacle on the way (MuJoCo lets a position-",
+        "controlled arm brush past a fixed cuboid); SSR counts only the episodes solved without any contact.",
+        "",
+        safe_success_table(rows),
         "",
         "## Targets",
         "",

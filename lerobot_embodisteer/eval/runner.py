@@ -105,10 +105,13 @@ def _image_size(runner: PolicyRunner) -> int:
 
 def format_table(rows: list[dict]) -> str:
     """A Markdown table of summary rows."""
-    head = "| task | robot | method | obstacles | n | TSR (%) | RWD | COR (%) |\n|---|---|---|---|---|---|---|---|"
+    head = (
+        "| task | robot | method | obstacles | n | TSR (%) | RWD | COR (%) | SSR (%) |\n"
+        "|---|---|---|---|---|---|---|---|---|"
+    )
     body = [
         f"| {r['task']} | {r['robot']} | {r['method']} | {r['obstacles']} | {r['n_episodes']} | "
-        f"{r['tsr']:.1f} | {r['rwd']:.3f} | {r['cor']:.1f} |"
+        f"{r['tsr']:.1f} | {r['rwd']:.3f} | {r['cor']:.1f} | {r.get('ssr', float('nan')):.1f} |"
         for r in rows
     ]
     return "\n".join([head, *body])

@@ -11,6 +11,7 @@ from lerobot_embodisteer.eval.report import (
     main_table,
     ordered,
     per_arm_table,
+    safe_success_table,
 )
 
 
@@ -86,5 +87,13 @@ def test_ablation_table():
     rows = [dict(_row("place", r, "embodisteer", "random", t, c), ablation="gamma", value=v)
             for v, t, c in (("0.0", 40, 50), ("1.0", 60, 10)) for r in ("ur5", "panda")]  # fmt: skip
     lines = ablation_table(rows).splitlines()
-    assert lines[2] == "| gamma | 0.0 | EmbodiSteer | 40.0 | 0.500 | 50.0 | 20 |"
-    assert lines[3] == "| gamma | 1.0 | EmbodiSteer | 60.0 | 0.500 | 10.0 | 20 |"
+    assert lines[2] == "| gamma | 0.0 | EmbodiSteer | 40.0 | 0.500 | 50.0 |  | 20 |"  # no ssr in these rows
+    assert lines[3] == "| gamma | 1.0 | EmbodiSteer | 60.0 | 0.500 | 10.0 |  | 20 |"
+
+
+def test_safe_success_table():
+    rows = [dict(_row("place", r, m, "random", 50, c), ssr=s)
+            for r in ("ur5", "panda") for m, c, s in (("ee", 60, 10), ("embodisteer", 10, 45))]  # fmt: skip
+    lines = safe_success_table(rows).splitlines()
+    assert lines[2] == "| random | EE | 50.0 | 60.0 | 10.0 |"
+    assert lines[3] == "| random | EmbodiSteer | 50.0 | 10.0 | 45.0 |"

@@ -65,6 +65,11 @@ def test_reproduce_pipeline_and_resume(tmp_path):
     assert (ckpt / "model.safetensors").stat().st_mtime_ns == stamp and unit.stat().st_mtime_ns == unit_stamp
     assert res2["rows"] == res["rows"]
 
+    # A changed setting is not silently reused: two episodes per row re-run the evaluation, training is kept.
+    res3 = reproduce(_cfg(out, episodes=2, ablations=[]))
+    assert {r["n_episodes"] for r in res3["rows"]} == {2} and res3["meta"]["seeds"] == [0, 1]
+    assert (ckpt / "model.safetensors").stat().st_mtime_ns == stamp
+
 
 def test_config_errors_name_the_field(tmp_path):
     with pytest.raises(ValueError, match="tasks"):
