@@ -13,6 +13,8 @@ from lerobot_embodisteer.eval.demo import DEFAULT_TASK, embedded_checkpoint, run
 def test_embedded_checkpoint_is_a_lerobot_checkpoint():
     from lerobot.configs.policies import PreTrainedConfig
 
+    import lerobot_embodisteer.policy  # noqa: F401  (registers the `embodisteer` config type, as the plugin does)
+
     path = embedded_checkpoint()
     cfg = PreTrainedConfig.from_pretrained(path)
     assert cfg.type == "embodisteer" and (path / "README.md").is_file()
