@@ -4,6 +4,7 @@ and compile it in MuJoCo with the fixes real-world files need (package:// URIs, 
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import importlib.metadata
 import os
@@ -146,11 +147,31 @@ def read_model_text(
     return ET.tostring(root, encoding="unicode")
 
 
+@contextlib.contextmanager
+def _quiet_unknown_urdf_attributes():
+    # Vendor URDFs carry extension attributes (Panda's joint friction, Gen3's version) that the URDF schema does not
+    # define; the parser prints one line per attribute per load. Other parser messages still reach stderr.
+    from pytorch_kinematics.urdf_parser_py.xml_reflection import core
+
+    previous = core.on_error
+
+    def on_error(message: str) -> None:
+        if not message.startswith("Unknown attribute"):
+            previous(message)
+
+    core.on_error = on_error
+    try:
+        yield
+    finally:
+        core.on_error = previous
+
+
 def build_pk_chain(source: ModelSource, path: Path) -> pk.Chain:
     """Parse the whole kinematic tree with pytorch-kinematics (float64, CPU)."""
     try:
         if source.format == "urdf":
-            chain = pk.build_chain_from_urdf(read_model_text(path, "urdf").encode())
+            with _quiet_unknown_urdf_attributes():
+                chain = pk.build_chain_from_urdf(read_model_text(path, "urdf").encode())
         else:
             spec = mujoco_spec(source, path)
             chain = pk.build_chain_from_mjcf(spec.to_xml())
