@@ -15,7 +15,14 @@ from lerobot.policies.factory import make_pre_post_processors
 from lerobot_embodisteer.eval.metrics import EpisodeRecord
 from lerobot_embodisteer.policy import EmbodiSteerPolicy
 
-__all__ = ["PolicyRunner", "load_policy", "rollout", "rollout_batch", "stack_observations"]
+__all__ = [
+    "PolicyRunner",
+    "load_policy",
+    "rollout",
+    "rollout_batch",
+    "seed_policy_noise",
+    "stack_observations",
+]
 
 
 class PolicyRunner:
@@ -62,6 +69,11 @@ class PolicyRunner:
         return action.squeeze(0).cpu().numpy()
 
 
+def seed_policy_noise(seeds: list[int]) -> None:
+    """Seed torch's RNG (the diffusion noise) from the episode seeds: a rerun gives the same episodes."""
+    torch.manual_seed(1_000_003 * int(seeds[0]) + len(seeds))
+
+
 def stack_observations(observations: list[dict]) -> dict:
     """Unbatched env observations -> one batched dict (what a gymnasium vector env returns)."""
     out = {}
@@ -82,6 +94,7 @@ def rollout(env, runner: PolicyRunner, seed: int, task: str, robot: str, method:
             frames: list | None = None) -> EpisodeRecord:  # fmt: skip
     """One episode until success, termination or the env's step limit."""
     t0 = time.perf_counter()
+    seed_policy_noise([seed])
     runner.policy.reset()
     obs, info = env.reset(seed=seed)
     success, collision, max_reward = bool(info["is_success"]), False, float(info.get("reward", 0.0))
@@ -109,6 +122,7 @@ def rollout_batch(envs: list, runner: PolicyRunner, seeds: list[int], task: str,
     if len(envs) != len(seeds):
         raise ValueError(f"{len(envs)} envs but {len(seeds)} seeds")
     t0 = time.perf_counter()
+    seed_policy_noise(seeds)
     runner.policy.reset()
     obs, infos = zip(*[env.reset(seed=int(s)) for env, s in zip(envs, seeds, strict=True)], strict=True)
     obs = list(obs)

@@ -30,3 +30,13 @@ def test_batched_evaluate_covers_every_seed(sim_checkpoint, tmp_path):
     assert all(1 <= e["steps"] <= 120 for e in eps)
     videos = sorted(p.name for p in (tmp_path / "out" / "videos").glob("*.mp4"))
     assert videos == ["place_ur5_ee_sampling_random_5.mp4", "place_ur5_embodisteer_random_5.mp4"]
+
+
+def test_evaluation_is_reproducible(sim_checkpoint, tmp_path):
+    def run(name):
+        evaluate(sim_checkpoint, tmp_path / name, ["place"], ["ur5"], ["embodisteer"], ["random"], n_episodes=2,
+                 progress=False, batch_size=2, overrides=["--n_action_steps=16"])  # fmt: skip
+        eps = [json.loads(line) for line in (tmp_path / name / "episodes.jsonl").read_text().splitlines()]
+        return [{k: v for k, v in e.items() if k != "wall_s"} for e in eps]
+
+    assert run("a") == run("b")
