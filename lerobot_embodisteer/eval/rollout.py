@@ -58,15 +58,9 @@ class PolicyRunner:
             action = self.policy.select_action(batch)
         return self.post(action).cpu().numpy()
 
-    @torch.no_grad()
     def act(self, obs: dict) -> np.ndarray:
         """One environment observation (unbatched numpy dict) -> one action (numpy)."""
-        batch = preprocess_observation(obs)
-        batch = self.pre(batch)
-        with torch.inference_mode():
-            action = self.policy.select_action(batch)
-        action = self.post(action)
-        return action.squeeze(0).cpu().numpy()
+        return self.act_batch([obs])[0]
 
 
 def seed_policy_noise(seeds: list[int]) -> None:
@@ -92,33 +86,15 @@ def load_policy(path: str | Path, device: str = "cpu", overrides: list[str] | No
 
 def rollout(env, runner: PolicyRunner, seed: int, task: str, robot: str, method: str, obstacles: str,
             frames: list | None = None) -> EpisodeRecord:  # fmt: skip
-    """One episode until success, termination or the env's step limit."""
-    t0 = time.perf_counter()
-    seed_policy_noise([seed])
-    runner.policy.reset()
-    obs, info = env.reset(seed=seed)
-    success, collision, max_reward = bool(info["is_success"]), False, float(info.get("reward", 0.0))
-    limit = getattr(env, "_max_episode_steps", None) or env.spec.max_episode_steps
-    steps = 0
-    if frames is not None:
-        frames.append(env.render())
-    for steps in range(1, limit + 1):  # noqa: B007
-        obs, reward, terminated, truncated, info = env.step(runner.act(obs))
-        success |= bool(info["is_success"])
-        collision |= bool(info["collision"])
-        max_reward = max(max_reward, float(reward))
-        if frames is not None:
-            frames.append(env.render())
-        if terminated or truncated:
-            break
-    return EpisodeRecord(task, robot, method, obstacles, int(seed), success, max_reward, collision, steps,
-                         time.perf_counter() - t0)  # fmt: skip
+    """One episode until success, termination or the env's step limit (a batch of one)."""
+    return rollout_batch([env], runner, [seed], task, robot, method, obstacles,
+                         None if frames is None else [frames])[0]  # fmt: skip
 
 
 def rollout_batch(envs: list, runner: PolicyRunner, seeds: list[int], task: str, robot: str, method: str,
                   obstacles: str, frames: list[list] | None = None) -> list[EpisodeRecord]:  # fmt: skip
-    """len(envs) episodes in lockstep with one batched policy call per step (same results per episode as
-    `rollout` up to the sampling noise); an env stops being stepped once it terminates."""
+    """len(envs) episodes in lockstep with one batched policy call per step; an env stops being stepped once it
+    terminates (the others keep the batch shape)."""
     if len(envs) != len(seeds):
         raise ValueError(f"{len(envs)} envs but {len(seeds)} seeds")
     t0 = time.perf_counter()

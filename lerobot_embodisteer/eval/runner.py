@@ -12,7 +12,7 @@ import gymnasium as gym
 from tqdm import tqdm
 
 from lerobot_embodisteer.eval.metrics import EpisodeRecord, summarize
-from lerobot_embodisteer.eval.rollout import PolicyRunner, rollout, rollout_batch
+from lerobot_embodisteer.eval.rollout import PolicyRunner, rollout_batch
 from lerobot_embodisteer.steering.config import METHODS
 
 __all__ = ["evaluate", "format_table"]
@@ -71,11 +71,7 @@ def evaluate(
             for start in range(0, n_episodes, n_env):
                 seeds = [seed + i for i in range(start, min(start + n_env, n_episodes))]
                 frames = [[] for s in seeds if s - seed < videos] or None
-                if n_env == 1:
-                    fr0 = frames[0] if frames else None
-                    recs = [rollout(envs[0], runner, seeds[0], task, robot, method, obst, fr0)]
-                else:
-                    recs = rollout_batch(envs[: len(seeds)], runner, seeds, task, robot, method, obst, frames)
+                recs = rollout_batch(envs[: len(seeds)], runner, seeds, task, robot, method, obst, frames)
                 padded = [*(frames or []), *([None] * (len(recs) - len(frames or [])))]
                 for rec, fr in zip(recs, padded, strict=True):
                     records.append(rec)
