@@ -41,7 +41,7 @@ def sim_checkpoint(tmp_path_factory) -> Path:
             "--policy.type=embodisteer", "--policy.preset=tiny", "--policy.device=cpu", "--policy.push_to_hub=false",
             "--dataset.repo_id=local/place_demos", f"--dataset.root={root / 'demos'}", "--steps=10",
             "--batch_size=8", "--num_workers=0", "--save_freq=10", f"--output_dir={root / 'train'}",
-            "--wandb.enable=false",
+            "--trackio.enable=false",
         ],
         cwd=root,
     )  # fmt: skip

@@ -141,7 +141,7 @@ def train_command(cfg: ReproduceConfig, task: str, data_root: Path, out_dir: Pat
         f"--dataset.repo_id=local/embodisteer_{task}", f"--dataset.root={data_root}",
         f"--steps={cfg.steps}", f"--batch_size={cfg.batch_size}", "--num_workers=1",
         f"--save_freq={cfg.steps}", f"--log_freq={max(1, cfg.steps // 20)}", f"--output_dir={out_dir}",
-        "--wandb.enable=false", f"--seed={cfg.seed}",
+        "--trackio.enable=false", f"--seed={cfg.seed}",
     ]  # fmt: skip
 
 

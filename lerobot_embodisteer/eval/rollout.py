@@ -43,6 +43,7 @@ class PolicyRunner:
         st.method = method
         st.robot = None if robot in (None, "floating") else robot
         st.validate()
+        self.policy.config.sync_action_feature()
         if st.robot:
             if st.robot not in self._embodiments:
                 from lerobot_embodisteer.embodiment.robot import load_embodiment

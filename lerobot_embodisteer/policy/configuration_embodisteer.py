@@ -78,6 +78,25 @@ class EmbodiSteerConfig(DiffusionConfig):
                 f"policy.n_action_steps={self.n_action_steps} exceeds policy.horizon={self.horizon}"
             )
         self.steering.validate()
+        self.sync_action_feature()
+
+    def deployed_action_dim(self) -> int:
+        """Size of what select_action returns: 7 (EE pose + gripper) or the steering arm's D joints + gripper."""
+        if not self.steering.uses_arm:
+            return STATE_DIM
+        from lerobot_embodisteer.embodiment.descriptor import RobotDescriptor
+        from lerobot_embodisteer.embodiment.registry import robot_yaml_path
+
+        return RobotDescriptor.from_yaml(robot_yaml_path(self.steering.robot)).dof + 1
+
+    def sync_action_feature(self) -> None:
+        """With steering on, the `action` output feature is the arm's joint targets, as LeRobot checks it against
+        the env or robot it drives (the training action stays the 7-D EE target, re-read from the dataset)."""
+        if self.steering.uses_arm and self.output_features and ACTION in self.output_features:
+            self.output_features = {
+                **self.output_features,
+                ACTION: PolicyFeature(type=FeatureType.ACTION, shape=(self.deployed_action_dim(),)),
+            }
 
     @property
     def observation_delta_indices(self) -> list:

@@ -218,7 +218,7 @@ class EmbodiSteerPolicy(DiffusionPolicy):
             )
 
     @torch.no_grad()
-    def select_action(self, batch: dict[str, Tensor], noise: Tensor | None = None) -> Tensor:
+    def select_action(self, batch: dict[str, Tensor], *, noise: Tensor | None = None) -> Tensor:
         """Next action (B, 7 EE or D + 1 joint), sampling a new chunk when the queue runs out."""
         batch = dict(batch)
         batch.pop(ACTION, None)
@@ -319,7 +319,7 @@ class EmbodiSteerPolicy(DiffusionPolicy):
         )
 
     @torch.no_grad()
-    def predict_action_chunk(self, batch: dict[str, Tensor], noise: Tensor | None = None) -> Tensor:
+    def predict_action_chunk(self, batch: dict[str, Tensor], *, noise: Tensor | None = None) -> Tensor:
         """The first n_action_steps of a chunk: absolute EE [pos, axis-angle, gripper] or [joints, gripper]."""
         if any(len(q) > 0 for k, q in self._queues.items() if k != ACTION):
             extra = {

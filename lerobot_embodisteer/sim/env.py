@@ -11,7 +11,7 @@ every substep.
 Observation (dict): `agent_pos` float32[7] = TCP position + axis-angle + measured gripper width (UMI layout);
 `environment_state` float32[14] = task object pose + target pose (xyz + quaternion wxyz each); `joint_pos`
 float32[D] (arms only); `obstacles` float32[max_cuboids * 10] (lerobot_embodisteer.scene.obstacles layout);
-`pixels` = {"wrist": uint8[H, W, 3]} when image_size > 0.
+`pixels` = {"scene": uint8[S, S, 3] when scene_image_size > 0, "wrist": uint8[H, W, 3] when image_size > 0}.
 
 info: `is_success`, `collision` (robot touched an obstacle during this step), `episode_collision`, `reward`,
 `max_reward`, `ik_error` (m, arms in ee mode). `env.scene` is the obstacle `Scene` of the episode and
@@ -110,6 +110,7 @@ class EmbodiSteerEnv(gym.Env):
         obstacles: str = "none",
         control_mode: str = "ee",
         image_size: int = 0,
+        scene_image_size: int = 0,
         render_mode: str | None = "rgb_array",
         max_cuboids: int = 8,
         render_size: tuple[int, int] = (240, 320),
@@ -131,6 +132,7 @@ class EmbodiSteerEnv(gym.Env):
         self.obstacles_option = obstacles
         self.control_mode = control_mode
         self.image_size = int(image_size)
+        self.scene_image_size = int(scene_image_size)
         self.render_mode = render_mode
         self.max_cuboids = int(max_cuboids)
         self.render_size = tuple(render_size)
@@ -153,10 +155,14 @@ class EmbodiSteerEnv(gym.Env):
         }
         if self.embodiment is not None:
             obs["joint_pos"] = spaces.Box(-np.inf, np.inf, (self.dof,), np.float32)
+        pixels = {}
+        # The scene camera first: LeRobot's eval videos are taken from the first RGB observation.
+        if self.scene_image_size > 0:
+            pixels["scene"] = spaces.Box(0, 255, (self.scene_image_size, self.scene_image_size, 3), np.uint8)
         if self.image_size > 0:
-            obs["pixels"] = spaces.Dict(
-                {"wrist": spaces.Box(0, 255, (self.image_size, self.image_size, 3), np.uint8)}
-            )
+            pixels["wrist"] = spaces.Box(0, 255, (self.image_size, self.image_size, 3), np.uint8)
+        if pixels:
+            obs["pixels"] = spaces.Dict(pixels)
         self.observation_space = spaces.Dict(obs)
         if control_mode == "ee":
             self.action_space = spaces.Box(EE_LOW, EE_HIGH, dtype=np.float32)
@@ -468,10 +474,13 @@ class EmbodiSteerEnv(gym.Env):
         }
         if self.embodiment is not None:
             obs["joint_pos"] = self.joint_pos().astype(np.float32)
+        pixels = {}
+        if self.scene_image_size > 0:
+            pixels["scene"] = self._render_camera(SCENE_CAM, self.scene_image_size, self.scene_image_size)
         if self.image_size > 0:
-            obs["pixels"] = {
-                "wrist": self._render_camera(self._gprefix + WRIST_CAM, self.image_size, self.image_size)
-            }
+            pixels["wrist"] = self._render_camera(self._gprefix + WRIST_CAM, self.image_size, self.image_size)
+        if pixels:
+            obs["pixels"] = pixels
         return obs
 
     def step(self, action):

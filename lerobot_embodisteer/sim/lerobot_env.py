@@ -1,13 +1,16 @@
 """LeRobot env type `embodisteer`: `lerobot-eval --env.type=embodisteer --env.task=place --env.robot=ur5 ...`.
 
-Features reach the policy as observation.state (agent_pos, 7), observation.environment_state (14),
-observation.joint_pos (D, arms only), observation.obstacles (max_cuboids * 10) and, with image_size > 0,
-observation.images.wrist; the action is 7-D (ee) or D + 1 (joint).
+LeRobot >= 0.7 builds the env from `sim_settings()` (a gymnasium id, its kwargs, control mode and component
+names) and reads its features from the built env. Observations reach the policy as observation.state (TCP pose,
+7), observation.environment_state (14), observation.joint_pos (D, arms only), observation.obstacles
+(max_cuboids * 10), observation.images.scene (the fixed scene camera: lerobot-eval's videos are taken from the
+first RGB observation) and, with image_size > 0, observation.images.wrist; the action is 7-D (ee) or D + 1 (joint).
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Any
 
 from lerobot.configs.types import FeatureType, PolicyFeature
 from lerobot.envs.configs import EnvConfig
@@ -18,14 +21,24 @@ from lerobot_embodisteer.sim.arm import FLOATING
 from lerobot_embodisteer.sim.registration import gym_id
 from lerobot_embodisteer.sim.tasks import ENV_STATE_DIM
 
-__all__ = ["EmbodiSteerEnvConfig"]
+__all__ = ["CONTROL_MODES", "EE_NAMES", "EmbodiSteerEnvConfig", "joint_action_names"]
+
+# Our control modes and LeRobot's names for them (lerobot.sim.types.CONTROL_MODES).
+CONTROL_MODES = {"ee": "eef_pose", "joint": "position"}
+# Components of observation.state and of an EE action: TCP position (m), axis-angle (rad), gripper width (m).
+EE_NAMES = ("tcp.x", "tcp.y", "tcp.z", "tcp.rx", "tcp.ry", "tcp.rz", "gripper.pos")
 
 
-def _robot_dof(robot: str) -> int:
+def _descriptor(robot: str):
     from lerobot_embodisteer.embodiment.descriptor import RobotDescriptor
     from lerobot_embodisteer.embodiment.registry import robot_yaml_path
 
-    return RobotDescriptor.from_yaml(robot_yaml_path(robot)).dof
+    return RobotDescriptor.from_yaml(robot_yaml_path(robot))
+
+
+def joint_action_names(joints: tuple[str, ...]) -> tuple[str, ...]:
+    """Joint-mode action names, as LeRobot's follower arms name them (`<joint>.pos`, then `gripper.pos`)."""
+    return (*(f"{j}.pos" for j in joints), "gripper.pos")
 
 
 @EnvConfig.register_subclass("embodisteer")
@@ -39,37 +52,41 @@ class EmbodiSteerEnvConfig(EnvConfig):
     obstacles: str = "none"  # none | random | a named layout (lerobot_embodisteer.sim.layouts.LAYOUTS)
     control_mode: str = "ee"  # ee | joint (arms only)
     image_size: int = 0  # wrist camera HxW; 0 = no image
+    scene_image_size: int = 128  # scene camera HxW in the observation (lerobot-eval's videos); 0 = none
     episode_length: int | None = None  # None = the task's max_episode_steps
     max_cuboids: int = 8
     render_mode: str = "rgb_array"
     features: dict[str, PolicyFeature] = field(default_factory=dict)
-    features_map: dict[str, str] = field(
-        default_factory=lambda: {
-            ACTION: ACTION,
-            "agent_pos": OBS_STATE,
-            "environment_state": OBS_ENV_STATE,
-            "joint_pos": "observation.joint_pos",
-            "obstacles": "observation.obstacles",
-            "pixels/wrist": f"{OBS_IMAGES}.wrist",
-        }
-    )
 
     def __post_init__(self):
         gym_id(self.task or "place")  # validate early
-        dof = 0 if self.robot == FLOATING else _robot_dof(self.robot)
+        if self.control_mode not in CONTROL_MODES:
+            raise ValueError(f"env.control_mode={self.control_mode!r} is not one of {sorted(CONTROL_MODES)}")
+        if self.robot == FLOATING and self.control_mode == "joint":
+            raise ValueError(
+                "env.control_mode=joint needs an arm (env.robot); the floating gripper takes EE targets"
+            )
+        self._joints: tuple[str, ...] = (
+            () if self.robot == FLOATING else tuple(_descriptor(self.robot).joints)
+        )
+        dof = len(self._joints)
         act_dim = 7 if self.control_mode == "ee" else dof + 1
         feats = {
             ACTION: PolicyFeature(type=FeatureType.ACTION, shape=(act_dim,)),
-            "agent_pos": PolicyFeature(type=FeatureType.STATE, shape=(7,)),
-            "environment_state": PolicyFeature(type=FeatureType.ENV, shape=(ENV_STATE_DIM,)),
-            "obstacles": PolicyFeature(type=FeatureType.STATE, shape=(self.max_cuboids * CUBOID_DIM,)),
+            OBS_STATE: PolicyFeature(type=FeatureType.STATE, shape=(7,)),
+            OBS_ENV_STATE: PolicyFeature(type=FeatureType.ENV, shape=(ENV_STATE_DIM,)),
+            "observation.obstacles": PolicyFeature(
+                type=FeatureType.STATE, shape=(self.max_cuboids * CUBOID_DIM,)
+            ),
         }
         if dof:
-            feats["joint_pos"] = PolicyFeature(type=FeatureType.STATE, shape=(dof,))
+            feats["observation.joint_pos"] = PolicyFeature(type=FeatureType.STATE, shape=(dof,))
+        if self.scene_image_size > 0:
+            size = (self.scene_image_size, self.scene_image_size, 3)
+            feats[f"{OBS_IMAGES}.scene"] = PolicyFeature(type=FeatureType.VISUAL, shape=size)
         if self.image_size > 0:
-            feats["pixels/wrist"] = PolicyFeature(
-                type=FeatureType.VISUAL, shape=(self.image_size, self.image_size, 3)
-            )
+            size = (self.image_size, self.image_size, 3)
+            feats[f"{OBS_IMAGES}.wrist"] = PolicyFeature(type=FeatureType.VISUAL, shape=size)
         self.features = {**feats, **{k: v for k, v in self.features.items() if k not in feats}}
 
     @property
@@ -87,9 +104,35 @@ class EmbodiSteerEnvConfig(EnvConfig):
             "obstacles": self.obstacles,
             "control_mode": self.control_mode,
             "image_size": self.image_size,
+            "scene_image_size": self.scene_image_size,
             "max_cuboids": self.max_cuboids,
             "render_mode": self.render_mode,
         }
         if self.episode_length is not None:
             kw["max_episode_steps"] = self.episode_length
         return kw
+
+    @property
+    def action_names(self) -> tuple[str, ...]:
+        """Names of the action components: the TCP pose and gripper (ee) or the arm's joints and gripper."""
+        return EE_NAMES if self.control_mode == "ee" else joint_action_names(self._joints)
+
+    def sim_settings(self) -> dict[str, Any]:
+        """A gymnasium env with our control mode, component names and the arm as the robot type."""
+        kwargs = {
+            "gym_id": self.gym_id,
+            "gym_kwargs": self.gym_kwargs,
+            "disable_env_checker": self.disable_env_checker,
+        }
+        mode = CONTROL_MODES[self.control_mode]
+        return {
+            "type": "gym",
+            "task": self.task,
+            "fps": self.fps,
+            "control_mode": mode,
+            "semantics": f"embodisteer-{self.control_mode}-v1",
+            "state_names": EE_NAMES,
+            "action_names": self.action_names,
+            "robot_type": "floating_gripper" if self.robot == FLOATING else _descriptor(self.robot).name,
+            "kwargs": kwargs,
+        }

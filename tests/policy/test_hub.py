@@ -228,7 +228,8 @@ def test_from_pretrained_pulls_the_pushed_policy(pushed):
     assert got["config_type"] == "EmbodiSteerConfig"
     assert got["config_steering"] == pushed_steering
     assert got["policy_steering"] == pushed_steering
-    assert got["pretrained_path"] == str(pushed.src_dir)
+    # LeRobot >= 0.7 records where a config was loaded from (the repo id), not the path saved in it.
+    assert got["pretrained_path"] == REPO_ID
 
     pulled = load_file(out / "pulled.safetensors")
     source = pushed.source.state_dict()

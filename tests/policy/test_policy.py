@@ -40,7 +40,7 @@ def test_dataset_without_actions_trains_on_future_states(tmp_path):
             "--policy.type=embodisteer", "--policy.preset=tiny", "--policy.action_source=future_state",
             "--policy.device=cpu", "--policy.push_to_hub=false", "--dataset.repo_id=local/no_action",
             f"--dataset.root={tmp_path / 'ds'}", "--steps=5", "--batch_size=4", "--num_workers=0",
-            "--save_freq=5", f"--output_dir={tmp_path / 'run'}", "--wandb.enable=false",
+            "--save_freq=5", f"--output_dir={tmp_path / 'run'}", "--trackio.enable=false",
         ],
         cwd=tmp_path,
     )  # fmt: skip

@@ -24,10 +24,9 @@ def test_gym_ids_are_registered(task):
 
 
 def test_lerobot_env_config_features_and_rollout(arm):
-    pytest.importorskip("lerobot")
     from lerobot.envs.configs import EnvConfig
-    from lerobot.envs.factory import make_env
-    from lerobot.envs.utils import env_to_policy_features, preprocess_observation
+    from lerobot.envs.factory import descriptor_features, make_env
+    from lerobot.envs.utils import env_to_policy_features, prepare_canonical_observation
 
     register_all()
     cls = EnvConfig.get_choice_class("embodisteer")
@@ -40,22 +39,34 @@ def test_lerobot_env_config_features_and_rollout(arm):
     assert feats["observation.joint_pos"].shape == (dof,)
     assert feats["observation.obstacles"].shape == (80,)
     assert feats["observation.images.wrist"].shape == (3, 32, 32)
+    assert feats["observation.images.scene"].shape == (3, 128, 128)
     assert feats["action"].shape == (7,)
     assert cls(task="place", robot=arm, control_mode="joint").features["action"].shape == (dof + 1,)
     assert "observation.joint_pos" not in env_to_policy_features(cls(task="mug"))
+    with pytest.raises(ValueError, match="control_mode"):
+        cls(task="place", robot=arm, control_mode="joints")
 
+    # LeRobot builds the env from sim_settings() and describes it from the built env: same features and names.
     envs = make_env(cfg, n_envs=1)
-    vec = envs["embodisteer"][0]
+    vec = envs["lever"][0]
+    desc = vec.descriptor
+    assert {k: tuple(v.shape) for k, v in descriptor_features(desc).items()} == {
+        k: tuple(v.shape) for k, v in cfg.features.items()
+    }
+    assert desc.control_mode == "eef_pose" and desc.robot_type == arm
+    assert desc.action_feature.names == cfg.action_names
     obs, _ = vec.reset(seed=[0])
-    batch = preprocess_observation(obs)
+    batch = prepare_canonical_observation(obs)
     assert batch["observation.state"].shape == (1, 7)
     assert batch["observation.environment_state"].shape == (1, 14)
     assert batch["observation.joint_pos"].shape == (1, dof)
     assert batch["observation.obstacles"].shape == (1, 80) and batch["observation.obstacles"].abs().sum() > 0
     assert batch["observation.images.wrist"].shape == (1, 3, 32, 32)
-    assert vec.call("task_description")[0] and vec.call("_max_episode_steps")[0] == 7
-    action = obs["agent_pos"].astype(np.float32)
+    action = obs["observation.state"].astype(np.float32)
     for _ in range(7):
         obs, _, terminated, truncated, info = vec.step(action)
     assert truncated[0] and not terminated[0]
     vec.close()
+    joint = cls(task="place", robot=arm, control_mode="joint")
+    assert joint.sim_settings()["control_mode"] == "position"
+    assert joint.action_names[-1] == "gripper.pos" and len(joint.action_names) == dof + 1

@@ -1,0 +1,39 @@
+"""Checkpoints saved under LeRobot 0.6.1 with this plugin load under the current LeRobot and act the same.
+
+The reference file was written by `scripts/checkpoint_actions.py` under LeRobot 0.6.1 / torch 2.11 for the
+embedded `place` checkpoint (five seeded rollouts: Cartesian, ee, joint, embodisteer on UR5 and Panda).
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+from pathlib import Path
+
+import numpy as np
+
+from lerobot_embodisteer.eval.demo import embedded_checkpoint
+
+ROOT = Path(__file__).resolve().parents[2]
+REFERENCE = Path(__file__).resolve().parents[1] / "data" / "embedded_place_actions_lerobot061.json"
+
+
+def _script():
+    spec = importlib.util.spec_from_file_location(
+        "checkpoint_actions", ROOT / "scripts" / "checkpoint_actions.py"
+    )
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_embedded_checkpoint_gives_the_lerobot_061_actions():
+    ref = json.loads(REFERENCE.read_text())
+    assert ref["lerobot"] == "0.6.1"
+    now = _script().rollout_actions(embedded_checkpoint("place"))
+    assert [(c["robot"], c["method"]) for c in now] == [(c["robot"], c["method"]) for c in ref["cases"]]
+    for old, new in zip(ref["cases"], now, strict=True):
+        a, b = np.asarray(old["actions"]), np.asarray(new["actions"])
+        assert a.shape == b.shape, (old["robot"], old["method"])
+        # Same seed, same weights, same MuJoCo: identical up to float32 rounding of a different torch build.
+        np.testing.assert_allclose(b, a, atol=1e-5, err_msg=f"{old['robot']} {old['method']}")
