@@ -37,9 +37,10 @@ _KEYS = {
 
 def rollout_actions(ckpt: str | Path, cases=CASES, steps: int = STEPS) -> list[dict]:
     """Every action of `steps` control steps for each case, with the diffusion noise seeded per case."""
-    import lerobot_policy_embodisteer  # noqa: F401  (registers the policy type and the gym ids)
     from lerobot.configs.policies import PreTrainedConfig
     from lerobot.policies.factory import make_pre_post_processors
+
+    import lerobot_policy_embodisteer  # noqa: F401  (registers the policy type and the gym ids)
     from lerobot_embodisteer.policy import EmbodiSteerPolicy
 
     torch.set_num_threads(1)
