@@ -6,6 +6,7 @@ import argparse
 import json
 import sys
 from collections.abc import Sequence
+from pathlib import Path
 
 from lerobot_embodisteer.embodiment.descriptor import DescriptorError
 
@@ -174,6 +175,22 @@ def cmd_record(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_export_scene(args: argparse.Namespace) -> int:
+    """Write the cuboids of one benchmark episode as a scene YAML (for a robot's and a policy's --*.scene)."""
+    import yaml
+
+    from lerobot_embodisteer.sim.env import EmbodiSteerEnv
+
+    env = EmbodiSteerEnv(args.task, robot=args.robot, obstacles=args.obstacles)
+    env.reset(seed=args.seed)
+    scene = env.scene.to_dict()
+    scene["name"] = f"{args.task}_{args.robot}_{args.obstacles}_{args.seed}"
+    env.close()
+    Path(args.out).write_text(yaml.safe_dump(scene, sort_keys=False, default_flow_style=None))
+    print(json.dumps({"out": args.out, "cuboids": len(scene.get("cuboids", []))}))
+    return 0
+
+
 def cmd_bench(args: argparse.Namespace) -> int:
     """Runtime breakdown of ee / joint / embodisteer per inference call."""
     from lerobot_embodisteer.eval.bench import main as bench_main
@@ -300,6 +317,16 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--override", action="append", default=[], help="policy config override")
     s.add_argument("--out", required=True, help="the .rrd file to write")
     s.set_defaults(func=cmd_record)
+    s = sub.add_parser(
+        "export-scene",
+        help="the obstacles of one benchmark episode (task, arm, layout, seed) as a scene YAML",
+    )
+    s.add_argument("--task", default="place")
+    s.add_argument("--robot", default="ur5")
+    s.add_argument("--obstacles", default="random", help="a layout name, random, or a scene name / YAML path")
+    s.add_argument("--seed", type=int, default=0)
+    s.add_argument("--out", required=True, help="the YAML file to write")
+    s.set_defaults(func=cmd_export_scene)
     from lerobot_embodisteer.eval.bench import build_parser as bench_parser
 
     s = bench_parser(

@@ -26,6 +26,8 @@ class EpisodeRecord:
     collision: bool
     steps: int
     wall_s: float
+    # Lowest hard sphere-to-cuboid distance (m) over the episode's steps; None without an arm or obstacles.
+    min_clearance: float | None = None
 
     def to_dict(self) -> dict:
         """JSON-able form (one line of episodes.jsonl)."""

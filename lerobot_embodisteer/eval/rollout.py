@@ -107,6 +107,7 @@ def rollout_batch(envs: list, runner: PolicyRunner, seeds: list[int], task: str,
     success = [bool(i["is_success"]) for i in infos]
     max_reward = [float(i.get("reward", 0.0)) for i in infos]
     collision, done, steps = [False] * b, [False] * b, [0] * b
+    clearance = [i.get("min_clearance") for i in infos]
     limit = getattr(envs[0], "_max_episode_steps", None) or envs[0].spec.max_episode_steps
     record = frames is not None
     if record:
@@ -122,6 +123,9 @@ def rollout_batch(envs: list, runner: PolicyRunner, seeds: list[int], task: str,
             success[i] |= bool(info["is_success"])
             collision[i] |= bool(info["collision"])
             max_reward[i] = max(max_reward[i], float(reward))
+            c = info.get("min_clearance")
+            if c is not None:
+                clearance[i] = c if clearance[i] is None else min(clearance[i], c)
             done[i] = bool(terminated or truncated)
             if record and i < len(frames):
                 frames[i].append(env.render())
@@ -130,7 +134,17 @@ def rollout_batch(envs: list, runner: PolicyRunner, seeds: list[int], task: str,
     wall = (time.perf_counter() - t0) / b
     return [
         EpisodeRecord(
-            task, robot, method, obstacles, int(s), success[i], max_reward[i], collision[i], steps[i], wall
+            task,
+            robot,
+            method,
+            obstacles,
+            int(s),
+            success[i],
+            max_reward[i],
+            collision[i],
+            steps[i],
+            wall,
+            clearance[i],
         )
         for i, s in enumerate(seeds)
     ]

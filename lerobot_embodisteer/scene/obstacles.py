@@ -100,6 +100,29 @@ class Scene:
             out[i] = [*c.pose.xyz, *quat, *c.half_extents]
         return out.reshape(-1)
 
+    def to_dict(self) -> dict:
+        """The YAML mapping `from_dict` reads (a round trip gives the same scene)."""
+        out: dict = {"name": self.name}
+        if self.cuboids:
+            out["cuboids"] = [
+                {
+                    "name": c.name,
+                    "xyz": list(c.pose.xyz),
+                    "rpy": list(c.pose.rpy),
+                    "half_extents": list(c.half_extents),
+                }
+                for c in self.cuboids
+            ]
+        if self.spheres:
+            out["spheres"] = [
+                {"name": s.name, "center": list(s.center), "radius": s.radius} for s in self.spheres
+            ]
+        if self.capsules:
+            out["capsules"] = [
+                {"name": c.name, "a": list(c.a), "b": list(c.b), "radius": c.radius} for c in self.capsules
+            ]
+        return out
+
     @staticmethod
     def from_dict(data: dict, source_file: Path | None = None) -> Scene:
         """Validate and build from a YAML mapping."""

@@ -306,6 +306,21 @@ class EmbodiSteerEnv(gym.Env):
             return np.zeros(0)
         return self.data.qpos[self._arm_qadr].copy()
 
+    def min_clearance(self) -> float | None:
+        """Hard minimum signed distance (m) of the arm's collision spheres to the episode's cuboids; None
+        for the floating gripper or an empty scene (the quantity guidance keeps above d_safe)."""
+        if self.embodiment is None or not self.scene.cuboids:
+            return None
+        from lerobot_embodisteer.geometry.clearance import sphere_clearance
+
+        kin = self.embodiment.kinematics(torch.float64)
+        q = torch.as_tensor(self.joint_pos(), dtype=torch.float64)
+        centers = kin(q).sphere_centers
+        d, _ = sphere_clearance(
+            centers, kin.sphere_radius, self.scene.obstacles(torch.float64), normals=False
+        )
+        return float(d.min())
+
     def finger_contacts(self, *geom_ids: int) -> tuple[bool, bool]:
         """Whether the left / right finger touches any of the given geoms."""
         d = self.data
@@ -462,6 +477,7 @@ class EmbodiSteerEnv(gym.Env):
             "reward": float(reward),
             "max_reward": float(self._max_reward),
             "ik_error": float(self._last_ik_error),
+            "min_clearance": self.min_clearance(),
         }
 
     def _obs(self) -> dict:

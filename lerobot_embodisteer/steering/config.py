@@ -52,6 +52,16 @@ class SteeringConfig:
     ik_damping: float = 1e-2
     ik_max_step: float = 0.2  # rad per iteration
     ik_rot_weight: float = 0.5
+    # Deployment on a robot that reports only its motors (lerobot-rollout): observation.state is then
+    # [D joints (rad), gripper (m)] (plus the task state the checkpoint was trained with) and the EE state is FK.
+    # Robot motor names of the descriptor's joints, in its joint order (default: the joint names themselves),
+    # and of the gripper; each is `<name>.pos` in the robot's observation and action.
+    motors: list[str] | None = None
+    gripper_motor: str = "gripper"
+    # Real-arm guards of that path: targets inside the joint limits, at most this joint step per control tick
+    # (rad; 0 = no limit), and the last measured position held when an observation is NaN/inf.
+    guards: bool = True
+    max_joint_step: float = 0.2
     # torch.compile the joint-space step (about 3x faster per step on CPU, after a ~40 s first call per shape).
     compile: bool = False
 
@@ -68,6 +78,10 @@ class SteeringConfig:
                 raise ValueError(f"steering.{name} must be positive, got {getattr(self, name)}")
         if self.top_k < 1 or self.n_candidates < 1 or self.ik_iters < 0:
             raise ValueError("steering.top_k and steering.n_candidates must be >= 1, steering.ik_iters >= 0")
+        if self.max_joint_step < 0:
+            raise ValueError(
+                f"steering.max_joint_step must be >= 0 (0 = no limit), got {self.max_joint_step}"
+            )
         if self.d_safe < 0 or self.gamma < 0 or self.rho < 0:
             raise ValueError("steering.d_safe, steering.gamma and steering.rho must be >= 0")
 

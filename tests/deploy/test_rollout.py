@@ -1,0 +1,85 @@
+"""`lerobot-rollout` drives the simulated follower arm (`--robot.type=embodisteer_sim`) with steering on, and the
+sim robot behaves as a LeRobot follower arm does."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+import yaml
+from cli_utils import run_cli
+
+from lerobot_embodisteer.cli import main as embodisteer
+from lerobot_embodisteer.deploy.config_embodisteer_sim import EmbodisteerSimConfig
+from lerobot_embodisteer.deploy.embodisteer_sim import EmbodisteerSim
+from lerobot_embodisteer.eval.demo import embedded_checkpoint
+from lerobot_embodisteer.eval.runner import evaluate
+
+SEED = 1  # place / UR5 / random obstacles: unguided joint lifting touches a cuboid, EmbodiSteer does not
+
+
+def test_sim_robot_is_a_follower_arm(tmp_path):
+    robot = EmbodisteerSim(EmbodisteerSimConfig(arm="panda", task_state=False, max_relative_target=0.05,
+                                                stats_path=str(tmp_path / "s.json")))  # fmt: skip
+    joints = [f"panda_joint{i}.pos" for i in range(1, 8)]
+    assert list(robot.action_features) == [*joints, "gripper.pos"]
+    assert list(robot.observation_features) == [*joints, "gripper.pos"]
+    robot.connect()
+    obs = robot.get_observation()
+    target = {k: v + 0.5 for k, v in obs.items()}
+    sent = robot.send_action({**target, "object_x.pos": 1.0})  # extra keys are ignored
+    assert all(abs(sent[k] - obs[k]) <= 0.05 + 1e-9 for k in sent)
+    nan = dict(obs, **{"panda_joint1.pos": math.nan})
+    assert math.isfinite(robot.send_action(nan)["panda_joint1.pos"])
+    with pytest.raises(ValueError, match=r"missing \['gripper.pos'\]"):
+        robot.send_action({k: obs[k] for k in joints})
+    robot.disconnect()
+    stats = json.loads((tmp_path / "s.json").read_text())
+    assert stats["steps"] == 2 and stats["clamped_steps"] == 1
+
+
+def test_lerobot_rollout_steers_the_sim_arm_like_embodisteer_eval(tmp_path):
+    cell = tmp_path / "cell.yaml"
+    assert embodisteer(["export-scene", "--task", "place", "--robot", "ur5", "--obstacles", "random",
+                        "--seed", str(SEED), "--out", str(cell)]) == 0  # fmt: skip
+    assert len(yaml.safe_load(cell.read_text())["cuboids"]) >= 1
+    stats = tmp_path / "stats.json"
+    proc = run_cli(
+        "lerobot.scripts.lerobot_rollout",
+        [
+            "--strategy.type=base", f"--policy.path={embedded_checkpoint('place')}", "--device=cpu",
+            "--policy.steering.method=embodisteer", "--policy.steering.robot=ur5", f"--policy.steering.scene={cell}",
+            "--robot.type=embodisteer_sim", "--robot.arm=ur5", "--robot.task=place", f"--robot.obstacles={cell}",
+            f"--robot.seed={SEED}", f"--robot.stats_path={stats}", "--duration=8", "--fps=10",
+            "--play_sounds=false", "--return_to_initial_position=false",
+        ],
+        cwd=tmp_path,
+    )  # fmt: skip
+    run = json.loads(stats.read_text())
+    assert run["steps"] >= 20, proc.stderr[-3000:]
+    # The arm moves toward the task: the TCP closes in on the object it must pick (in the table plane).
+    obj = np.asarray(run["object_xyz"])[:2]
+    start = np.linalg.norm(np.asarray(run["start_tcp"])[:2] - obj)
+    end = np.linalg.norm(np.asarray(run["end_tcp"])[:2] - obj)
+    assert end < 0.5 * start, (start, end)
+    # Same arm, seed and cuboids through embodisteer eval: no contact there, none here, and the clearance is kept.
+    evaluate(embedded_checkpoint("place"), tmp_path / "eval", ["place"], ["ur5"], ["embodisteer"], ["random"],
+             n_episodes=1, seed=SEED, progress=False)  # fmt: skip
+    ep = json.loads((tmp_path / "eval" / "episodes.jsonl").read_text().splitlines()[0])
+    assert not ep["collision"] and not run["collision"]
+    assert run["min_clearance"] > 0 and run["min_clearance"] >= ep["min_clearance"] - 0.01, (run, ep)
+
+
+def test_policy_server_refuses_observation_history(tmp_path):
+    """LeRobot's policy server serves current-observation chunk policies only; ours stacks 2 observations."""
+    from lerobot.configs.policies import PreTrainedConfig
+
+    import lerobot_policy_embodisteer  # noqa: F401
+    from lerobot_embodisteer.policy import EmbodiSteerPolicy
+
+    cfg = PreTrainedConfig.from_pretrained(embedded_checkpoint("place"))
+    policy = EmbodiSteerPolicy.from_pretrained(embedded_checkpoint("place"), config=cfg)
+    with pytest.raises(ValueError, match="Chunk inference requires n_obs_steps=1"):
+        policy.chunk_inference_spec()
