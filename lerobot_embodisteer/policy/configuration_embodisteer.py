@@ -79,6 +79,8 @@ class EmbodiSteerConfig(DiffusionConfig):
             )
         self.steering.validate()
         self.sync_action_feature()
+        if self.steering.uses_arm and self.steering.motors is not None:
+            self.action_feature_names  # noqa: B018  (one motor name per joint, checked now, not on the robot)
 
     def deployed_action_dim(self) -> int:
         """Size of what select_action returns: 7 (EE pose + gripper) or the steering arm's D joints + gripper."""
@@ -97,6 +99,19 @@ class EmbodiSteerConfig(DiffusionConfig):
                 **self.output_features,
                 ACTION: PolicyFeature(type=FeatureType.ACTION, shape=(self.deployed_action_dim(),)),
             }
+
+    @property
+    def action_feature_names(self) -> list[str] | None:
+        """With steering on, the robot motor names of the joint-target action (`<motor>.pos`, then the gripper's):
+        lerobot-rollout orders a robot's state and dispatches the action by them."""
+        if not self.steering.uses_arm:
+            return None
+        from lerobot_embodisteer.deploy.motors import action_names
+        from lerobot_embodisteer.embodiment.descriptor import RobotDescriptor
+        from lerobot_embodisteer.embodiment.registry import robot_yaml_path
+
+        joints = RobotDescriptor.from_yaml(robot_yaml_path(self.steering.robot)).joints
+        return action_names(joints, self.steering.motors, self.steering.gripper_motor)
 
     @property
     def observation_delta_indices(self) -> list:

@@ -7,6 +7,7 @@ import logging
 import numpy as np
 import pytest
 import torch
+from draccus.utils import ParsingError
 from lerobot.configs.policies import PreTrainedConfig
 from lerobot.policies.factory import make_pre_post_processors
 
@@ -122,3 +123,26 @@ def test_loaded_processors_carry_the_robot_steps_and_drive_the_policy():
     q = torch.from_numpy(obs["joint_pos"]).float()
     assert float((action[0, :7] - q).abs().max()) <= cfg.steering.max_joint_step + 1e-6
     env.close()
+
+
+def test_motor_map_from_the_command_line():
+    path = embedded_checkpoint("place")
+    base = ["--steering.method=embodisteer", "--steering.robot=ur5"]
+    cfg = PreTrainedConfig.from_pretrained(path, cli_overrides=base)
+    assert cfg.action_feature_names == [f"{j}.pos" for j in cfg_joints("ur5")] + ["gripper.pos"]
+    motors = '["m1","m2","m3","m4","m5","m6"]'
+    cfg = PreTrainedConfig.from_pretrained(
+        path, cli_overrides=[*base, f"--steering.motors={motors}", "--steering.gripper_motor=hand"]
+    )
+    assert cfg.action_feature_names == [f"m{i}.pos" for i in range(1, 7)] + ["hand.pos"]
+    with pytest.raises(ParsingError) as err:  # draccus wraps the config's own ValueError
+        PreTrainedConfig.from_pretrained(path, cli_overrides=[*base, '--steering.motors=["m1","m2"]'])
+    cause = err.value.__cause__ or err.value.__context__
+    assert isinstance(cause, ValueError) and "one robot motor name per joint" in str(cause)
+    assert PreTrainedConfig.from_pretrained(path).action_feature_names is None
+
+
+def cfg_joints(robot: str) -> list[str]:
+    from lerobot_embodisteer.embodiment.robot import load_embodiment
+
+    return list(load_embodiment(robot).descriptor.joints)
