@@ -103,15 +103,20 @@ class EmbodiSteerConfig(DiffusionConfig):
     @property
     def action_feature_names(self) -> list[str] | None:
         """With steering on, the robot motor names of the joint-target action (`<motor>.pos`, then the gripper's):
-        lerobot-rollout orders a robot's state and dispatches the action by them."""
+        lerobot-rollout orders a robot's state and dispatches the action by them. Without steering: the
+        training dataset's action names, which lerobot-train sets."""
         if not self.steering.uses_arm:
-            return None
+            return getattr(self, "_dataset_action_names", None)
         from lerobot_embodisteer.deploy.motors import action_names
         from lerobot_embodisteer.embodiment.descriptor import RobotDescriptor
         from lerobot_embodisteer.embodiment.registry import robot_yaml_path
 
         joints = RobotDescriptor.from_yaml(robot_yaml_path(self.steering.robot)).joints
         return action_names(joints, self.steering.motors, self.steering.gripper_motor)
+
+    @action_feature_names.setter
+    def action_feature_names(self, names: list[str] | None) -> None:
+        self._dataset_action_names = None if names is None else list(names)
 
     @property
     def observation_delta_indices(self) -> list:

@@ -9,6 +9,7 @@ The guidance is closed form, so it runs under lerobot-eval's `torch.inference_mo
 from __future__ import annotations
 
 import copy
+import logging
 from collections import deque
 from pathlib import Path
 
@@ -26,14 +27,32 @@ from lerobot_embodisteer.geometry.poses import matrix_to_axis_angle
 from lerobot_embodisteer.policy.configuration_embodisteer import STATE_DIM, EmbodiSteerConfig
 from lerobot_embodisteer.policy.relative_stats import relative_ranges
 from lerobot_embodisteer.policy.representation import COND_STATE_DIM, StateCodec, state_pose
-from lerobot_embodisteer.scene.obstacles import Scene, load_scene, obstacles_from_flat
+from lerobot_embodisteer.scene.obstacles import CUBOID_DIM, Scene, load_scene, obstacles_from_flat
 from lerobot_embodisteer.steering.codec import ACTION_DIM, RelativeActionCodec
 from lerobot_embodisteer.steering.sampler import ArmProblem, SteeringResult, steer_chunk
 
-__all__ = ["EmbodiSteerPolicy"]
+__all__ = ["EmbodiSteerPolicy", "check_obstacles"]
+
+logger = logging.getLogger(__name__)
 
 # Methods whose result depends on the obstacles.
 _GUIDED = ("ee_sampling", "ee_cbf", "joint_cg", "embodisteer")
+
+
+def check_obstacles(flat: Tensor, batch_size: int, key: str = "observation.obstacles") -> None:
+    """The one obstacle layout: (B, K * 10), K cuboids [centre xyz, quaternion wxyz, half extents], zero rows padding."""
+    if flat.ndim != 2 or flat.shape[0] != batch_size or flat.shape[1] == 0 or flat.shape[1] % CUBOID_DIM:
+        raise ValueError(
+            f"{key} must be (B, K * {CUBOID_DIM}) = ({batch_size}, K * {CUBOID_DIM}): K cuboids flattened as [centre "
+            f"xyz, quaternion wxyz, half extents], zero rows as padding; got shape {tuple(flat.shape)}"
+            + (
+                " (reshape (B, K, 10) to (B, K * 10))"
+                if flat.ndim == 3 and flat.shape[-1] == CUBOID_DIM
+                else ""
+            )
+        )
+    if not torch.isfinite(flat).all():
+        raise ValueError(f"{key} contains NaN or inf")
 
 
 def _inner_config(config: EmbodiSteerConfig) -> EmbodiSteerConfig:
@@ -63,6 +82,9 @@ class EmbodiSteerPolicy(DiffusionPolicy):
         self._embodiment: Embodiment | None = None
         self._scene_obstacles: Obstacles | None = None
         self.last_result: SteeringResult | None = None
+        # Diagnostics of the latest sampled chunk (steering.diagnostics): clearances, active / degenerate constraints.
+        self.last_info: dict = {}
+        self._warned: set[str] = set()
         self.record_trace = False  # keep every reverse step's EE positions in last_result (visualisation)
         self.reset()
 
@@ -79,12 +101,16 @@ class EmbodiSteerPolicy(DiffusionPolicy):
     def set_embodiment(self, embodiment: Embodiment | str | Path) -> None:
         """Deploy on this arm (a loaded Embodiment, a registered name or a YAML path)."""
         emb = embodiment if isinstance(embodiment, Embodiment) else load_embodiment(embodiment)
+        if emb is not self._embodiment:
+            self._clear_actions()  # queued targets belong to the previous arm (another DOF, other joints)
         self._embodiment = emb
         if not isinstance(embodiment, Embodiment):
             self.config.steering.robot = str(embodiment)
+        self.config.sync_action_feature()
 
     def set_scene(self, scene: Scene | Obstacles | str | Path | None) -> None:
         """Obstacles to use when the observation carries none (a Scene, an Obstacles set, a name or a path)."""
+        self._clear_actions()  # queued targets were guided around the previous obstacles
         if scene is None or isinstance(scene, Obstacles):
             self._scene_obstacles = scene
             return
@@ -109,6 +135,10 @@ class EmbodiSteerPolicy(DiffusionPolicy):
         """Clear observation and action queues (call on env.reset())."""
         super().reset()
         self._queues[ACTION] = deque(maxlen=self.config.n_action_steps)
+
+    def _clear_actions(self) -> None:
+        if getattr(self, "_queues", None) and ACTION in self._queues:
+            self._queues[ACTION].clear()
 
     # ----- sharing ------------------------------------------------------------------------------------------
     def model_card(self, dataset_repo_id: str | None = None) -> str:
@@ -203,6 +233,7 @@ class EmbodiSteerPolicy(DiffusionPolicy):
 
     # ----- inference ----------------------------------------------------------------------------------------
     def _validate_obs(self, batch: dict[str, Tensor]) -> None:
+        """The input contract, checked on every call (also those that only pop a queued action)."""
         for key in [
             OBS_STATE,
             *self.config.image_features,
@@ -212,10 +243,28 @@ class EmbodiSteerPolicy(DiffusionPolicy):
                 raise KeyError(f"observation is missing {key!r}; it has {sorted(batch)}")
             if not torch.isfinite(batch[key]).all():
                 raise ValueError(f"observation {key!r} contains NaN or inf")
-        if batch[OBS_STATE].shape[-1] != STATE_DIM:
+        state = batch[OBS_STATE]
+        if state.ndim != 2 or state.shape[-1] != STATE_DIM:
             raise ValueError(
-                f"{OBS_STATE} must be 7-D (UMI layout), got shape {tuple(batch[OBS_STATE].shape)}"
+                f"{OBS_STATE} must be (B, 7) (UMI layout: xyz, axis-angle, gripper), got shape {tuple(state.shape)}"
             )
+        steering = self.config.steering
+        if not steering.uses_arm:
+            return
+        b = state.shape[0]
+        key = steering.joint_state_key
+        if key in batch:
+            q = batch[key]
+            dof = self.embodiment().dof
+            if q.ndim != 2 or q.shape != (b, dof):
+                raise ValueError(
+                    f"{key} must be (B, D) = ({b}, {dof}) for robot {self.embodiment().name!r} "
+                    f"({list(self.embodiment().descriptor.joints)}), got shape {tuple(q.shape)}"
+                )
+            if not torch.isfinite(q).all():
+                raise ValueError(f"{key} contains NaN or inf")
+        if steering.obstacles_key in batch:
+            check_obstacles(batch[steering.obstacles_key], b, steering.obstacles_key)
 
     @torch.no_grad()
     def select_action(self, batch: dict[str, Tensor], *, noise: Tensor | None = None) -> Tensor:
@@ -231,6 +280,24 @@ class EmbodiSteerPolicy(DiffusionPolicy):
             self._queues[ACTION].extend(actions.transpose(0, 1))
         return self._queues[ACTION].popleft()
 
+    def _warn_on(self, info: dict) -> None:
+        # Guidance that cannot act is otherwise silent: the output equals the unguided one. Say so once.
+        if self.config.steering.method not in _GUIDED:
+            return
+        if any(info.get("qp_degenerate", [])) and "degenerate" not in self._warned:
+            self._warned.add("degenerate")
+            logger.warning(
+                "steering: %s active constraint(s) have a zero clearance gradient (QP degenerate): no joint "
+                "motion can increase that clearance, the correction is zero (policy.last_info)",
+                sum(info["qp_degenerate"]),
+            )
+        if any(info.get("deepest_sphere_fixed", [])) and "fixed" not in self._warned:
+            self._warned.add("fixed")
+            logger.warning(
+                "steering: the closest sphere to an obstacle is on a link no joint moves (the fixed base); "
+                "guidance cannot move it away (policy.last_info)"
+            )
+
     def _arm_problem(self, batch: dict[str, Tensor], base_pos: Tensor, base_rot: Tensor) -> ArmProblem:
         steering = self.config.steering
         emb = self.embodiment()
@@ -241,18 +308,9 @@ class EmbodiSteerPolicy(DiffusionPolicy):
                 f"steering needs the arm's joint positions under {key!r} (steering.joint_state_key); "
                 f"the observation has {sorted(batch)}"
             )
-        q = batch[key].to(device=device, dtype=dtype)
-        if q.ndim == 3:  # a queued history: take the latest
-            q = q[:, -1]
-        if q.shape[-1] != emb.dof:
-            raise ValueError(
-                f"{key} has {q.shape[-1]} joints but robot {emb.name!r} has D={emb.dof} ({list(emb.descriptor.joints)})"
-            )
-        if not torch.isfinite(q).all():
-            raise ValueError(f"{key} contains NaN or inf")
+        q = batch[key].to(device=device, dtype=dtype)  # (B, D), checked by _validate_obs
         if steering.obstacles_key in batch:
-            flat = batch[steering.obstacles_key].to(device=device, dtype=dtype)
-            obstacles = obstacles_from_flat(flat[:, -1] if flat.ndim == 3 else flat)
+            obstacles = obstacles_from_flat(batch[steering.obstacles_key].to(device=device, dtype=dtype))
         elif self._scene_obstacles is not None or steering.scene:
             if self._scene_obstacles is None:
                 self.set_scene(steering.scene)
@@ -335,6 +393,8 @@ class EmbodiSteerPolicy(DiffusionPolicy):
             batch.update(extra)
         res = self.sample_chunk(batch, noise=noise)
         self.last_result = res
+        self.last_info = res.info
+        self._warn_on(res.info)
         if res.q is None:
             out = torch.cat([res.ee_pos, matrix_to_axis_angle(res.ee_rot), res.grip], -1)
         else:

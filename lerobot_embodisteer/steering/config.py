@@ -62,6 +62,9 @@ class SteeringConfig:
     # (rad; 0 = no limit), and the last measured position held when an observation is NaN/inf.
     guards: bool = True
     max_joint_step: float = 0.2
+    # Per-call diagnostics of the returned chunk (policy.last_info): clearances, active / degenerate constraints,
+    # IK residual; one extra clearance query per chunk, never a change of the actions.
+    diagnostics: bool = True
     # torch.compile the joint-space step (about 3x faster per step on CPU, after a ~40 s first call per shape).
     compile: bool = False
 

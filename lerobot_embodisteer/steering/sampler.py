@@ -28,6 +28,7 @@ from lerobot_embodisteer.geometry.poses import pose_twist
 from lerobot_embodisteer.steering.cbf import cbf_correction, task_metric
 from lerobot_embodisteer.steering.codec import RelativeActionCodec
 from lerobot_embodisteer.steering.config import SteeringConfig
+from lerobot_embodisteer.steering.diagnostics import chunk_diagnostics
 from lerobot_embodisteer.steering.ik import solve_ik
 from lerobot_embodisteer.steering.lifting import lift_update
 from lerobot_embodisteer.steering.schedule import gamma_schedule
@@ -62,6 +63,8 @@ class SteeringResult:
     timings_ms: dict[str, float] = field(default_factory=dict)
     # (S + 1, B', H, 3): the chunk's EE positions from the initial noise through every reverse step (trace=True).
     trace_ee_pos: torch.Tensor | None = None
+    # steering.diagnostics: clearances, active / degenerate constraints, IK residual (steering.diagnostics module).
+    info: dict = field(default_factory=dict)
 
 
 class _Timer:
@@ -284,10 +287,17 @@ def steer_chunk(
         return SteeringResult(None, pos, rot, grip, timer.ms, cartesian_trace(_bh(base_pos), _bh(base_rot)))
     p0, r0 = _bh(prob.base_pos), _bh(prob.base_rot)
     b = prob.q_start.shape[0]
+
+    def diagnose(q: torch.Tensor, target=None) -> dict:
+        if not cfg.diagnostics:
+            return {}
+        return chunk_diagnostics(cfg, prob.kin, prob.q_start, q, prob.obstacles, target)
+
     if cfg.method in ("joint", "joint_cg", "embodisteer"):
         q, grip_norm, st = _joint_space(cfg, denoise, n_steps, codec, prob, noise, timer, steps)
         tr = torch.stack(steps) if steps is not None else None
-        return SteeringResult(q, st.tcp_pos, st.tcp_rot, codec.grip_unnormalize(grip_norm), timer.ms, tr)
+        grip = codec.grip_unnormalize(grip_norm)
+        return SteeringResult(q, st.tcp_pos, st.tcp_rot, grip, timer.ms, tr, diagnose(q))
 
     # Cartesian methods: sample, then realise with IK.
     x0 = _cartesian_sample(denoise, noise, n_steps, timer, steps)
@@ -305,7 +315,7 @@ def steer_chunk(
         timer.lap("clearance")
         best = h.min(-1).values.argmax(-1)  # the candidate whose worst step is safest
         idx = torch.arange(b, device=noise.device)
-        q, grip = q[idx, best], grip[idx, best]
+        q, grip, pos, rot = q[idx, best], grip[idx, best], pos[idx, best], rot[idx, best]
         timer.lap("guidance")
     else:
         pos, rot, grip = codec.decode(p0, r0, x0)
@@ -318,4 +328,4 @@ def steer_chunk(
     timer.start()
     st = prob.kin(q)
     timer.lap("kinematics")
-    return SteeringResult(q, st.tcp_pos, st.tcp_rot, grip, timer.ms, tr)
+    return SteeringResult(q, st.tcp_pos, st.tcp_rot, grip, timer.ms, tr, diagnose(q, (pos, rot)))

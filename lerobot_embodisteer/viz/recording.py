@@ -132,10 +132,14 @@ def record_episode(
             with torch.inference_mode():
                 action = policy.select_action(batch, noise=noise)
                 if new_chunk:
-                    steered = policy.last_result
+                    steered, info = policy.last_result, policy.last_info
                     base = _base_chunk(policy, batch, noise[:1])
-                    policy.last_result = steered
+                    policy.last_result, policy.last_info = steered, info
             if new_chunk:
+                # The policy's own diagnostics of the chunk it returned (policy.last_info).
+                for name in ("active_constraints", "qp_degenerate", "min_clearance_m", "ik_residual_pos_m"):
+                    if name in info:
+                        rec.log(f"diagnostics/{name}", rr.Scalars(float(info[name][0])))
                 rec.log(
                     "world/chunk/steered",
                     rr.LineStrips3D([steered.ee_pos[0].numpy()], colors=[[0, 200, 0]], radii=0.004),
