@@ -21,6 +21,43 @@ def _table(rows: list[list[str]], header: list[str]) -> str:
     return "\n".join(lines)
 
 
+class UsageError(ValueError):
+    """A command-line argument that cannot work: printed as one `embodisteer: error:` line, exit code 2."""
+
+
+def _check(fn, *args) -> None:
+    # Argument checks run before any work; their ValueError becomes a usage error.
+    try:
+        fn(*args)
+    except ValueError as err:
+        raise UsageError(str(err)) from None
+
+
+def check_policy_path(policy: str | None) -> None:
+    """A checkpoint folder (with config.json) or a Hub repo id `owner/name`; anything else is an error."""
+    if policy is None:
+        return
+    p = Path(policy).expanduser()
+    if p.is_dir():
+        if not (p / "config.json").is_file():
+            raise ValueError(
+                f"--policy {policy}: the folder has no config.json (use a checkpoint's pretrained_model)"
+            )
+        return
+    parts = policy.split("/")
+    if p.exists() or len(parts) != 2 or not all(parts) or policy.startswith((".", "~")):
+        raise ValueError(
+            f"--policy {policy}: no such checkpoint folder (expected a folder with config.json or a Hub repo id owner/name)"
+        )
+
+
+def _check_eval(tasks, robots, methods, obstacles, episodes, seed, policy) -> None:
+    from lerobot_embodisteer.eval.runner import check_eval_args
+
+    check_eval_args(tasks, robots, methods, obstacles, episodes, seed)
+    check_policy_path(policy)
+
+
 def cmd_robots(args: argparse.Namespace) -> int:
     """Print the registered arms."""
     from lerobot_embodisteer.embodiment.descriptor import RobotDescriptor
@@ -91,9 +128,14 @@ def cmd_eval(args: argparse.Namespace) -> int:
     """Evaluate a checkpoint over robots x methods x seeds with TSR / RWD / COR."""
     from lerobot_embodisteer.eval.runner import evaluate, format_table
 
-    split = lambda s: [x for x in s.split(",") if x]  # noqa: E731
+    tasks, robots, methods, obstacles = (
+        _split(x) for x in (args.task, args.robots, args.methods, args.obstacles)
+    )
+    _check(_check_eval, tasks, robots, methods, obstacles, args.episodes, args.seed, args.policy)
+    if args.videos < 0:
+        raise UsageError(f"--videos must be >= 0, got {args.videos}")
     rows = evaluate(
-        args.policy, args.out, split(args.task), split(args.robots), split(args.methods), split(args.obstacles),
+        args.policy, args.out, tasks, robots, methods, obstacles,
         args.episodes, args.seed, args.device, args.videos, args.override,
     )  # fmt: skip
     print(format_table(rows))
@@ -131,6 +173,11 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
         overrides=list(args.override), floating=not args.no_floating,
         embed_task=None if args.embed_task in ("", "none") else args.embed_task,
     )  # fmt: skip
+    from lerobot_embodisteer.eval.runner import check_eval_args
+
+    _check(check_eval_args, cfg.tasks, cfg.robots, cfg.methods, cfg.obstacles, cfg.episodes, cfg.seed)
+    for path in ckpts.values():
+        _check(check_policy_path, path)
     try:
         res = reproduce(cfg)
     except ValueError as err:
@@ -151,6 +198,8 @@ def cmd_demo(args: argparse.Namespace) -> int:
     from lerobot_embodisteer.eval.demo import run_demo
     from lerobot_embodisteer.eval.runner import format_table
 
+    _check(_check_eval, [args.task], _split(args.robots), ["ee", "embodisteer"], [args.obstacles], args.episodes,
+           args.seed, args.policy)  # fmt: skip
     res = run_demo(
         args.out, _split(args.robots), args.task, args.obstacles, args.episodes, args.seed, args.policy,
         args.device, record=not args.no_rrd,
@@ -169,6 +218,7 @@ def cmd_record(args: argparse.Namespace) -> int:
     from lerobot_embodisteer.eval.rollout import PolicyRunner
     from lerobot_embodisteer.viz.recording import record_episode
 
+    _check(_check_eval, [args.task], [args.robot], [args.method], [args.obstacles], 1, args.seed, args.policy)
     runner = PolicyRunner(args.policy, args.device, list(args.override))
     res = record_episode(runner, args.task, args.robot, args.method, args.obstacles, args.seed, args.out)
     print(json.dumps(res))
@@ -341,7 +391,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
         return args.func(args)
-    except DescriptorError as err:
+    except (DescriptorError, UsageError) as err:
         print(f"embodisteer: error: {err}", file=sys.stderr)
         return 2
 

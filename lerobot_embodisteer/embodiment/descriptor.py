@@ -13,7 +13,8 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import yaml
+
+from lerobot_embodisteer.config_files import DescriptorError, load_yaml_mapping
 
 __all__ = [
     "DescriptorError",
@@ -24,20 +25,6 @@ __all__ = [
     "GripperDescriptor",
     "load_yaml_mapping",
 ]
-
-
-class DescriptorError(ValueError):
-    """A robot, gripper or scene descriptor is malformed; the message names the field."""
-
-
-def load_yaml_mapping(path: Path) -> dict[str, Any]:
-    """Read a YAML file that must hold a mapping."""
-    if not path.is_file():
-        raise DescriptorError(f"descriptor file not found: {path}")
-    data = yaml.safe_load(path.read_text())
-    if not isinstance(data, dict):
-        raise DescriptorError(f"{path}: expected a mapping at the top level, got {type(data).__name__}")
-    return data
 
 
 def _check_keys(data: dict[str, Any], cls: type, where: str, optional: set[str] = frozenset()) -> None:

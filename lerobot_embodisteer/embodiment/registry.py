@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from lerobot_embodisteer.embodiment.descriptor import DescriptorError
+from lerobot_embodisteer.config_files import DescriptorError, resolve_config_file
 
 __all__ = ["configs_dir", "list_robots", "robot_yaml_path", "gripper_yaml_path", "DEFAULT_GRIPPER"]
 
@@ -26,27 +26,14 @@ def list_robots() -> list[str]:
 
 
 def robot_yaml_path(name_or_path: str | Path) -> Path:
-    """A registered arm's YAML, or the given YAML path; unknown names list the known ones."""
-    p = Path(name_or_path)
-    if p.suffix in (".yaml", ".yml"):
-        if not p.is_file():
-            raise DescriptorError(f"robot descriptor file not found: {p}")
-        return p.resolve()
-    cand = configs_dir() / "robots" / f"{name_or_path}.yaml"
-    if not cand.is_file():
-        raise DescriptorError(
-            f"unknown robot {str(name_or_path)!r}; registered robots: {list_robots()} (or a YAML path)"
-        )
-    return cand
+    """A registered arm's YAML (plain name), or the given YAML path; unknown names list the known ones."""
+    return resolve_config_file(name_or_path, configs_dir() / "robots", "robot", list_robots)
 
 
 def gripper_yaml_path(name_or_path: str | Path = DEFAULT_GRIPPER) -> Path:
     """The shared gripper's YAML (by name in configs/grippers/ or by path)."""
-    p = Path(name_or_path)
-    if p.suffix in (".yaml", ".yml"):
-        return p.resolve()
-    cand = configs_dir() / "grippers" / f"{name_or_path}.yaml"
-    if not cand.is_file():
-        known = sorted(x.stem for x in (configs_dir() / "grippers").glob("*.yaml"))
-        raise DescriptorError(f"unknown gripper {str(name_or_path)!r}; known: {known}")
-    return cand
+
+    def known() -> list[str]:
+        return sorted(x.stem for x in (configs_dir() / "grippers").glob("*.yaml"))
+
+    return resolve_config_file(name_or_path, configs_dir() / "grippers", "gripper", known)

@@ -3,7 +3,6 @@ written to its own summary.json (the resume point), run in worker processes when
 
 from __future__ import annotations
 
-import json
 import os
 from collections.abc import Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
@@ -11,6 +10,8 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 
 from tqdm import tqdm
+
+from lerobot_embodisteer.eval.atomic_files import read_json, write_json_atomic
 
 __all__ = ["EvalUnit", "run_unit", "run_units", "NO_OBSTACLE_METHODS"]
 
@@ -46,12 +47,18 @@ class EvalUnit:
             d.pop(k)
         return d
 
+    @property
+    def key_path(self) -> Path:
+        """The unit's settings, written first: episodes already in its folder belong to these settings."""
+        return Path(self.out_dir) / "unit.json"
+
+    def same_settings(self) -> bool:
+        """Whether the folder holds (possibly partial) work of this very unit."""
+        return read_json(self.key_path) == self.key()
+
     def is_done(self) -> bool:
-        """Whether summary.json exists and was written for this very unit."""
-        key_path = Path(self.out_dir) / "unit.json"
-        if not (self.summary_path.is_file() and key_path.is_file()):
-            return False
-        return json.loads(key_path.read_text()) == self.key()
+        """Whether summary.json exists, is readable and was written for this very unit."""
+        return self.same_settings() and isinstance(read_json(self.summary_path), list)
 
 
 def run_unit(unit: EvalUnit) -> list[dict]:
@@ -66,15 +73,18 @@ def run_unit(unit: EvalUnit) -> list[dict]:
     runner = PolicyRunner(unit.checkpoint, unit.device, unit.overrides)
     rows: list[dict] = []
     tmp = Path(unit.out_dir)
+    # Episodes left by an interrupted run of the same unit are kept (whole lockstep batches, so the seeded noise
+    # and the results are those of an uninterrupted run); another unit's folder content is not.
+    resume = unit.same_settings()
+    write_json_atomic(unit.key_path, unit.key())
     for obst in unit.obstacles:
         methods = [m for m in unit.methods if obst != "none" or m in (*NO_OBSTACLE_METHODS, "none")]
         if methods:
             rows += evaluate(
                 unit.checkpoint, tmp / obst, [unit.task], [unit.robot], methods, [obst], unit.episodes, unit.seed,
-                unit.device, progress=False, runner=runner, batch_size=unit.batch_size,
+                unit.device, progress=False, runner=runner, batch_size=unit.batch_size, resume=resume,
             )  # fmt: skip
-    unit.summary_path.write_text(json.dumps(rows, indent=2))
-    (Path(unit.out_dir) / "unit.json").write_text(json.dumps(unit.key(), indent=2))
+    write_json_atomic(unit.summary_path, rows)
     return rows
 
 
@@ -104,4 +114,4 @@ def run_units(units: Sequence[EvalUnit], jobs: int, desc: str, progress: bool) -
                 bar.set_postfix_str(f"{u.task}/{u.robot}")
                 bar.update(1)
     bar.close()
-    return [row for u in units for row in json.loads(u.summary_path.read_text())]
+    return [row for u in units for row in read_json(u.summary_path)]

@@ -28,6 +28,9 @@ def machine_info(device: str) -> dict:
         "cpu_count": os.cpu_count(),
         "python": platform.python_version(),
         "torch": torch.__version__,
+        # Actions are bitwise identical per seed only at the same thread count (1 vs 2 differ by ~5e-7 rad);
+        # evaluation worker processes (--jobs > 1) use 1 thread each.
+        "torch_threads": torch.get_num_threads(),
         "device": device,
     }
     if device.startswith("cuda") and torch.cuda.is_available():
@@ -46,7 +49,7 @@ def _machine_line(m: dict) -> str:
     gpu = f", {m['gpu']}" if "gpu" in m else ""
     return (
         f"{m['cpu_count']} CPU cores ({m['processor']}), {m['platform']}; device {m['device']}{gpu}; Python "
-        f"{m['python']}, torch {m['torch']}, LeRobot {m.get('lerobot', '?')}, MuJoCo {m.get('mujoco', '?')}"
+        f"{m['python']}, torch {m['torch']} ({m.get('torch_threads', '?')} threads), LeRobot {m.get('lerobot', '?')}, MuJoCo {m.get('mujoco', '?')}"
     )
 
 

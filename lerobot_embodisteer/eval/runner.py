@@ -11,11 +11,12 @@ from pathlib import Path
 import gymnasium as gym
 from tqdm import tqdm
 
+from lerobot_embodisteer.eval.atomic_files import write_json_atomic, write_text_atomic
 from lerobot_embodisteer.eval.metrics import EpisodeRecord, summarize
 from lerobot_embodisteer.eval.rollout import PolicyRunner, rollout_batch
 from lerobot_embodisteer.steering.config import METHODS
 
-__all__ = ["evaluate", "format_table"]
+__all__ = ["check_eval_args", "evaluate", "format_table"]
 
 
 def _control_mode(method: str, robot: str) -> str:
@@ -38,19 +39,21 @@ def evaluate(
     progress: bool = True,
     runner: PolicyRunner | None = None,
     batch_size: int = 1,
+    resume: bool = False,
 ) -> list[dict]:
     """Evaluate every combination on the same seeds (paired comparison); returns the summary rows.
 
     `runner` reuses an already loaded checkpoint (its overrides apply; `checkpoint` and `overrides` are then unused).
     batch_size > 1 runs that many episodes in lockstep with batched policy calls (much faster on CPU and GPU).
+    resume=True keeps the episodes already in out_dir/episodes.jsonl (written by the same settings) and runs only
+    the lockstep batches that are missing: the same seeds and noise as an uninterrupted run.
     """
     from lerobot_embodisteer.sim.registration import gym_id
 
-    bad = [m for m in methods if m not in METHODS]
-    if bad:
-        raise ValueError(f"unknown method(s) {bad}; choose from {list(METHODS)}")
+    check_eval_args(tasks, robots, methods, obstacles, n_episodes, seed, batch_size)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
+    done = _finished_episodes(out / "episodes.jsonl") if resume else {}
     runner = runner or PolicyRunner(checkpoint, device, list(overrides))
     records: list[EpisodeRecord] = []
     combos = [
@@ -59,7 +62,9 @@ def evaluate(
         if not (r == "floating" and m != "none")
     ]
     bar = tqdm(total=len(combos) * n_episodes, desc="eval", disable=not progress)
-    with open(out / "episodes.jsonl", "w") as log:
+    # Rewrite the kept episodes first: a line cut off by a kill is dropped, never parsed later.
+    write_text_atomic(out / "episodes.jsonl", "".join(json.dumps(d) + "\n" for d in done.values()))
+    with open(out / "episodes.jsonl", "a") as log:
         for task, robot, method, obst in combos:
             n_env = max(1, min(batch_size, n_episodes))
             envs = [
@@ -70,6 +75,11 @@ def evaluate(
             runner.configure(method, robot)
             for start in range(0, n_episodes, n_env):
                 seeds = [seed + i for i in range(start, min(start + n_env, n_episodes))]
+                kept = [done.get((task, robot, method, obst, s)) for s in seeds]
+                if all(kept):
+                    records += [EpisodeRecord(**d) for d in kept]
+                    bar.update(len(seeds))
+                    continue
                 frames = [[] for s in seeds if s - seed < videos] or None
                 recs = rollout_batch(envs[: len(seeds)], runner, seeds, task, robot, method, obst, frames)
                 padded = [*(frames or []), *([None] * (len(recs) - len(frames or [])))]
@@ -89,8 +99,68 @@ def evaluate(
                 env.close()
     bar.close()
     rows = summarize(records)
-    (out / "summary.json").write_text(json.dumps(rows, indent=2))
+    write_json_atomic(out / "summary.json", rows)
     return rows
+
+
+def _finished_episodes(path: Path) -> dict[tuple, dict]:
+    """Episodes of an earlier (interrupted) run, by (task, robot, method, obstacles, seed); bad lines dropped."""
+    done: dict[tuple, dict] = {}
+    if not path.is_file():
+        return done
+    for line in path.read_text().splitlines():
+        try:
+            d = json.loads(line)
+            done[(d["task"], d["robot"], d["method"], d["obstacles"], int(d["seed"]))] = d
+        except (json.JSONDecodeError, KeyError, TypeError):
+            continue  # the line a kill cut off
+    return done
+
+
+def check_eval_args(
+    tasks: Sequence[str],
+    robots: Sequence[str],
+    methods: Sequence[str],
+    obstacles: Sequence[str],
+    n_episodes: int,
+    seed: int = 0,
+    batch_size: int = 1,
+) -> None:
+    """Every evaluation argument, checked before any work; the ValueError names the argument and its choices."""
+    from lerobot_embodisteer.embodiment.registry import robot_yaml_path
+    from lerobot_embodisteer.sim import layouts
+    from lerobot_embodisteer.sim.registration import TASK_IDS
+
+    if not isinstance(n_episodes, int) or n_episodes < 1:
+        raise ValueError(f"--episodes must be a positive integer, got {n_episodes!r}")
+    if seed < 0:
+        raise ValueError(f"--seed must be >= 0, got {seed}")
+    if batch_size < 1:
+        raise ValueError(f"the lockstep batch size must be >= 1, got {batch_size}")
+    for name, values in (
+        ("tasks", tasks),
+        ("robots", robots),
+        ("methods", methods),
+        ("obstacles", obstacles),
+    ):
+        if not values:
+            raise ValueError(f"no {name} given")
+    bad = [t for t in tasks if t not in TASK_IDS]
+    if bad:
+        raise ValueError(f"unknown task(s) {bad}; choose from {sorted(TASK_IDS)}")
+    bad = [m for m in methods if m not in METHODS]
+    if bad:
+        raise ValueError(f"unknown method(s) {bad}; choose from {list(METHODS)}")
+    for r in robots:
+        if r != "floating":
+            robot_yaml_path(r)  # DescriptorError (a ValueError) naming the registered arms
+    for o in obstacles:
+        layouts.check_layout_name(o)
+    if not any(r != "floating" or m == "none" for r in robots for m in methods):
+        raise ValueError(
+            f"nothing to evaluate: robots {list(robots)} x methods {list(methods)} is empty (the floating "
+            "gripper runs only method none)"
+        )
 
 
 def _image_size(runner: PolicyRunner) -> int:

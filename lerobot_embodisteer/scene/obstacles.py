@@ -13,7 +13,8 @@ import numpy as np
 import torch
 from pytorch_kinematics.transforms import rotation_conversions as rc
 
-from lerobot_embodisteer.embodiment.descriptor import DescriptorError, Pose, load_yaml_mapping
+from lerobot_embodisteer.config_files import DescriptorError, load_yaml_mapping, resolve_config_file
+from lerobot_embodisteer.embodiment.descriptor import Pose
 from lerobot_embodisteer.embodiment.registry import configs_dir
 from lerobot_embodisteer.geometry.distance import Obstacles
 
@@ -194,13 +195,7 @@ def list_scenes() -> list[str]:
 
 def load_scene(name_or_path: str | Path) -> Scene:
     """A scene by name (configs/scenes/NAME.yaml) or by YAML path."""
-    p = Path(name_or_path)
-    if p.suffix not in (".yaml", ".yml"):
-        p = configs_dir() / "scenes" / f"{name_or_path}.yaml"
-        if not p.is_file():
-            raise DescriptorError(
-                f"unknown scene {str(name_or_path)!r}; known scenes: {list_scenes()} (or a YAML path)"
-            )
+    p = resolve_config_file(name_or_path, configs_dir() / "scenes", "scene", list_scenes)
     return Scene.from_dict(load_yaml_mapping(p), source_file=p.resolve())
 
 

@@ -10,6 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import torch
+from draccus.utils import ParsingError
 from lerobot.configs.policies import PreTrainedConfig
 from lerobot.datasets.lerobot_dataset import LeRobotDataset
 from lerobot.policies.factory import make_pre_post_processors
@@ -129,13 +130,13 @@ def test_bad_inputs_are_named(tiny_checkpoint, reach_dataset):
     obs = _with_arm(_obs(reach_dataset, tiny_checkpoint))
     policy = _load(tiny_checkpoint, "--steering.method=embodisteer", "--steering.robot=panda")
     bad = dict(obs, **{"observation.joint_pos": obs["observation.joint_pos"][:, :6]})
-    with pytest.raises(ValueError, match="has 6 joints but robot 'panda' has D=7"):
+    with pytest.raises(ValueError, match=r"joint_pos must be \(B, D\) = \(2, 7\) for robot 'panda'"):
         policy.reset(), policy.select_action(bad)
     missing = {k: v for k, v in obs.items() if k != "observation.joint_pos"}
     with pytest.raises(KeyError, match="observation.joint_pos"):
         policy.reset(), policy.select_action(missing)
     malformed = dict(obs, **{"observation.obstacles": obs["observation.obstacles"][:, :15]})
-    with pytest.raises(ValueError, match="multiple of 10"):
+    with pytest.raises(ValueError, match=r"obstacles must be \(B, K \* 10\)"):
         policy.reset(), policy.select_action(malformed)
     nan = dict(obs, **{"observation.state": obs["observation.state"].clone().fill_(float("nan"))})
     with pytest.raises(ValueError, match="observation.state.*NaN"):
@@ -144,9 +145,11 @@ def test_bad_inputs_are_named(tiny_checkpoint, reach_dataset):
         ("--steering.method=fly", "steering.method='fly' is not one of"),
         ("--steering.method=joint", "needs steering.robot"),
     ):
-        with pytest.raises(Exception) as err:  # draccus wraps our ValueError in a ParsingError
+        with pytest.raises(ParsingError) as err:  # draccus wraps our ValueError in a ParsingError
             _load(tiny_checkpoint, flag)
-        assert message in f"{err.value} {err.value.__cause__}"
-    unknown = _load(tiny_checkpoint, "--steering.method=joint", "--steering.robot=nosuchbot")
-    with pytest.raises(ValueError, match="unknown robot 'nosuchbot'"):
-        unknown.reset(), unknown.select_action(obs)
+        cause = err.value.__cause__ or err.value.__context__
+        assert isinstance(cause, ValueError) and message in str(cause)
+    # An unknown arm is reported when the config is loaded (its action size is needed then), not at the first call.
+    with pytest.raises(ParsingError) as err:
+        _load(tiny_checkpoint, "--steering.method=joint", "--steering.robot=nosuchbot")
+    assert "unknown robot 'nosuchbot'" in str(err.value.__cause__ or err.value.__context__)
