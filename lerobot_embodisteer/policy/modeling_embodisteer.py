@@ -253,16 +253,20 @@ class EmbodiSteerPolicy(DiffusionPolicy):
             return
         b = state.shape[0]
         key = steering.joint_state_key
-        if key in batch:
-            q = batch[key]
-            dof = self.embodiment().dof
-            if q.ndim != 2 or q.shape != (b, dof):
-                raise ValueError(
-                    f"{key} must be (B, D) = ({b}, {dof}) for robot {self.embodiment().name!r} "
-                    f"({list(self.embodiment().descriptor.joints)}), got shape {tuple(q.shape)}"
-                )
-            if not torch.isfinite(q).all():
-                raise ValueError(f"{key} contains NaN or inf")
+        if key not in batch:
+            raise KeyError(
+                f"steering needs the arm's joint positions under {key!r} (steering.joint_state_key); "
+                f"the observation has {sorted(batch)}"
+            )
+        q = batch[key]
+        dof = self.embodiment().dof
+        if q.ndim != 2 or q.shape != (b, dof):
+            raise ValueError(
+                f"{key} must be (B, D) = ({b}, {dof}) for robot {self.embodiment().name!r} "
+                f"({list(self.embodiment().descriptor.joints)}), got shape {tuple(q.shape)}"
+            )
+        if not torch.isfinite(q).all():
+            raise ValueError(f"{key} contains NaN or inf")
         if steering.obstacles_key in batch:
             check_obstacles(batch[steering.obstacles_key], b, steering.obstacles_key)
 
