@@ -21,7 +21,7 @@ import torch
 # lifting and EmbodiSteer on a 6-DoF and a 7-DoF arm.
 CASES = [
     ("floating", "none", "none", "ee", 0),
-    ("ur5", "ee", "random", "ee", 1),
+    ("ur5", "ee", "random", "joint", 1),
     ("panda", "joint", "none", "joint", 2),
     ("ur5", "embodisteer", "random", "joint", 3),
     ("panda", "embodisteer", "random", "joint", 4),

@@ -32,6 +32,15 @@ __all__ = ["JointStateInputStep", "JointTargetGuardStep"]
 logger = logging.getLogger(__name__)
 
 
+def _from_robot(st: SteeringConfig, observation: dict) -> bool:
+    # A LeRobot robot sends only observation.state and cameras; a simulator sends its joints and obstacles under
+    # their own keys, and its observation.state (the EE state) is never reinterpreted (a UR5's 6 joints +
+    # gripper is 7-D as well). steering.state_input forces either reading.
+    if st.state_input != "auto":
+        return st.state_input == "joints" and st.joint_state_key not in observation
+    return st.joint_state_key not in observation and st.obstacles_key not in observation
+
+
 @dataclass
 class JointStateInputStep(ObservationProcessorStep):
     """observation.state from a robot's motors -> EE state (FK), joint positions and task state."""
@@ -65,7 +74,7 @@ class JointStateInputStep(ObservationProcessorStep):
     def observation(self, observation: dict[str, Any]) -> dict[str, Any]:
         """Split and lift a robot's joint state; anything else passes unchanged."""
         st = self.steering
-        self.active = st.uses_arm and st.joint_state_key not in observation and OBS_STATE in observation
+        self.active = st.uses_arm and OBS_STATE in observation and _from_robot(st, observation)
         self.holding = False
         if not self.active:
             return observation

@@ -35,6 +35,8 @@ __all__ = ["EmbodiSteerPolicy", "check_obstacles"]
 
 logger = logging.getLogger(__name__)
 
+# Largest observed-TCP vs FK gap (m) accepted as the same arm (float32 observations agree to ~1e-5 m).
+_SAME_ARM_TOL_M = 0.01
 # Methods whose result depends on the obstacles.
 _GUIDED = ("ee_sampling", "ee_cbf", "joint_cg", "embodisteer")
 
@@ -256,7 +258,8 @@ class EmbodiSteerPolicy(DiffusionPolicy):
         if key not in batch:
             raise KeyError(
                 f"steering needs the arm's joint positions under {key!r} (steering.joint_state_key); "
-                f"the observation has {sorted(batch)}"
+                f"the observation has {sorted(batch)}. The policy outputs joint targets: in the embodisteer env "
+                "set --env.control_mode=joint (an EE-controlled env has no joint positions)"
             )
         q = batch[key]
         dof = self.embodiment().dof
@@ -267,6 +270,7 @@ class EmbodiSteerPolicy(DiffusionPolicy):
             )
         if not torch.isfinite(q).all():
             raise ValueError(f"{key} contains NaN or inf")
+        self._check_same_arm(self.embodiment(), q.to(state.dtype), state[:, :3])
         if steering.obstacles_key in batch:
             check_obstacles(batch[steering.obstacles_key], b, steering.obstacles_key)
 
@@ -302,6 +306,19 @@ class EmbodiSteerPolicy(DiffusionPolicy):
                 "guidance cannot move it away (policy.last_info)"
             )
 
+    def _check_same_arm(self, emb: Embodiment, q: Tensor, tcp_pos: Tensor) -> None:
+        # The observed TCP must be where this arm's FK puts it: otherwise the joints belong to another arm
+        # (same DOF, --env.robot != --policy.steering.robot) or another base pose, and the targets would be wrong.
+        gap = (emb.kinematics(q.dtype, q.device).tcp_pose(q)[0] - tcp_pos).norm(dim=-1)
+        worst = float(gap.max())
+        if worst > _SAME_ARM_TOL_M:
+            raise ValueError(
+                f"observation.state's TCP is {worst * 100:.1f} cm from the forward kinematics of "
+                f"observation.joint_pos on steering.robot={emb.name!r}: the observation comes from another arm "
+                "or base pose. Use the same arm in the env and the policy (--env.robot and "
+                "--policy.steering.robot)"
+            )
+
     def _arm_problem(self, batch: dict[str, Tensor], base_pos: Tensor, base_rot: Tensor) -> ArmProblem:
         steering = self.config.steering
         emb = self.embodiment()
@@ -310,7 +327,8 @@ class EmbodiSteerPolicy(DiffusionPolicy):
         if key not in batch:
             raise KeyError(
                 f"steering needs the arm's joint positions under {key!r} (steering.joint_state_key); "
-                f"the observation has {sorted(batch)}"
+                f"the observation has {sorted(batch)}. The policy outputs joint targets: in the embodisteer env "
+                "set --env.control_mode=joint (an EE-controlled env has no joint positions)"
             )
         q = batch[key].to(device=device, dtype=dtype)  # (B, D), checked by _validate_obs
         if steering.obstacles_key in batch:

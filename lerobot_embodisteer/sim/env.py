@@ -10,7 +10,7 @@ every substep.
 
 Observation (dict): `agent_pos` float32[7] = TCP position + axis-angle + measured gripper width (UMI layout);
 `environment_state` float32[14] = task object pose + target pose (xyz + quaternion wxyz each); `joint_pos`
-float32[D] (arms only); `obstacles` float32[max_cuboids * 10] (lerobot_embodisteer.scene.obstacles layout);
+float32[D] (arms in joint mode only); `obstacles` float32[max_cuboids * 10] (lerobot_embodisteer.scene.obstacles layout);
 `pixels` = {"scene": uint8[S, S, 3] when scene_image_size > 0, "wrist": uint8[H, W, 3] when image_size > 0}.
 
 info: `is_success`, `collision` (robot touched an obstacle during this step), `episode_collision`, `reward`,
@@ -153,7 +153,9 @@ class EmbodiSteerEnv(gym.Env):
             "environment_state": spaces.Box(-np.inf, np.inf, (ENV_STATE_DIM,), np.float32),
             "obstacles": spaces.Box(-np.inf, np.inf, (self.max_cuboids * CUBOID_DIM,), np.float32),
         }
-        if self.embodiment is not None:
+        # Joint positions only where the action is joint targets: a policy that outputs joint targets fails on
+        # an EE-controlled env with an error naming --env.control_mode, instead of being executed as a pose.
+        if self.embodiment is not None and control_mode == "joint":
             obs["joint_pos"] = spaces.Box(-np.inf, np.inf, (self.dof,), np.float32)
         pixels = {}
         # The scene camera first: LeRobot's eval videos are taken from the first RGB observation.
@@ -488,7 +490,7 @@ class EmbodiSteerEnv(gym.Env):
             "environment_state": self.task_obj.env_state(self.model, self.data).astype(np.float32),
             "obstacles": self.scene.flat_cuboids(self.max_cuboids).astype(np.float32),
         }
-        if self.embodiment is not None:
+        if self.embodiment is not None and self.control_mode == "joint":
             obs["joint_pos"] = self.joint_pos().astype(np.float32)
         pixels = {}
         if self.scene_image_size > 0:

@@ -2,7 +2,7 @@
 
 LeRobot >= 0.7 builds the env from `sim_settings()` (a gymnasium id, its kwargs, control mode and component
 names) and reads its features from the built env. Observations reach the policy as observation.state (TCP pose,
-7), observation.environment_state (14), observation.joint_pos (D, arms only), observation.obstacles
+7), observation.environment_state (14), observation.joint_pos (D, arms in joint mode only), observation.obstacles
 (max_cuboids * 10), observation.images.scene (the fixed scene camera: lerobot-eval's videos are taken from the
 first RGB observation) and, with image_size > 0, observation.images.wrist; the action is 7-D (ee) or D + 1 (joint).
 """
@@ -79,7 +79,7 @@ class EmbodiSteerEnvConfig(EnvConfig):
                 type=FeatureType.STATE, shape=(self.max_cuboids * CUBOID_DIM,)
             ),
         }
-        if dof:
+        if dof and self.control_mode == "joint":
             feats["observation.joint_pos"] = PolicyFeature(type=FeatureType.STATE, shape=(dof,))
         if self.scene_image_size > 0:
             size = (self.scene_image_size, self.scene_image_size, 3)

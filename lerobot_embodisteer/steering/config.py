@@ -4,11 +4,12 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-__all__ = ["SteeringConfig", "METHODS", "ARM_METHODS"]
+__all__ = ["SteeringConfig", "METHODS", "ARM_METHODS", "STATE_INPUTS"]
 
 # "none" keeps the policy Cartesian (absolute EE targets out); every other method drives an arm (joint targets out).
 METHODS = ("none", "ee", "joint", "ee_sampling", "ee_cbf", "joint_cg", "embodisteer")
 ARM_METHODS = METHODS[1:]
+STATE_INPUTS = ("auto", "ee", "joints")
 
 
 @dataclass
@@ -57,6 +58,9 @@ class SteeringConfig:
     # Robot motor names of the descriptor's joints, in its joint order (default: the joint names themselves),
     # and of the gripper; each is `<name>.pos` in the robot's observation and action.
     motors: list[str] | None = None
+    # How observation.state is read: auto = the motors when the observation has neither joint_state_key nor
+    # obstacles_key (what a LeRobot robot sends), else the EE state; ee | joints force one reading.
+    state_input: str = "auto"
     gripper_motor: str = "gripper"
     # Real-arm guards of that path: targets inside the joint limits, at most this joint step per control tick
     # (rad; 0 = no limit), and the last measured position held when an observation is NaN/inf.
@@ -81,6 +85,8 @@ class SteeringConfig:
                 raise ValueError(f"steering.{name} must be positive, got {getattr(self, name)}")
         if self.top_k < 1 or self.n_candidates < 1 or self.ik_iters < 0:
             raise ValueError("steering.top_k and steering.n_candidates must be >= 1, steering.ik_iters >= 0")
+        if self.state_input not in STATE_INPUTS:
+            raise ValueError(f"steering.state_input={self.state_input!r} is not one of {list(STATE_INPUTS)}")
         if self.max_joint_step < 0:
             raise ValueError(
                 f"steering.max_joint_step must be >= 0 (0 = no limit), got {self.max_joint_step}"

@@ -113,7 +113,7 @@ def record_episode(
                 "world/tcp_trail", rr.LineStrips3D([np.array(trail)], colors=[[30, 120, 255]], radii=0.003)
             )
             if kin is not None:
-                q = torch.as_tensor(obs["joint_pos"], dtype=torch.float32).unsqueeze(0)
+                q = torch.as_tensor(env.unwrapped.joint_pos(), dtype=torch.float32).unsqueeze(0)
                 ks = kin(q)
                 d, _ = sphere_clearance(ks.sphere_centers, kin.sphere_radius, obst_t, normals=False)
                 d = d[0].numpy()

@@ -16,6 +16,7 @@ from lerobot.datasets.lerobot_dataset import LeRobotDataset
 from lerobot.policies.factory import make_pre_post_processors
 
 from lerobot_embodisteer.embodiment.robot import load_embodiment
+from lerobot_embodisteer.geometry.poses import matrix_to_axis_angle
 from lerobot_embodisteer.policy import EmbodiSteerPolicy
 from lerobot_embodisteer.scene.obstacles import load_scene
 from lerobot_embodisteer.steering.config import ARM_METHODS
@@ -75,7 +76,13 @@ def _with_arm(obs: dict, robot: str = "panda") -> dict:
     emb = load_embodiment(robot)
     b = obs["observation.state"].shape[0]
     out = dict(obs)
-    out["observation.joint_pos"] = torch.tensor(np.tile(emb.q_start, (b, 1)), dtype=torch.float32)
+    q = torch.tensor(np.tile(emb.q_start, (b, 1)), dtype=torch.float32)
+    out["observation.joint_pos"] = q
+    # The EE state the arm is in (the policy checks that state and joints come from the same arm).
+    pos, rot = emb.kinematics().tcp_pose(q)
+    out["observation.state"] = torch.cat(
+        [pos, matrix_to_axis_angle(rot), obs["observation.state"][:, 6:]], -1
+    )
     out["observation.obstacles"] = torch.tensor(
         np.tile(load_scene("shelf_and_pillar").flat_cuboids(6), (b, 1))
     )

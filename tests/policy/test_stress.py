@@ -13,6 +13,7 @@ from hypothesis import strategies as st
 from lerobot.configs.policies import PreTrainedConfig
 
 from lerobot_embodisteer.eval.demo import embedded_checkpoint
+from lerobot_embodisteer.geometry.poses import matrix_to_axis_angle
 from lerobot_embodisteer.policy import EmbodiSteerPolicy
 
 _POLICIES: dict = {}
@@ -36,7 +37,7 @@ def _policy(robot: str) -> EmbodiSteerPolicy:
 finite = st.floats(-1.0, 1.0, allow_nan=False, width=32)
 # Which part of the input is broken, if any; "none" twice as likely so most calls also exercise the queue.
 FAULTS = ["none", "none", "nan_state", "inf_joints", "joint_count", "obstacle_shape", "nan_obstacle",
-          "missing_joints", "state_dim", "missing_env"]  # fmt: skip
+          "missing_joints", "state_dim", "missing_env", "other_arm"]  # fmt: skip
 ERRORS = {
     "nan_state": (ValueError, "observation 'observation.state' contains NaN or inf"),
     "inf_joints": (ValueError, "observation.joint_pos contains NaN or inf"),
@@ -46,6 +47,7 @@ ERRORS = {
     "missing_joints": (KeyError, "steering needs the arm's joint positions"),
     "state_dim": (ValueError, r"observation.state must be \(B, 7\)"),
     "missing_env": (KeyError, "observation is missing 'observation.environment_state'"),
+    "other_arm": (ValueError, "from the forward kinematics of observation.joint_pos"),
 }
 
 
@@ -57,11 +59,8 @@ def calls(draw, robot: str):
     lo = np.where(np.isfinite(emb.lower), emb.lower, -math.pi)
     hi = np.where(np.isfinite(emb.upper), emb.upper, math.pi)
     q = torch.tensor(lo + u * (hi - lo), dtype=torch.float32)[None]
-    pos = torch.tensor([[0.3 + 0.3 * draw(finite), 0.3 * draw(finite), 0.25 + 0.2 * draw(finite)]])
-    rot = torch.tensor([[math.pi, 0.0, 0.0]]) + 0.3 * torch.tensor(
-        [[draw(finite), draw(finite), draw(finite)]]
-    )
-    state = torch.cat([pos, rot, torch.tensor([[0.04 + 0.04 * draw(finite)]])], -1)
+    pos, rot = emb.kinematics().tcp_pose(q)  # a valid observation: the EE state of these joints
+    state = torch.cat([pos, matrix_to_axis_angle(rot), torch.tensor([[0.04 + 0.04 * draw(finite)]])], -1)
     k = draw(st.integers(0, 3))
     boxes = torch.zeros(1, 4, 10)
     for i in range(k):
@@ -92,6 +91,8 @@ def calls(draw, robot: str):
         batch["observation.state"] = torch.cat([state, state], -1)
     elif fault == "missing_env":
         del batch["observation.environment_state"]
+    elif fault == "other_arm":
+        batch["observation.state"] = state + torch.tensor([[0.05, 0, 0, 0, 0, 0, 0]])
     return batch, fault
 
 

@@ -41,7 +41,8 @@ def test_check_env_arm(task, arm):
     env = EmbodiSteerEnv(task, robot=arm, obstacles="random")
     check_env(env)
     obs, _ = env.reset(seed=2)
-    assert obs["joint_pos"].shape == (env.dof,)
+    # EE control: no joint positions, so a policy that outputs joint targets cannot be run on it unnoticed.
+    assert "joint_pos" not in obs and env.joint_pos().shape == (env.dof,)
     # The arm starts with its TCP where the floating gripper starts.
     np.testing.assert_allclose(obs["agent_pos"][:3], HOME_TCP, atol=2e-3)
     env.close()
@@ -52,6 +53,7 @@ def test_check_env_arm_joint_mode(arm):
     check_env(env)
     assert env.action_space.shape == (env.dof + 1,)
     obs, _ = env.reset(seed=0)
+    assert obs["joint_pos"].shape == (env.dof,)
     # Holding the current joints keeps the arm still.
     a = np.append(obs["joint_pos"], 0.08).astype(np.float32)
     obs2, *_ = env.step(a)
@@ -226,7 +228,7 @@ def test_policy_kinematics_match_the_simulator(arm):
     for a in env.expert_actions()[:12]:
         obs, *_ = env.step(a)
     emb = load_embodiment(arm, require_spheres=False)
-    st = emb.kinematics(torch.float64)(torch.as_tensor(obs["joint_pos"], dtype=torch.float64))
+    st = emb.kinematics(torch.float64)(torch.as_tensor(env.joint_pos(), dtype=torch.float64))
     np.testing.assert_allclose(st.tcp_pos.numpy().reshape(3), obs["agent_pos"][:3], atol=1e-4)
     np.testing.assert_allclose(
         st.tcp_rot.numpy().reshape(3, 3), axis_angle_to_mat(obs["agent_pos"][3:6]), atol=1e-4

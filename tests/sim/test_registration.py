@@ -34,13 +34,18 @@ def test_lerobot_env_config_features_and_rollout(arm):
     assert cfg.gym_id == "lerobot_embodisteer/Lever-v0" and cfg.fps == 10
     feats = env_to_policy_features(cfg)
     dof = EmbodiSteerEnv("lever", robot=arm).dof
+    assert "observation.joint_pos" not in feats  # EE control: the env reports no joints
+    cfg = cls(
+        task="lever", robot=arm, obstacles="random", image_size=32, episode_length=7, control_mode="joint"
+    )
+    feats = env_to_policy_features(cfg)
     assert feats["observation.state"].shape == (7,)
     assert feats["observation.environment_state"].shape == (14,)
     assert feats["observation.joint_pos"].shape == (dof,)
     assert feats["observation.obstacles"].shape == (80,)
     assert feats["observation.images.wrist"].shape == (3, 32, 32)
     assert feats["observation.images.scene"].shape == (3, 128, 128)
-    assert feats["action"].shape == (7,)
+    assert feats["action"].shape == (dof + 1,)
     assert cls(task="place", robot=arm, control_mode="joint").features["action"].shape == (dof + 1,)
     assert "observation.joint_pos" not in env_to_policy_features(cls(task="mug"))
     with pytest.raises(ValueError, match="control_mode"):
@@ -53,7 +58,7 @@ def test_lerobot_env_config_features_and_rollout(arm):
     assert {k: tuple(v.shape) for k, v in descriptor_features(desc).items()} == {
         k: tuple(v.shape) for k, v in cfg.features.items()
     }
-    assert desc.control_mode == "eef_pose" and desc.robot_type == arm
+    assert desc.control_mode == "position" and desc.robot_type == arm
     assert desc.action_feature.names == cfg.action_names
     obs, _ = vec.reset(seed=[0])
     batch = prepare_canonical_observation(obs)
@@ -62,11 +67,11 @@ def test_lerobot_env_config_features_and_rollout(arm):
     assert batch["observation.joint_pos"].shape == (1, dof)
     assert batch["observation.obstacles"].shape == (1, 80) and batch["observation.obstacles"].abs().sum() > 0
     assert batch["observation.images.wrist"].shape == (1, 3, 32, 32)
-    action = obs["observation.state"].astype(np.float32)
+    action = np.append(obs["observation.joint_pos"][0], 0.08).astype(np.float32)[None]
     for _ in range(7):
         obs, _, terminated, truncated, info = vec.step(action)
     assert truncated[0] and not terminated[0]
     vec.close()
     joint = cls(task="place", robot=arm, control_mode="joint")
-    assert joint.sim_settings()["control_mode"] == "position"
+    assert cls(task="place", robot=arm).sim_settings()["control_mode"] == "eef_pose"
     assert joint.action_names[-1] == "gripper.pos" and len(joint.action_names) == dof + 1
