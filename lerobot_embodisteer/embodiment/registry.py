@@ -30,6 +30,16 @@ def robot_yaml_path(name_or_path: str | Path) -> Path:
     return resolve_config_file(name_or_path, configs_dir() / "robots", "robot", list_robots)
 
 
+def robot_name(name_or_path: str | Path) -> str:
+    """The descriptor's `name` of a registered arm or YAML path ('floating' stays 'floating'): results and
+    file names use it, never a path."""
+    if str(name_or_path) == "floating":
+        return "floating"
+    from lerobot_embodisteer.embodiment.descriptor import RobotDescriptor
+
+    return RobotDescriptor.from_yaml(robot_yaml_path(name_or_path)).name
+
+
 def gripper_yaml_path(name_or_path: str | Path = DEFAULT_GRIPPER) -> Path:
     """The shared gripper's YAML (by name in configs/grippers/ or by path)."""
 

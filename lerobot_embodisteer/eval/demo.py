@@ -55,18 +55,21 @@ def run_demo(
     runner = PolicyRunner(ckpt, device)
     rows = evaluate(
         ckpt, out, [task], list(robots), ["ee", "embodisteer"], [obstacles], episodes, seed, device,
-        videos=1, progress=progress, runner=runner, batch_size=min(episodes, 10),
+        videos=1, progress=progress, runner=runner, batch_size=min(episodes, 10), min_obstacles=1,
     )  # fmt: skip
-    result = {"robots": list(robots)}
+    from lerobot_embodisteer.embodiment.registry import robot_name
+
+    result = {"robots": [robot_name(r) for r in robots]}
     for m in ("ee", "embodisteer"):
         a = average(rows, method=m)
         result[m] = {"tsr": round(a["tsr"], 1), "cor": round(a["cor"], 1)}
-    extra = {"task": task, "obstacles": obstacles, "episodes": episodes, "seeds": [seed, seed + episodes - 1],
+    per_episode = [json.loads(x)["n_obstacles"] for x in (out / "episodes.jsonl").read_text().splitlines()]
+    extra = {"obstacles_per_episode": per_episode, "task": task, "obstacles": obstacles, "episodes": episodes, "seeds": [seed, seed + episodes - 1],
              "checkpoint": str(ckpt), "rows": rows}  # fmt: skip
     if record:
         from lerobot_embodisteer.viz.recording import record_episode
 
-        rrd = out / f"{task}_{robots[0]}_embodisteer_{obstacles}_{seed}.rrd"
+        rrd = out / f"{task}_{result['robots'][0]}_embodisteer_{Path(obstacles).stem}_{seed}.rrd"
         extra["rrd"] = record_episode(runner, task, robots[0], "embodisteer", obstacles, seed, rrd)["rrd"]
     extra["videos"] = sorted(str(p) for p in (out / "videos").glob("*.mp4"))
     (out / "demo.json").write_text(json.dumps({**result, **extra}, indent=2))

@@ -5,7 +5,7 @@ arm can brush an obstacle and still finish the task, so TSR alone does not show 
 from __future__ import annotations
 
 from collections.abc import Iterable
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, field
 
 __all__ = ["EpisodeRecord", "summarize", "SUMMARY_KEYS"]
 
@@ -28,6 +28,9 @@ class EpisodeRecord:
     wall_s: float
     # Lowest hard sphere-to-cuboid distance (m) over the episode's steps; None without an arm or obstacles.
     min_clearance: float | None = None
+    # Cuboids in the episode, and those dropped at reset because they touched the arm's start pose.
+    n_obstacles: int | None = None
+    dropped_obstacles: list[str] = field(default_factory=list)
 
     def to_dict(self) -> dict:
         """JSON-able form (one line of episodes.jsonl)."""

@@ -145,6 +145,8 @@ def rollout_batch(envs: list, runner: PolicyRunner, seeds: list[int], task: str,
             steps[i],
             wall,
             clearance[i],
+            infos[i].get("n_obstacles"),
+            list(infos[i].get("dropped_obstacles", [])),
         )
         for i, s in enumerate(seeds)
     ]

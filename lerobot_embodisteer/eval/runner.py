@@ -11,6 +11,7 @@ from pathlib import Path
 import gymnasium as gym
 from tqdm import tqdm
 
+from lerobot_embodisteer.embodiment.registry import robot_name
 from lerobot_embodisteer.eval.atomic_files import write_json_atomic, write_text_atomic
 from lerobot_embodisteer.eval.metrics import EpisodeRecord, summarize
 from lerobot_embodisteer.eval.rollout import PolicyRunner, rollout_batch
@@ -40,6 +41,7 @@ def evaluate(
     runner: PolicyRunner | None = None,
     batch_size: int = 1,
     resume: bool = False,
+    min_obstacles: int = 0,
 ) -> list[dict]:
     """Evaluate every combination on the same seeds (paired comparison); returns the summary rows.
 
@@ -47,6 +49,7 @@ def evaluate(
     batch_size > 1 runs that many episodes in lockstep with batched policy calls (much faster on CPU and GPU).
     resume=True keeps the episodes already in out_dir/episodes.jsonl (written by the same settings) and runs only
     the lockstep batches that are missing: the same seeds and noise as an uninterrupted run.
+    min_obstacles > 0 redraws random layouts until that many cuboids survive the start-pose check (demo, record).
     """
     from lerobot_embodisteer.sim.registration import gym_id
 
@@ -69,19 +72,22 @@ def evaluate(
             n_env = max(1, min(batch_size, n_episodes))
             envs = [
                 gym.make(gym_id(task), robot=robot, obstacles=obst, control_mode=_control_mode(method, robot),
-                         image_size=_image_size(runner))
+                         image_size=_image_size(runner), min_obstacles=min_obstacles)
                 for _ in range(n_env)
             ]  # fmt: skip
             runner.configure(method, robot)
+            label, obst_label = robot_name(robot), _file_label(obst)  # a YAML path is never a result label
             for start in range(0, n_episodes, n_env):
                 seeds = [seed + i for i in range(start, min(start + n_env, n_episodes))]
-                kept = [done.get((task, robot, method, obst, s)) for s in seeds]
+                kept = [done.get((task, label, method, obst_label, s)) for s in seeds]
                 if all(kept):
                     records += [EpisodeRecord(**d) for d in kept]
                     bar.update(len(seeds))
                     continue
                 frames = [[] for s in seeds if s - seed < videos] or None
-                recs = rollout_batch(envs[: len(seeds)], runner, seeds, task, robot, method, obst, frames)
+                recs = rollout_batch(
+                    envs[: len(seeds)], runner, seeds, task, label, method, obst_label, frames
+                )
                 padded = [*(frames or []), *([None] * (len(recs) - len(frames or [])))]
                 for rec, fr in zip(recs, padded, strict=True):
                     records.append(rec)
@@ -91,7 +97,7 @@ def evaluate(
 
                         vdir = out / "videos"
                         vdir.mkdir(exist_ok=True)
-                        write_video(vdir / f"{task}_{robot}_{method}_{obst}_{rec.seed}.mp4", fr, fps=10)
+                        write_video(vdir / f"{task}_{label}_{method}_{obst_label}_{rec.seed}.mp4", fr, fps=10)
                 log.flush()
                 bar.update(len(recs))
                 bar.set_postfix_str(f"{task}/{robot}/{method}")
@@ -101,6 +107,12 @@ def evaluate(
     rows = summarize(records)
     write_json_atomic(out / "summary.json", rows)
     return rows
+
+
+def _file_label(obstacles: str) -> str:
+    # Obstacle settings label results and file names: a scene YAML path by its file stem.
+    p = Path(obstacles)
+    return p.stem if p.suffix in (".yaml", ".yml") else obstacles
 
 
 def _finished_episodes(path: Path) -> dict[tuple, dict]:

@@ -25,6 +25,7 @@ import os
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
+import logging  # noqa: E402
 import math  # noqa: E402
 
 import gymnasium as gym  # noqa: E402
@@ -81,6 +82,9 @@ _BIT_WORLD, _BIT_OBST = 1, 2
 EE_LOW = np.array([-0.3, -0.8, -0.1, -math.pi, -math.pi, -math.pi, 0.0], dtype=np.float32)
 EE_HIGH = np.array([1.1, 0.8, 1.0, math.pi, math.pi, math.pi, 0.085], dtype=np.float32)
 _IK_ITERS = 30
+# Draws of a random layout before giving up on min_obstacles (each draw continues the seed's stream).
+_MAX_REDRAWS = 50
+logger = logging.getLogger(__name__)
 _RESET_IK_ITERS = 300
 _IK_CHUNK = 2
 _IK_POS_TOL = 2e-4
@@ -116,6 +120,7 @@ class EmbodiSteerEnv(gym.Env):
         render_size: tuple[int, int] = (240, 320),
         terminate_on_success: bool = True,
         ik_iters: int = _IK_ITERS,
+        min_obstacles: int = 0,
         base_rule: str = "descriptor",
     ) -> None:
         super().__init__()
@@ -138,6 +143,8 @@ class EmbodiSteerEnv(gym.Env):
         self.render_size = tuple(render_size)
         self.terminate_on_success = terminate_on_success
         self.ik_iters = int(ik_iters)
+        self.min_obstacles = int(min_obstacles)  # random layouts: redraw until this many cuboids remain
+        self.dropped_obstacles = []
         self.task = self.task_obj.description
         self.task_description = self.task_obj.description
         self.embodiment = None if robot == FLOATING else sim_embodiment(robot, base_rule)
@@ -445,19 +452,40 @@ class EmbodiSteerEnv(gym.Env):
         self._set_robot_home()
         layout_rng = np.random.default_rng([self.episode_seed, 1])
         override = (options or {}).get("obstacles")
-        if isinstance(override, Scene):
-            scene = override
-        else:
-            name = self.obstacles_option if override is None else str(override)
+        name = (
+            None
+            if isinstance(override, Scene)
+            else self.obstacles_option
+            if override is None
+            else str(override)
+        )
+        if name is not None:
             layouts.check_layout_name(name)
-            scene = layouts.make_layout(name, self.task_obj, self._params, layout_rng)
-        self._apply_scene(scene)
-        if scene.cuboids:
-            near = self._obstacles_near_robot(layouts.START_MARGIN)
-            if near:
-                self._apply_scene(
-                    Scene(scene.name, tuple(c for i, c in enumerate(scene.cuboids) if i not in near))
-                )
+        # A random layout is drawn again (same seed stream) until min_obstacles cuboids survive the start-pose check.
+        for _ in range(_MAX_REDRAWS):
+            scene = (
+                override
+                if name is None
+                else layouts.make_layout(name, self.task_obj, self._params, layout_rng)
+            )
+            self._apply_scene(scene)
+            self.dropped_obstacles: list[str] = []
+            if scene.cuboids:
+                near = self._obstacles_near_robot(layouts.START_MARGIN)
+                if near:
+                    self.dropped_obstacles = [c.name for i, c in enumerate(scene.cuboids) if i in near]
+                    self._apply_scene(
+                        Scene(scene.name, tuple(c for i, c in enumerate(scene.cuboids) if i not in near))
+                    )
+            if name != "random" or len(self.scene.cuboids) >= self.min_obstacles:
+                break
+        if self.dropped_obstacles:
+            logger.info(
+                "seed %d: dropped cuboid(s) %s touching the %s start pose",
+                seed,
+                self.dropped_obstacles,
+                self.robot,
+            )
         mujoco.mj_forward(m, d)
         # Let contacts settle with the robot holding still.
         for _ in range(10):
@@ -480,6 +508,8 @@ class EmbodiSteerEnv(gym.Env):
             "max_reward": float(self._max_reward),
             "ik_error": float(self._last_ik_error),
             "min_clearance": self.min_clearance(),
+            "n_obstacles": len(self.scene.cuboids),
+            "dropped_obstacles": list(self.dropped_obstacles),
         }
 
     def _obs(self) -> dict:

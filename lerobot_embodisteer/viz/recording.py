@@ -75,7 +75,7 @@ def record_episode(
     st_cfg = policy.config.steering
     env = gym.make(
         gym_id(task), robot=robot, obstacles=obstacles, control_mode=_control_mode(method, robot),
-        image_size=_image_size(runner), render_size=render_size,
+        image_size=_image_size(runner), render_size=render_size, min_obstacles=1 if obstacles == "random" else 0,
     )  # fmt: skip
     emb = policy.embodiment() if st_cfg.uses_arm else None
     kin = emb.kinematics(torch.float32, torch.device("cpu")) if emb is not None else None
@@ -174,7 +174,7 @@ def record_episode(
     return {
         "task": task, "robot": robot, "method": method, "obstacles": obstacles, "seed": seed,
         "success": success, "collision": collision, "max_reward": max_reward, "steps": steps,
-        "chunks": n_chunks, "rrd": str(path),
+        "chunks": n_chunks, "rrd": str(path), "n_obstacles": len(env.unwrapped.scene.cuboids),
     }  # fmt: skip
 
 

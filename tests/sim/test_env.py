@@ -239,3 +239,21 @@ def test_policy_kinematics_match_the_simulator(arm):
     np.testing.assert_allclose(st0.tcp_pos.numpy().reshape(3), HOME_TCP, atol=1e-9)
     assert base_placement(emb) == emb.descriptor.base_pose
     env.close()
+
+
+def test_dropped_cuboids_are_reported_and_demo_seeds_keep_obstacles():
+    """Random layouts drop cuboids touching the start pose (reported per episode); with min_obstacles (demo,
+    record) the layout is drawn again instead of leaving the episode without obstacles."""
+    plain = EmbodiSteerEnv("place", robot="panda", obstacles="random")
+    _, info = plain.reset(seed=1)
+    assert info["n_obstacles"] == 0 and info["dropped_obstacles"] == ["shelf", "overhang"]
+    kept = EmbodiSteerEnv("place", robot="panda", obstacles="random", min_obstacles=1)
+    for seed in (0, 1):
+        _, info = kept.reset(seed=seed)
+        assert info["n_obstacles"] >= 1
+    # Seeds that already had obstacles are unchanged (benchmark episodes do not move).
+    _, a = plain.reset(seed=3)
+    _, b = kept.reset(seed=3)
+    assert a["n_obstacles"] == b["n_obstacles"] == 4
+    plain.close()
+    kept.close()
