@@ -40,6 +40,7 @@ def test_sim_robot_is_a_follower_arm(tmp_path):
     assert stats["steps"] == 2 and stats["clamped_steps"] == 1
 
 
+@pytest.mark.slow  # a full CLI pipeline: `pytest -m slow` (.ci/run runs both sets)
 def test_lerobot_rollout_steers_the_sim_arm_like_embodisteer_eval(tmp_path):
     cell = tmp_path / "cell.yaml"
     assert embodisteer(["export-scene", "--task", "place", "--robot", "ur5", "--obstacles", "random",

@@ -35,6 +35,7 @@ def test_demo_runs_and_reports(sim_checkpoint, tmp_path):
     assert json.loads((tmp_path / "demo" / "demo.json").read_text())["robots"] == ["ur5"]
 
 
+@pytest.mark.slow  # a full CLI pipeline: `pytest -m slow` (.ci/run runs both sets)
 def test_demo_cli_last_line_is_json(tmp_path):
     proc = run_cli("lerobot_embodisteer.cli", ["demo", "--robots", "ur5", "--episodes", "1", "--no-rrd",
                                                "--out", str(tmp_path / "d")], cwd=tmp_path)  # fmt: skip

@@ -20,6 +20,7 @@ def _cfg(out: Path, **kw) -> ReproduceConfig:
     return ReproduceConfig(**base)
 
 
+@pytest.mark.slow  # a full CLI pipeline: `pytest -m slow` (.ci/run runs both sets)
 def test_reproduce_pipeline_and_resume(tmp_path):
     out = tmp_path / "run"
     res = reproduce(_cfg(out))

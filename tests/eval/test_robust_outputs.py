@@ -79,6 +79,7 @@ def _unit(out) -> EvalUnit:
     return EvalUnit(CKPT, str(out), "place", "ur5", ["joint"], ["none"], 4, 0, "cpu", [], batch_size=2)
 
 
+@pytest.mark.slow  # a full CLI pipeline: `pytest -m slow` (.ci/run runs both sets)
 def test_a_killed_unit_resumes_its_finished_batches_with_identical_results(tmp_path, caplog):
     ref = run_units([_unit(tmp_path / "ref")], 1, "ref", progress=False)
     unit = _unit(tmp_path / "cut")
@@ -119,3 +120,14 @@ def test_a_killed_unit_resumes_its_finished_batches_with_identical_results(tmp_p
 def test_evaluate_rejects_bad_arguments_as_a_library_call(tmp_path):
     with pytest.raises(ValueError, match="--episodes must be a positive integer"):
         evaluate(CKPT, tmp_path, ["place"], ["ur5"], ["ee"], ["none"], n_episodes=-1, progress=False)
+
+
+def test_a_descriptor_path_labels_results_and_files_by_its_name(tmp_path):
+    from lerobot_embodisteer.embodiment.registry import robot_yaml_path
+
+    path = str(robot_yaml_path("ur5"))  # an absolute YAML path, as a user passes their own arm
+    rows = evaluate(
+        CKPT, tmp_path, ["place"], [path], ["joint"], ["none"], n_episodes=1, videos=1, progress=False
+    )
+    assert [r["robot"] for r in rows] == ["ur5"]
+    assert [p.name for p in (tmp_path / "videos").iterdir()] == ["place_ur5_joint_none_0.mp4"]

@@ -13,11 +13,13 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
 import torch
 
 from lerobot_embodisteer.policy import EmbodiSteerPolicy
 
 
+@pytest.mark.slow  # a full CLI pipeline: `pytest -m slow` (.ci/run runs both sets)
 def test_accelerate_two_process_training_saves_a_loadable_checkpoint(
     reach_dataset, tiny_checkpoint, tmp_path
 ):

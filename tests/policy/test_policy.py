@@ -22,6 +22,7 @@ from lerobot_embodisteer.scene.obstacles import load_scene
 from lerobot_embodisteer.steering.config import ARM_METHODS
 
 
+@pytest.mark.slow  # a full CLI pipeline: `pytest -m slow` (.ci/run runs both sets)
 def test_lerobot_eval_cli_finds_the_plugin_without_flags():
     exe = Path(sys.executable).parent / "lerobot-eval"
     proc = subprocess.run([str(exe), "--help"], capture_output=True, text=True, timeout=300)

@@ -4,9 +4,11 @@ from __future__ import annotations
 
 import json
 
+import pytest
 from cli_utils import run_cli
 
 
+@pytest.mark.slow  # a full CLI pipeline: `pytest -m slow` (.ci/run runs both sets)
 def test_lerobot_eval_runs_steered_policy_on_an_arm(sim_checkpoint, tmp_path):
     run_cli(
         "lerobot.scripts.lerobot_eval",
