@@ -2,17 +2,20 @@
 
 Features follow UMI's layout: `observation.state` 7-D [TCP xyz, axis-angle, gripper width],
 `observation.environment_state` (task object poses), `action` 7-D absolute TCP target, and optionally
-`observation.images.wrist` stored as PNG inside the parquet files.
+`observation.images.wrist` encoded as video, as LeRobot records cameras by default.
 """
 
 from __future__ import annotations
 
+import shutil
 from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
 from lerobot.datasets.lerobot_dataset import LeRobotDataset
 from tqdm import tqdm
+
+from lerobot_embodisteer.sim.tasks import ENV_STATE_NAMES
 
 __all__ = ["collect_demos", "demo_features"]
 
@@ -23,12 +26,16 @@ def demo_features(env_state_dim: int, image_size: int) -> dict:
     """The dataset schema for one task."""
     feats = {
         "observation.state": {"dtype": "float32", "shape": (7,), "names": _POSE_NAMES},
-        "observation.environment_state": {"dtype": "float32", "shape": (env_state_dim,), "names": None},
+        "observation.environment_state": {
+            "dtype": "float32",
+            "shape": (env_state_dim,),
+            "names": list(ENV_STATE_NAMES) if env_state_dim == len(ENV_STATE_NAMES) else None,
+        },
         "action": {"dtype": "float32", "shape": (7,), "names": _POSE_NAMES},
     }
     if image_size:
         feats["observation.images.wrist"] = {
-            "dtype": "image",
+            "dtype": "video",
             "shape": (image_size, image_size, 3),
             "names": ["height", "width", "channels"],
         }
@@ -53,7 +60,7 @@ def collect_demos(
     repo_id = repo_id or f"local/embodisteer_{task}"
     feats = demo_features(obs["environment_state"].shape[0], image_size)
     ds = LeRobotDataset.create(
-        repo_id, 10, feats, root=Path(root), robot_type="floating_gripper", use_videos=False
+        repo_id, 10, feats, root=Path(root), robot_type="floating_gripper", use_videos=bool(image_size)
     )
     n_ok = n_saved = 0
     bar = tqdm(range(n_episodes), desc=f"collect {task}", disable=not progress)
@@ -84,6 +91,10 @@ def collect_demos(
         bar.set_postfix(success=f"{n_ok}/{i + 1}")
     ds.finalize()
     env.close()
+    # LeRobot's image writer leaves its (now empty) temporary frame folders behind once frames are in videos.
+    images = Path(root) / "images"
+    if images.is_dir() and not any(p.is_file() for p in images.rglob("*")):
+        shutil.rmtree(images)
     return {
         "task": task,
         "episodes": n_episodes,

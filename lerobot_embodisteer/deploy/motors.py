@@ -10,12 +10,12 @@ from __future__ import annotations
 
 from collections.abc import Iterable, Sequence
 
+from lerobot_embodisteer.sim.tasks import ENV_STATE_NAMES
+
 __all__ = ["TASK_STATE_NAMES", "action_names", "check_names", "joint_motors"]
 
 # observation.environment_state of the benchmark tasks: object pose then target pose (xyz, quaternion wxyz).
-TASK_STATE_NAMES = tuple(
-    f"{part}_{c}.pos" for part in ("object", "target") for c in ("x", "y", "z", "qw", "qx", "qy", "qz")
-)
+TASK_STATE_NAMES = tuple(f"{name}.pos" for name in ENV_STATE_NAMES)
 
 
 def joint_motors(joints: Sequence[str], motors: Sequence[str] | None) -> list[str]:

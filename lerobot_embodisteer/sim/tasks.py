@@ -34,6 +34,8 @@ __all__ = [
     "TASKS",
     "make_task",
     "expert_actions",
+    "ENV_STATE_DIM",
+    "ENV_STATE_NAMES",
     "home_rot",
 ]
 
@@ -42,6 +44,10 @@ R_HOME = np.array([[0.0, -1.0, 0.0], [-1.0, 0.0, 0.0], [0.0, 0.0, -1.0]])
 OPEN = 0.08  # gripper width command when open (m)
 CLOSED = 0.0
 ENV_STATE_DIM = 14
+# Names of its components: the task object's pose, then the target's (xyz, quaternion wxyz each).
+ENV_STATE_NAMES = tuple(
+    f"{part}_{c}" for part in ("object", "target") for c in ("x", "y", "z", "qw", "qx", "qy", "qz")
+)
 TASK_PREFIX = "task/"
 
 # Expert speeds per 10 Hz step.

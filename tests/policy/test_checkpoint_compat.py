@@ -15,7 +15,7 @@ import numpy as np
 from lerobot_embodisteer.eval.demo import embedded_checkpoint
 
 ROOT = Path(__file__).resolve().parents[2]
-REFERENCE = Path(__file__).resolve().parents[1] / "data" / "embedded_place_actions_lerobot061.json"
+REFERENCE = Path(__file__).resolve().parents[1] / "fixtures" / "embedded_place_actions_lerobot061.json"
 
 
 def _script():
