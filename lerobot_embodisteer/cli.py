@@ -8,6 +8,8 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
+import numpy as np
+
 from lerobot_embodisteer.embodiment.descriptor import DescriptorError
 
 __all__ = ["main"]
@@ -81,9 +83,16 @@ def cmd_check_robot(args: argparse.Namespace) -> int:
     """Validate one descriptor; exit 1 when a check fails."""
     from lerobot_embodisteer.embodiment.checks import THRESHOLDS, check_robot
     from lerobot_embodisteer.embodiment.robot import load_embodiment
+    from lerobot_embodisteer.sim.reach import home_configuration, workspace_reach
 
     emb = load_embodiment(args.robot)
     res = check_robot(emb, n_configs=args.configs, seed=args.seed)
+    # The benchmark's start: q_start must lead IK to the home TCP, and the tabletop must be reachable from there.
+    home = home_configuration(emb)
+    reach = workspace_reach(emb, np.asarray(home["q"]))
+    res["home_pos_err_m"], res["home_reached"] = home["pos_err_m"], home["reached"]
+    res["workspace_reach"] = reach["fraction"]
+    res["ok"] = bool(res["ok"] and home["reached"] and reach["fraction"] >= MIN_WORKSPACE_REACH)
     if not args.json:
         for k, v in res.items():
             lim = THRESHOLDS.get(k)
@@ -92,6 +101,22 @@ def cmd_check_robot(args: argparse.Namespace) -> int:
             )
     print(json.dumps(res))
     return 0 if res["ok"] else 1
+
+
+MIN_WORKSPACE_REACH = 0.85  # of the task region's grid, with the approach axis down
+
+
+def cmd_start_pose(args: argparse.Namespace) -> int:
+    """IK from the descriptor's q_start to the benchmark's home TCP; prints a `q_start:` line for the YAML."""
+    from lerobot_embodisteer.embodiment.robot import load_embodiment
+    from lerobot_embodisteer.sim.reach import home_configuration, workspace_reach
+
+    emb = load_embodiment(args.robot, require_spheres=False)
+    home = home_configuration(emb)
+    reach = workspace_reach(emb, np.asarray(home["q"]))
+    print(f"q_start: [{', '.join(f'{v:.4f}' for v in home['q'])}]")
+    print(json.dumps({**home, "workspace_reach": reach["fraction"]}))
+    return 0 if home["reached"] else 1
 
 
 def cmd_fit_spheres(args: argparse.Namespace) -> int:
@@ -261,6 +286,11 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--configs", type=int, default=50, help="random configurations to test")
     s.add_argument("--seed", type=int, default=0)
     s.set_defaults(func=cmd_check_robot)
+    s = sub.add_parser(
+        "start-pose", help="the joint configuration at the benchmark's home TCP (a q_start line)"
+    )
+    s.add_argument("robot", help="a registered arm or a descriptor YAML path")
+    s.set_defaults(func=cmd_start_pose)
     s = sub.add_parser(
         "fit-spheres", help="fit collision spheres for arms ('all' = every arm and the gripper)"
     )
