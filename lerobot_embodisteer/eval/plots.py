@@ -5,7 +5,14 @@ from __future__ import annotations
 from collections.abc import Sequence
 from pathlib import Path
 
-from lerobot_embodisteer.eval.report import METHOD_NAMES, METHOD_ORDER, average, ordered
+from lerobot_embodisteer.eval.report import (
+    METHOD_COLORS,
+    METHOD_NAMES,
+    METHOD_ORDER,
+    average,
+    ordered,
+    wilson_interval,
+)
 
 __all__ = ["plot_per_arm"]
 
@@ -32,15 +39,28 @@ def plot_per_arm(rows: Sequence[dict], out_path: str | Path, obstacles: str | No
     width = 0.8 / len(methods)
     for ax, (key, label) in zip(axes, metrics, strict=True):
         for j, m in enumerate(methods):
-            vals = [(average(sel, robot=rb, method=m) or {key: 0.0})[key] for rb in robots]
+            avgs = [average(sel, robot=rb, method=m) for rb in robots]
+            vals = [a[key] if a else 0.0 for a in avgs]
+            ns = [a["n_episodes"] if a else 0 for a in avgs]
+            cis = [wilson_interval(v, n) for v, n in zip(vals, ns, strict=True)]
+            err = [
+                [v - lo for v, (lo, _) in zip(vals, cis, strict=True)],
+                [hi - v for v, (_, hi) in zip(vals, cis, strict=True)],
+            ]
             xs = [i + (j - (len(methods) - 1) / 2) * width for i in range(len(robots))]
-            ax.bar(xs, vals, width=width, label=METHOD_NAMES.get(m, m))
+            ax.bar(xs, vals, width=width, label=METHOD_NAMES.get(m, m), color=METHOD_COLORS.get(m),
+                   yerr=err, capsize=1.5, error_kw={"elinewidth": 0.6})  # fmt: skip
+            for x, n in zip(xs, ns, strict=True):
+                ax.text(x, 101, str(n), ha="center", va="bottom", fontsize=4)
         ax.set_xticks(range(len(robots)), robots)
         ax.set_ylabel(label)
-        ax.set_ylim(0, 100)
+        ax.set_ylim(0, 108)
         ax.grid(axis="y", alpha=0.3)
     tasks = ", ".join(ordered(r["task"] for r in sel))
-    axes[0].set_title(f"per arm, obstacles={obst}, averaged over {tasks}")
+    axes[0].set_title(
+        f"per arm, obstacles={obst}, averaged over {tasks} (bars: binomial 95 % intervals; numbers: episodes)",
+        fontsize=8,
+    )
     axes[-1].legend(ncol=min(len(methods), 6), fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.1))
     fig.tight_layout()
     out = Path(out_path)

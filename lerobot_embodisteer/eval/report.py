@@ -13,7 +13,9 @@ from collections.abc import Iterable, Sequence
 from statistics import mean
 
 __all__ = [
+    "METHOD_COLORS",
     "METHOD_NAMES",
+    "wilson_interval",
     "METHOD_ORDER",
     "average",
     "ordered",
@@ -35,6 +37,34 @@ METHOD_NAMES = {
     "joint_cg": "Joint w/ CG",
     "embodisteer": "EmbodiSteer",
 }
+
+
+# One colour per method in every figure (matplotlib's tab10, in METHOD_ORDER).
+METHOD_COLORS = {
+    "none": "#7f7f7f",
+    "ee": "#1f77b4",
+    "joint": "#ff7f0e",
+    "ee_sampling": "#9467bd",
+    "ee_cbf": "#8c564b",
+    "joint_cg": "#2ca02c",
+    "embodisteer": "#d62728",
+}
+
+
+def wilson_interval(percent: float, n: int, z: float = 1.96) -> tuple[float, float]:
+    """Binomial 95 % (Wilson score) interval, in %, of a rate of `percent` % over n episodes."""
+    if n <= 0:
+        return (0.0, 100.0)
+    p = percent / 100.0
+    den = 1 + z * z / n
+    centre = (p + z * z / (2 * n)) / den
+    half = z * ((p * (1 - p) / n + z * z / (4 * n * n)) ** 0.5) / den
+    return (100.0 * max(0.0, centre - half), 100.0 * min(1.0, centre + half))
+
+
+def _interval(percent: float, n: int) -> str:
+    lo, hi = wilson_interval(percent, n)
+    return f" [{lo:.0f}-{hi:.0f}]"
 
 
 def ordered(values: Iterable[str], order: Sequence[str] = ()) -> list[str]:
@@ -88,19 +118,27 @@ def main_table(rows: Sequence[dict]) -> str:
     blocks = []
     for obst in ordered((r["obstacles"] for r in rows), ("none",)):
         with_cor = obst != "none"
-        block = []
+        block, avgs = [], []
         for m in ordered((r["method"] for r in rows if r["obstacles"] == obst), METHOD_ORDER):
             line = ["w/o obs." if obst == "none" else f"w/ obs. ({obst})", METHOD_NAMES.get(m, m)]
             for t in tasks:
                 line += _cells(average(rows, obstacles=obst, method=m, task=t), with_cor)
-            line += _cells(average(rows, obstacles=obst, method=m), with_cor)
+            avg = average(rows, obstacles=obst, method=m)
+            line += _cells(avg, with_cor)
             block.append(line)
+            avgs.append(avg)
         n = len(tasks) + 1
         _bold_best(
             block,
             [2 + 3 * i + j for i in range(n) for j in range(3 if with_cor else 2)],
             [j == 2 for _ in range(n) for j in range(3 if with_cor else 2)],
         )
+        # The average over arms and tasks carries its binomial 95 % interval (pooled episodes).
+        for line, avg in zip(block, avgs, strict=True):
+            if avg is not None:
+                line[-3] += _interval(avg["tsr"], avg["n_episodes"])
+                if with_cor:
+                    line[-1] += _interval(avg["cor"], avg["n_episodes"])
         blocks += block
     return _markdown(header, blocks)
 

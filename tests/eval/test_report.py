@@ -12,6 +12,7 @@ from lerobot_embodisteer.eval.report import (
     ordered,
     per_arm_table,
     safe_success_table,
+    wilson_interval,
 )
 
 
@@ -51,7 +52,11 @@ def test_main_table_layout(rows):
     assert set(body) == {("w/o obs.", "EE"), ("w/o obs.", "Joint"), ("w/ obs. (random)", "EE"),
                          ("w/ obs. (random)", "EE w/ CBF"), ("w/ obs. (random)", "EmbodiSteer")}  # fmt: skip
     cells = [c.strip() for c in body[("w/ obs. (random)", "EmbodiSteer")].split("|")[3:-1]]
-    assert cells[-3:] == ["**65.0**", "**.500**", "**15.0**"]  # best TSR, tied RWD and lowest COR in bold
+    # best TSR, tied RWD and lowest COR in bold; the averages carry binomial 95 % intervals over the pooled episodes
+    n = average(rows, obstacles="random", method="embodisteer")["n_episodes"]
+    lo, hi = wilson_interval(65.0, n)
+    assert cells[-3] == f"**65.0** [{lo:.0f}-{hi:.0f}]" and cells[-2] == "**.500**"
+    assert cells[-1].startswith("**15.0** [")
     assert "--" in body[("w/o obs.", "EE")]  # no COR without obstacles
     # w/o-obstacle rows come first, then the obstacle block in method order
     assert list(body)[0] == ("w/o obs.", "EE") and list(body)[-1] == ("w/ obs. (random)", "EmbodiSteer")
@@ -97,3 +102,15 @@ def test_safe_success_table():
     lines = safe_success_table(rows).splitlines()
     assert lines[2] == "| random | EE | 50.0 | 60.0 | 10.0 |"
     assert lines[3] == "| random | EmbodiSteer | 50.0 | 10.0 | 45.0 |"
+
+
+def test_wilson_interval_and_plot_colours(rows, tmp_path):
+    from lerobot_embodisteer.eval.plots import plot_per_arm
+    from lerobot_embodisteer.eval.report import METHOD_COLORS, METHOD_ORDER
+
+    lo, hi = wilson_interval(50.0, 20)
+    assert lo == pytest.approx(29.9, abs=0.1) and hi == pytest.approx(70.1, abs=0.1)  # Wilson, z = 1.96
+    assert wilson_interval(0.0, 10)[0] == 0.0 and wilson_interval(100.0, 10)[1] == 100.0
+    assert set(METHOD_ORDER) <= set(METHOD_COLORS) and len(set(METHOD_COLORS.values())) == len(METHOD_COLORS)
+    png = plot_per_arm(rows, tmp_path / "p.png")
+    assert png.stat().st_size > 5000
