@@ -129,11 +129,17 @@ def cmd_fit_spheres(args: argparse.Namespace) -> int:
     if args.gripper or args.robot == ["all"]:
         g = fit_gripper_spheres(seed=args.seed)
         print(f"gripper: {g.count} spheres, {g.metadata['coverage']}")
+    from tqdm import tqdm
+
     for name in names:
         if name == "gripper":
             continue
         emb = load_embodiment(name, require_spheres=False)
-        sph = fit_robot_spheres(emb, seed=args.seed)
+        n_links = len(emb.descriptor.collision_links) or None
+        with tqdm(total=n_links, desc=f"fit-spheres {emb.name}", unit="link") as bar:
+            sph = fit_robot_spheres(
+                emb, seed=args.seed, progress=lambda link: (bar.set_postfix_str(link), bar.update())
+            )
         print(f"{emb.name}: {sph.count} spheres, posed coverage {sph.metadata['posed_coverage']}")
     return 0
 
@@ -245,7 +251,9 @@ def cmd_record(args: argparse.Namespace) -> int:
 
     _check(_check_eval, [args.task], [args.robot], [args.method], [args.obstacles], 1, args.seed, args.policy)
     runner = PolicyRunner(args.policy, args.device, list(args.override))
-    res = record_episode(runner, args.task, args.robot, args.method, args.obstacles, args.seed, args.out)
+    res = record_episode(
+        runner, args.task, args.robot, args.method, args.obstacles, args.seed, args.out, progress=True
+    )
     print(json.dumps(res))
     return 0
 

@@ -93,9 +93,9 @@ def rollout(env, runner: PolicyRunner, seed: int, task: str, robot: str, method:
 
 
 def rollout_batch(envs: list, runner: PolicyRunner, seeds: list[int], task: str, robot: str, method: str,
-                  obstacles: str, frames: list[list] | None = None) -> list[EpisodeRecord]:  # fmt: skip
+                  obstacles: str, frames: list[list] | None = None, on_step=None) -> list[EpisodeRecord]:  # fmt: skip
     """len(envs) episodes in lockstep with one batched policy call per step; an env stops being stepped once it
-    terminates (the others keep the batch shape)."""
+    terminates (the others keep the batch shape). on_step(t, limit), when given, is called after every step."""
     if len(envs) != len(seeds):
         raise ValueError(f"{len(envs)} envs but {len(seeds)} seeds")
     t0 = time.perf_counter()
@@ -129,6 +129,8 @@ def rollout_batch(envs: list, runner: PolicyRunner, seeds: list[int], task: str,
             done[i] = bool(terminated or truncated)
             if record and i < len(frames):
                 frames[i].append(env.render())
+        if on_step is not None:
+            on_step(max(steps), limit)
         if all(done):
             break
     wall = (time.perf_counter() - t0) / b

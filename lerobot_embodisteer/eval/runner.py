@@ -64,7 +64,8 @@ def evaluate(
         for t, r, m, o in itertools.product(tasks, robots, methods, obstacles)
         if not (r == "floating" and m != "none")
     ]
-    bar = tqdm(total=len(combos) * n_episodes, desc="eval", disable=not progress)
+    bar = tqdm(total=len(combos) * n_episodes, desc="eval", unit="ep", disable=not progress, mininterval=0.5,
+               bar_format="{l_bar}{bar}| {n:.1f}/{total_fmt} ep [{elapsed}<{remaining}{postfix}]")  # fmt: skip
     # Rewrite the kept episodes first: a line cut off by a kill is dropped, never parsed later.
     write_text_atomic(out / "episodes.jsonl", "".join(json.dumps(d) + "\n" for d in done.values()))
     with open(out / "episodes.jsonl", "a") as log:
@@ -85,9 +86,15 @@ def evaluate(
                     bar.update(len(seeds))
                     continue
                 frames = [[] for s in seeds if s - seed < videos] or None
-                recs = rollout_batch(
-                    envs[: len(seeds)], runner, seeds, task, label, method, obst_label, frames
-                )
+                # Per-step progress: the batch's episodes count in proportion to its steps (ETA from the start).
+                done_before = bar.n
+
+                def on_step(t: int, limit: int, base: float = done_before, k: int = len(seeds)) -> None:
+                    bar.update(base + k * min(t, limit) / limit - bar.n)  # tqdm throttles the redraws
+
+                recs = rollout_batch(envs[: len(seeds)], runner, seeds, task, label, method, obst_label, frames,
+                                     on_step=on_step if progress else None)  # fmt: skip
+                bar.n = done_before
                 padded = [*(frames or []), *([None] * (len(recs) - len(frames or [])))]
                 for rec, fr in zip(recs, padded, strict=True):
                     records.append(rec)

@@ -182,14 +182,6 @@ class EmbodiSteerPolicy(DiffusionPolicy):
             ]
         )
 
-    def generate_model_card(
-        self, dataset_repo_id: str, model_type: str, license, tags, cfg=None, dataset_meta=None
-    ):
-        """lerobot-train's Hub push writes this card (instead of LeRobot's generic one)."""
-        from huggingface_hub import ModelCard
-
-        return ModelCard(self.model_card(dataset_repo_id))
-
     def _save_pretrained(self, save_directory: Path, **kwargs) -> None:
         """config.json + model.safetensors (LeRobot's), plus the model card."""
         super()._save_pretrained(save_directory, **kwargs)

@@ -59,6 +59,7 @@ def record_episode(
     path: str | Path,
     render_size: tuple[int, int] = (240, 320),
     frames: list | None = None,
+    progress: bool = False,
 ) -> dict:
     """Roll out one episode with `runner` (a PolicyRunner) and log it to `path`; returns the episode record."""
     import gymnasium as gym
@@ -100,8 +101,12 @@ def record_episode(
     success = collision = False
     max_reward, n_chunks, steps = 0.0, 0, 0
     limit = env.spec.max_episode_steps
+    from tqdm import tqdm
+
+    bar = tqdm(total=limit, desc=f"record {task}/{robot}/{method}", unit="step", disable=not progress)
     try:
         for steps in range(1, limit + 1):
+            bar.update()
             rec.set_time("step", sequence=steps - 1)
             frame = env.render()
             if frames is not None:
@@ -167,6 +172,7 @@ def record_episode(
             if terminated or truncated:
                 break
     finally:
+        bar.close()
         policy.record_trace = False
         env.close()
         rec.flush()
