@@ -15,7 +15,7 @@ from lerobot.utils.constants import ACTION, OBS_STATE
 
 from lerobot_embodisteer.steering.config import SteeringConfig
 
-__all__ = ["EmbodiSteerConfig", "PRESETS", "STATE_DIM", "ACTION_SOURCES"]
+__all__ = ["EmbodiSteerConfig", "PRESETS", "STATE_DIM", "ACTION_SOURCES", "STATE_CONDITIONINGS"]
 
 # observation.state and absolute actions: [position xyz (m), axis-angle (rad), gripper width] (UMI layout).
 STATE_DIM = 7
@@ -26,6 +26,7 @@ PRESETS = {
     "tiny": {"down_dims": (16, 32), "diffusion_step_embed_dim": 16},
 }
 ACTION_SOURCES = ("action", "future_state")
+STATE_CONDITIONINGS = ("auto", "relative", "relative_absolute")
 
 
 @PreTrainedConfig.register_subclass("embodisteer")
@@ -50,6 +51,11 @@ class EmbodiSteerConfig(DiffusionConfig):
     # Where the action chunk comes from: the dataset's `action` column (absolute EE targets, 7-D) or, for
     # datasets without one (UMI's), the future `observation.state` frames.
     action_source: str = "action"
+    # What the U-Net sees of the pose history: `relative` (poses relative to the latest one, UMI's choice: nothing
+    # depends on the frame poses are measured in, e.g. a per-session SLAM frame) or `relative_absolute` (plus the
+    # absolute pose in the base frame). auto = relative for datasets without an action column (UMI's schema,
+    # action_source=future_state), relative_absolute otherwise (the simulator's demos, the shipped checkpoint).
+    state_conditioning: str = "auto"
     # Poses and actions are made relative inside the policy (UMI), so the LeRobot normaliser leaves them alone.
     normalization_mapping: dict[str, NormalizationMode] = field(
         default_factory=lambda: {
@@ -69,6 +75,10 @@ class EmbodiSteerConfig(DiffusionConfig):
                 setattr(self, k, v)
         self.down_dims = tuple(self.down_dims)
         super().__post_init__()
+        if self.state_conditioning not in STATE_CONDITIONINGS:
+            raise ValueError(
+                f"policy.state_conditioning={self.state_conditioning!r} is not one of {list(STATE_CONDITIONINGS)}"
+            )
         if self.action_source not in ACTION_SOURCES:
             raise ValueError(
                 f"policy.action_source={self.action_source!r} is not one of {list(ACTION_SOURCES)}"
@@ -119,8 +129,22 @@ class EmbodiSteerConfig(DiffusionConfig):
         self._dataset_action_names = None if names is None else list(names)
 
     @property
+    def resolved_state_conditioning(self) -> str:
+        """`relative` or `relative_absolute` (auto resolved by the action source)."""
+        if self.state_conditioning != "auto":
+            return self.state_conditioning
+        return "relative" if self.action_source == "future_state" else "relative_absolute"
+
+    @property
     def observation_delta_indices(self) -> list:
-        """Past observations, plus the future states that serve as actions when action_source=future_state."""
+        """The observation history (cameras, environment state, ...): the n_obs_steps latest frames."""
+        return list(range(1 - self.n_obs_steps, 1))
+
+    @property
+    def state_observation_delta_indices(self) -> list:
+        """observation.state: the history, plus the future states that serve as actions (action_source=future_state).
+
+        Only the state gets the future frames: a camera would otherwise decode horizon frames it never uses."""
         extra = self.horizon if self.action_source == "future_state" else 0
         return list(range(1 - self.n_obs_steps, 1 + extra))
 

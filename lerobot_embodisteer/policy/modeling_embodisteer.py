@@ -26,7 +26,7 @@ from lerobot_embodisteer.geometry.distance import Obstacles
 from lerobot_embodisteer.geometry.poses import matrix_to_axis_angle
 from lerobot_embodisteer.policy.configuration_embodisteer import STATE_DIM, EmbodiSteerConfig
 from lerobot_embodisteer.policy.relative_stats import relative_ranges
-from lerobot_embodisteer.policy.representation import COND_STATE_DIM, StateCodec, state_pose
+from lerobot_embodisteer.policy.representation import StateCodec, cond_state_dim, state_pose
 from lerobot_embodisteer.scene.obstacles import CUBOID_DIM, Scene, load_scene, obstacles_from_flat
 from lerobot_embodisteer.steering.codec import ACTION_DIM, RelativeActionCodec
 from lerobot_embodisteer.steering.sampler import ArmProblem, SteeringResult, steer_chunk
@@ -61,7 +61,8 @@ def _inner_config(config: EmbodiSteerConfig) -> EmbodiSteerConfig:
     # The U-Net sees 19-D conditioning states and 10-D relative actions, not the dataset's 7-D layout.
     inner = copy.deepcopy(config)
     inner.input_features = dict(config.input_features)
-    inner.input_features[OBS_STATE] = PolicyFeature(type=FeatureType.STATE, shape=(COND_STATE_DIM,))
+    dim = cond_state_dim(config.resolved_state_conditioning)
+    inner.input_features[OBS_STATE] = PolicyFeature(type=FeatureType.STATE, shape=(dim,))
     inner.output_features = {ACTION: PolicyFeature(type=FeatureType.ACTION, shape=(ACTION_DIM,))}
     return inner
 
@@ -196,7 +197,8 @@ class EmbodiSteerPolicy(DiffusionPolicy):
             )
 
     def _inner_obs(self, batch: dict[str, Tensor], n_obs: int) -> dict[str, Tensor]:
-        inner = {OBS_STATE: self.state_codec.encode(batch[OBS_STATE][:, :n_obs])}
+        absolute = self.config.resolved_state_conditioning == "relative_absolute"
+        inner = {OBS_STATE: self.state_codec.encode(batch[OBS_STATE][:, :n_obs], absolute)}
         if self.config.image_features:
             imgs = [
                 batch[k] if batch[k].ndim == 5 else batch[k].unsqueeze(1) for k in self.config.image_features
