@@ -54,7 +54,16 @@ def test_dataset_without_actions_trains_on_future_states(tmp_path):
     obs["observation.state"][:, :3] = torch.tensor([0.45, 0.0, 0.3])
     policy.reset()
     assert policy.select_action(obs).shape == (1, 7)
-    assert "**Base checkpoint:**" in (ckpt / "README.md").read_text()
+    card = (ckpt / "README.md").read_text()
+    assert "**Base checkpoint:**" in card
+    # LeRobot's own card template (metadata, dataset section from lerobot-train) with our deployment section.
+    assert card.startswith("---\n") and "library_name: lerobot" in card and "## Citation" in card
+    assert "datasets: local/no_action" in card and "## EmbodiSteer deployment" in card
+    # An install line that works: this checkout (PEP 610 direct URL) or a released version, never a bare name.
+    assert (
+        'pip install "lerobot_policy_embodisteer @ file://' in card
+        or "pip install lerobot_policy_embodisteer==" in card
+    )
 
 
 def _load(ckpt: Path, *overrides: str) -> EmbodiSteerPolicy:
