@@ -19,14 +19,15 @@ def test_defaults_and_custom_values():
 @pytest.mark.parametrize(
     ("spec", "needle"),
     [("beta", "choose from"), ("gamma=abc", "must be a number"), ("gamma=-1", "must be a number"),
-     ("schedule=linear", "scheduled"), ("gamma=", "gamma")],
+     ("schedule=linear", "scheduled")],
 )  # fmt: skip
 def test_bad_specs_are_named(spec, needle):
-    if spec == "gamma=":
-        assert parse_ablation(spec) == ABLATIONS["gamma"]  # nothing after '=' means the defaults
-        return
     with pytest.raises(ValueError, match=needle):
         parse_ablation(spec)
+
+
+def test_an_empty_value_list_means_the_defaults():
+    assert parse_ablation("gamma=") == ABLATIONS["gamma"]
 
 
 def test_overrides_reach_a_saved_config(sim_checkpoint):

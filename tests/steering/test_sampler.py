@@ -166,8 +166,22 @@ def test_post_hoc_baselines_run_and_sampling_picks_safest(setup):
     obs = _elbow_box(setup)
     prob = _problem(setup, obs)
     cfg = SteeringConfig(method="ee_sampling", robot="panda", n_candidates=4)
-    res = steer_chunk(cfg, denoise, T, codec, _noise(n=4), prob)
+    noise = _noise(n=4)
+    res = steer_chunk(cfg, denoise, T, codec, noise, prob)
     assert res.q.shape == (1, H, 7)
+
+    # Each candidate alone (same noise row, same IK seed) is what `ee` gives; the pick has the safest worst step.
+    # A denoiser whose output keeps part of its noise, so candidates differ (the exact-epsilon one does not).
+    def keeps_noise(x, k):
+        return 0.25 * x
+
+    res = steer_chunk(cfg, keeps_noise, T, codec, noise, prob)
+    ee_cfg = dataclasses.replace(cfg, method="ee")
+    candidates = [steer_chunk(ee_cfg, keeps_noise, T, codec, noise[c : c + 1], prob).q for c in range(4)]
+    worst = [float(clearance(kin, q, obs, cfg.top_k, cfg.tau).min()) for q in candidates]
+    assert len({round(w, 6) for w in worst}) > 1  # the candidates differ, so the choice is a real one
+    best = max(range(4), key=lambda c: worst[c])
+    torch.testing.assert_close(res.q, candidates[best])
     res_cbf = steer_chunk(dataclasses.replace(cfg, method="ee_cbf"), denoise, T, codec, _noise(), prob)
     res_ee = steer_chunk(dataclasses.replace(cfg, method="ee"), denoise, T, codec, _noise(), prob)
     assert _min_distance(kin, res_ee.q, obs) < 0.0 < _min_distance(kin, res_cbf.q, obs)
