@@ -320,7 +320,7 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--robots", default="ur5", help="comma-separated arms (or floating)")
     s.add_argument("--methods", default="ee,embodisteer", help="comma-separated steering methods")
     s.add_argument(
-        "--obstacles", default="random", help="comma-separated obstacle settings (none, random, a layout)"
+        "--obstacles", default="random", help="comma-separated obstacle settings: none, random, a layout name, or a scene name / YAML path"
     )
     s.add_argument("--episodes", type=int, default=10)
     s.add_argument("--seed", type=int, default=0)
@@ -340,7 +340,7 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--robots", default="", help="comma-separated arms (default: all registered)")
     s.add_argument("--methods", default="", help="comma-separated methods (default: the six of the paper)")
     s.add_argument(
-        "--obstacles", default="none,random", help="obstacle settings (none, random, a layout name)"
+        "--obstacles", default="none,random", help="obstacle settings: none, random, a layout name, or a scene name / YAML path"
     )
     s.add_argument(
         "--episodes", type=int, default=10, help="episodes (seeds) per task x arm x method x setting"
@@ -387,7 +387,7 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--out", default="embodisteer_demo", help="output folder (videos, .rrd, summary)")
     s.add_argument("--robots", default="ur5,panda,xarm6", help="comma-separated arms")
     s.add_argument("--task", default="place")
-    s.add_argument("--obstacles", default="random")
+    s.add_argument("--obstacles", default="random", help="random, a layout name, or a scene name / YAML path")
     s.add_argument("--episodes", type=int, default=5, help="episodes (seeds) per arm and method")
     s.add_argument("--seed", type=int, default=0)
     s.add_argument("--policy", default=None, help="another checkpoint instead of the embedded one")
@@ -399,7 +399,7 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--task", default="place")
     s.add_argument("--robot", default="ur5")
     s.add_argument("--method", default="embodisteer")
-    s.add_argument("--obstacles", default="random")
+    s.add_argument("--obstacles", default="random", help="random, a layout name, or a scene name / YAML path")
     s.add_argument("--seed", type=int, default=0)
     s.add_argument("--device", default="cpu")
     s.add_argument("--override", action="append", default=[], help="policy config override")
