@@ -320,7 +320,9 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--robots", default="ur5", help="comma-separated arms (or floating)")
     s.add_argument("--methods", default="ee,embodisteer", help="comma-separated steering methods")
     s.add_argument(
-        "--obstacles", default="random", help="comma-separated obstacle settings: none, random, a layout name, or a scene name / YAML path"
+        "--obstacles",
+        default="random",
+        help="comma-separated obstacle settings: none, random, a layout name, or a scene name / YAML path",
     )
     s.add_argument("--episodes", type=int, default=10)
     s.add_argument("--seed", type=int, default=0)
@@ -340,7 +342,9 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--robots", default="", help="comma-separated arms (default: all registered)")
     s.add_argument("--methods", default="", help="comma-separated methods (default: the six of the paper)")
     s.add_argument(
-        "--obstacles", default="none,random", help="obstacle settings: none, random, a layout name, or a scene name / YAML path"
+        "--obstacles",
+        default="none,random",
+        help="obstacle settings: none, random, a layout name, or a scene name / YAML path",
     )
     s.add_argument(
         "--episodes", type=int, default=10, help="episodes (seeds) per task x arm x method x setting"

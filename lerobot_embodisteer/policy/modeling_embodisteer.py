@@ -281,14 +281,8 @@ class EmbodiSteerPolicy(DiffusionPolicy):
         if not steering.uses_arm:
             return
         b = state.shape[0]
+        q = self._joint_positions(batch)
         key = steering.joint_state_key
-        if key not in batch:
-            raise KeyError(
-                f"steering needs the arm's joint positions under {key!r} (steering.joint_state_key); "
-                f"the observation has {sorted(batch)}. The policy outputs joint targets: in the embodisteer env "
-                "set --env.control_mode=joint (an EE-controlled env has no joint positions)"
-            )
-        q = batch[key]
         dof = self.embodiment().dof
         if q.ndim != 2 or q.shape != (b, dof):
             raise ValueError(
@@ -346,18 +340,21 @@ class EmbodiSteerPolicy(DiffusionPolicy):
                 "--policy.steering.robot)"
             )
 
-    def _arm_problem(self, batch: dict[str, Tensor], base_pos: Tensor, base_rot: Tensor) -> ArmProblem:
-        steering = self.config.steering
-        emb = self.embodiment()
-        device, dtype = base_pos.device, base_pos.dtype
-        key = steering.joint_state_key
+    def _joint_positions(self, batch: dict[str, Tensor]) -> Tensor:
+        key = self.config.steering.joint_state_key
         if key not in batch:
             raise KeyError(
                 f"steering needs the arm's joint positions under {key!r} (steering.joint_state_key); "
                 f"the observation has {sorted(batch)}. The policy outputs joint targets: in the embodisteer env "
                 "set --env.control_mode=joint (an EE-controlled env has no joint positions)"
             )
-        q = batch[key].to(device=device, dtype=dtype)  # (B, D), checked by _validate_obs
+        return batch[key]
+
+    def _arm_problem(self, batch: dict[str, Tensor], base_pos: Tensor, base_rot: Tensor) -> ArmProblem:
+        steering = self.config.steering
+        emb = self.embodiment()
+        device, dtype = base_pos.device, base_pos.dtype
+        q = self._joint_positions(batch).to(device=device, dtype=dtype)  # (B, D), checked by _validate_obs
         if steering.obstacles_key in batch:
             obstacles = obstacles_from_flat(batch[steering.obstacles_key].to(device=device, dtype=dtype))
         elif self._scene_obstacles is not None or steering.scene:
