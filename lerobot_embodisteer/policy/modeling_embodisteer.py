@@ -41,26 +41,6 @@ _SAME_ARM_TOL_M = 0.01
 _GUIDED = ("ee_sampling", "ee_cbf", "joint_cg", "embodisteer")
 
 
-def install_line() -> str:
-    """A pip command that installs this plugin as it is installed here (PEP 610 direct URL: a source checkout or a
-    VCS commit), or its released version from the package index."""
-    from importlib import metadata
-
-    dist = metadata.distribution("lerobot_policy_embodisteer")
-    try:
-        import json
-
-        info = json.loads(dist.read_text("direct_url.json") or "null")
-    except (OSError, ValueError):
-        info = None
-    if info and "vcs_info" in info:
-        vcs = info["vcs_info"]
-        return f'pip install "lerobot_policy_embodisteer @ {vcs["vcs"]}+{info["url"]}@{vcs["commit_id"]}"'
-    if info and info.get("url", "").startswith("file://"):
-        return f'pip install "lerobot_policy_embodisteer @ {info["url"]}"  # the source checkout it was saved from'
-    return f"pip install lerobot_policy_embodisteer=={dist.version}"
-
-
 def check_obstacles(flat: Tensor, batch_size: int, key: str = "observation.obstacles") -> None:
     """The one obstacle layout: (B, K * 10), K cuboids [centre xyz, quaternion wxyz, half extents], zero rows padding."""
     if flat.ndim != 2 or flat.shape[0] != batch_size or flat.shape[1] == 0 or flat.shape[1] % CUBOID_DIM:
@@ -166,55 +146,9 @@ class EmbodiSteerPolicy(DiffusionPolicy):
     # ----- sharing ------------------------------------------------------------------------------------------
     def model_card(self, dataset_repo_id: str | None = None) -> str:
         """README.md for the Hub: LeRobot's policy card (features, dataset) plus how this checkpoint deploys."""
-        from importlib.resources import files
+        from lerobot_embodisteer.policy.model_card import render_model_card
 
-        from huggingface_hub import ModelCard, ModelCardData
-        from lerobot.common.train_utils import build_card_context
-
-        c, st = self.config, self.config.steering
-        meta = getattr(c, "_runtime_dataset_meta", None)  # set by lerobot-train's make_policy
-        context = build_card_context(None, meta, c.input_features, c.output_features)
-        context.update(policy_repo_id=c.repo_id, base_model=None)
-        data = ModelCardData(
-            license=c.license or "apache-2.0", library_name="lerobot", pipeline_tag="robotics",
-            tags=sorted({"robotics", "lerobot", "embodisteer", "diffusion-policy", *(c.tags or [])}),
-            model_name="embodisteer", datasets=dataset_repo_id or (meta.repo_id if meta is not None else None),
-        )  # fmt: skip
-        template = files("lerobot.templates").joinpath("lerobot_modelcard_template.md").read_text("utf-8")
-        # Rendered without the Hub's online YAML validation, so saving works offline.
-        card = str(ModelCard.from_template(data, template_str=template, **context)).rstrip()
-        base = str(c.pretrained_path) if c.pretrained_path else "trained from scratch (no base checkpoint)"
-        deploy = (
-            f"`{st.method}` on the `{st.robot}` arm"
-            if st.uses_arm
-            else "Cartesian (absolute end-effector targets)"
-        )
-        method = st.method if st.uses_arm else "embodisteer"
-        return "\n".join(
-            [
-                card,
-                "",
-                "## EmbodiSteer deployment",
-                "",
-                "A diffusion policy over UMI-relative end-effector actions that deploys zero-shot on any arm with",
-                "whole-body collision guidance (lerobot-embodisteer).",
-                "",
-                f"- **Base checkpoint:** {base}",
-                f"- **Deployment:** {deploy}",
-                f"- **Steering method:** `{st.method}`; **arm:** `{st.robot or 'none'}`; **scene:** `{st.scene or 'from observation'}`",
-                f"- **Horizon / executed steps / inference steps:** {c.horizon} / {c.n_action_steps} / {c.num_inference_steps}",
-                "",
-                "```bash",
-                install_line(),
-                f"lerobot-eval --policy.path=REPO_ID --policy.steering.method={method} "
-                f"--policy.steering.robot={st.robot or 'ur5'} --env.type=embodisteer --env.control_mode=joint "
-                f"--env.robot={st.robot or 'ur5'}",
-                f"lerobot-rollout --strategy.type=base --policy.path=REPO_ID --policy.steering.method={method} "
-                f"--policy.steering.robot={st.robot or 'ur5'} --policy.steering.scene=CELL.yaml --robot.type=...",
-                "```",
-                "",
-            ]
-        )
+        return render_model_card(self.config, dataset_repo_id)
 
     def _save_pretrained(self, save_directory: Path, **kwargs) -> None:
         """config.json + model.safetensors (LeRobot's), plus the model card."""
