@@ -1,6 +1,6 @@
 """Benchmark metrics (SPEC "Metrics"): TSR = success at any step (%), RWD = max normalised reward in [0, 1],
-COR = episodes with any robot-obstacle contact (%); SSR = collision-free success (%), ours: in this simulator an
-arm can brush an obstacle and still finish the task, so TSR alone does not show what a collision costs."""
+COR = episodes with any robot-obstacle contact (%); SSR = collision-free success (%), ours: TSR alone does not
+say whether an episode was solved cleanly or by pushing through an obstacle."""
 
 from __future__ import annotations
 
