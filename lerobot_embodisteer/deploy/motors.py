@@ -8,11 +8,11 @@ same names. Deployed with steering, the state is [D arm joints (rad), gripper (m
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Sequence
+from collections.abc import Sequence
 
 from lerobot_embodisteer.sim.tasks import ENV_STATE_NAMES
 
-__all__ = ["TASK_STATE_NAMES", "action_names", "check_names", "joint_motors"]
+__all__ = ["TASK_STATE_NAMES", "action_names", "joint_motors"]
 
 # observation.environment_state of the benchmark tasks: object pose then target pose (xyz, quaternion wxyz).
 TASK_STATE_NAMES = tuple(f"{name}.pos" for name in ENV_STATE_NAMES)
@@ -33,15 +33,3 @@ def joint_motors(joints: Sequence[str], motors: Sequence[str] | None) -> list[st
 def action_names(joints: Sequence[str], motors: Sequence[str] | None, gripper_motor: str) -> list[str]:
     """The joint-target action as the robot names it: `<motor>.pos` per joint, then `<gripper_motor>.pos`."""
     return [f"{m}.pos" for m in joint_motors(joints, motors)] + [f"{gripper_motor}.pos"]
-
-
-def check_names(robot_names: Iterable[str], expected: Sequence[str], what: str) -> None:
-    """Raise listing both sides when a robot's motor names are not the ones the policy drives."""
-    have = list(robot_names)
-    missing = [n for n in expected if n not in have]
-    if missing:
-        raise ValueError(
-            f"the robot's {what} {have} lack {missing}; the policy drives {list(expected)}. Map the robot's motor "
-            "names to the arm's joints with --policy.steering.motors=[...] (one per joint, in the descriptor's "
-            "order) and --policy.steering.gripper_motor=NAME"
-        )

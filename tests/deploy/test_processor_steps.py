@@ -11,7 +11,7 @@ from draccus.utils import ParsingError
 from lerobot.configs.policies import PreTrainedConfig
 from lerobot.policies.factory import make_pre_post_processors
 
-from lerobot_embodisteer.deploy.motors import TASK_STATE_NAMES, action_names, check_names
+from lerobot_embodisteer.deploy.motors import TASK_STATE_NAMES, action_names
 from lerobot_embodisteer.deploy.processor_steps import JointStateInputStep, JointTargetGuardStep
 from lerobot_embodisteer.eval.demo import embedded_checkpoint
 from lerobot_embodisteer.policy import EmbodiSteerPolicy
@@ -56,10 +56,6 @@ def test_wrong_state_size_names_the_expected_motors():
     assert names == ["m1.pos", "m2.pos", "grip.pos"]
     with pytest.raises(ValueError, match="one robot motor name per joint"):
         action_names(["a", "b"], ["m1"], "grip")
-    with pytest.raises(
-        ValueError, match=r"lack \['m2.pos'\]; the policy drives \['m1.pos', 'm2.pos', 'grip.pos'\]"
-    ):
-        check_names(["m1.pos", "x.pos", "grip.pos"], names, "motors")
     assert len(TASK_STATE_NAMES) == 14
 
 
