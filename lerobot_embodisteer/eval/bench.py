@@ -1,22 +1,23 @@
 """Runtime breakdown per inference call in the paper's form (Appendix B.3), for ee, joint and embodisteer.
 
 Panda, H = 16, 16 DDIM steps, U-Net down dims [256, 512, 1024] (the paper's preset, random weights: timing does
-not depend on them), the arm's ~60+ collision spheres, a 4-cuboid scene, batch 1. Runs on CUDA when present.
+not depend on them), the arm's ~60+ collision spheres, a 4-cuboid scene, batch 1. Runs on --policy.device (cpu by default).
 The last line printed is one JSON object with device, base_ms, steering_ms and ratio (for embodisteer).
 
-    embodisteer bench [--device cpu|cuda] [--repeats 20] [--robot panda] [--threads 1] [--compile]
+    embodisteer bench [--policy.device=cpu|cuda] [--repeats=20] [--robots=panda] [--threads=1] [--compile=true]
     python scripts/bench_steering.py ...   (the same)
 """
 
 from __future__ import annotations
 
-import argparse
 import json
 import platform
 import statistics
 import time
 
 import torch
+
+from lerobot_embodisteer.cli_configs import BenchCmd
 
 # LeRobot and the policy are imported inside the functions: `embodisteer --help` must stay fast.
 
@@ -102,31 +103,17 @@ def time_method(policy, batch: dict, method: str, repeats: int, compile: bool = 
     return {k: statistics.median(r[k] for r in rows) for k in [*PHASES, "other", "total"]}
 
 
-def build_parser(p: argparse.ArgumentParser | None = None) -> argparse.ArgumentParser:
-    """The benchmark's options (shared by the script and `embodisteer bench`)."""
-    p = p or argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--device", default="cuda" if torch.cuda.is_available() else "cpu")
-    p.add_argument("--robot", default="panda")
-    p.add_argument("--scene", default="shelf_and_pillar")
-    p.add_argument("--preset", default="paper")
-    p.add_argument("--repeats", type=int, default=20)
-    p.add_argument("--threads", type=int, default=0, help="torch CPU threads (0 = leave as is)")
-    p.add_argument("--compile", action="store_true", help="also time embodisteer with steering.compile=true")
-    p.add_argument(
-        "--out", default=None, help="also write the table and the JSON summary to this Markdown file"
-    )
-    return p
-
-
-def main(args: argparse.Namespace | None = None) -> dict:
+def main(args: BenchCmd | None = None) -> dict:
     """Print the breakdown table and the JSON summary line; returns the summary."""
     from lerobot_embodisteer.scene.obstacles import load_scene
 
-    args = args or build_parser().parse_args()
+    args = args or BenchCmd()
+    device = args.policy.device
+    robot = args.robots
     if args.threads:
         torch.set_num_threads(args.threads)
     torch.manual_seed(0)
-    policy, batch = build_policy(args.device, args.robot, args.scene, args.preset)
+    policy, batch = build_policy(device, robot, args.scene, args.preset)
     n_spheres = policy.embodiment().kinematics().n_spheres
     # Encoding is timed separately and sample_chunk encodes again: subtract it once from "other".
     methods = ["ee", "joint", "embodisteer"]
@@ -144,14 +131,12 @@ def main(args: argparse.Namespace | None = None) -> dict:
         r["steer"] = r["total"] - r["base"]
     key = "embodisteer_compiled" if args.compile else "embodisteer"
     base = results[key]["base"]
-    device_name = (
-        torch.cuda.get_device_name() if args.device.startswith("cuda") else platform.processor() or "cpu"
-    )
+    device_name = torch.cuda.get_device_name() if device.startswith("cuda") else platform.processor() or "cpu"
     lines: list[str] = []
     emit = lines.append  # the table is printed once complete, and optionally saved
-    emit(f"# {args.robot}: {policy.embodiment().dof} joints, {n_spheres} spheres, {len(load_scene(args.scene).cuboids)} cuboids; "
+    emit(f"# {robot}: {policy.embodiment().dof} joints, {n_spheres} spheres, {len(load_scene(args.scene).cuboids)} cuboids; "
           f"H={policy.config.horizon}, {policy.config.num_inference_steps} DDIM steps, U-Net {list(policy.config.down_dims)}; "
-          f"device {args.device} ({device_name}), torch threads {torch.get_num_threads()}, median of {args.repeats}")  # fmt: skip
+          f"device {device} ({device_name}), torch threads {torch.get_num_threads()}, median of {args.repeats}")  # fmt: skip
     emit(f"| component (ms) | {' | '.join(methods)} |")
     emit("|---|" + "---|" * len(methods))
     for k in [*PHASES, "other", "total"]:
@@ -167,9 +152,9 @@ def main(args: argparse.Namespace | None = None) -> dict:
         + " |"
     )
     summary = {
-        "device": args.device,
+        "device": device,
         "device_name": device_name,
-        "robot": args.robot,
+        "robot": robot,
         "n_spheres": n_spheres,
         "base_ms": round(base, 3),
         "method": key,
@@ -181,7 +166,7 @@ def main(args: argparse.Namespace | None = None) -> dict:
     emit(json.dumps(summary))
     text = "\n".join(lines)
     print(text)
-    if getattr(args, "out", None):
+    if args.out:
         from pathlib import Path
 
         Path(args.out).parent.mkdir(parents=True, exist_ok=True)

@@ -44,6 +44,7 @@ def run_demo(
     device: str = "cpu",
     record: bool = True,
     progress: bool = True,
+    overrides: Sequence[str] = (),
 ) -> dict:
     """Evaluate ee and embodisteer on the same seeds; returns {"robots", "ee", "embodisteer", "rows", ...}."""
     from lerobot_embodisteer.eval.report import average
@@ -52,7 +53,7 @@ def run_demo(
 
     out = Path(out)
     ckpt = Path(checkpoint) if checkpoint else embedded_checkpoint(task)
-    runner = PolicyRunner(ckpt, device)
+    runner = PolicyRunner(ckpt, device, list(overrides))
     rows = evaluate(
         ckpt, out, [task], list(robots), ["ee", "embodisteer"], [obstacles], episodes, seed, device,
         videos=1, progress=progress, runner=runner, batch_size=min(episodes, 10), min_obstacles=1,

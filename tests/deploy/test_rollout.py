@@ -43,8 +43,8 @@ def test_sim_robot_is_a_follower_arm(tmp_path):
 @pytest.mark.slow  # a full CLI pipeline: `pytest -m slow` (.ci/run runs both sets)
 def test_lerobot_rollout_steers_the_sim_arm_like_embodisteer_eval(tmp_path):
     cell = tmp_path / "cell.yaml"
-    assert embodisteer(["export-scene", "--task", "place", "--robot", "ur5", "--obstacles", "random",
-                        "--seed", str(SEED), "--out", str(cell)]) == 0  # fmt: skip
+    assert embodisteer(["export-scene", "--tasks=place", "--robots=ur5", "--obstacles=random",
+                        f"--seed={SEED}", f"--out={cell}"]) == 0  # fmt: skip
     assert len(yaml.safe_load(cell.read_text())["cuboids"]) >= 1
     stats = tmp_path / "stats.json"
     proc = run_cli(

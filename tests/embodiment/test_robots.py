@@ -85,16 +85,16 @@ def test_cli_robots_and_check_robot_json():
     for name in PAPER_ARMS:
         assert name in out
     proc = subprocess.run(
-        [*exe, "check-robot", "ur5", "--json", "--configs", "20"], capture_output=True, text=True
+        [*exe, "check-robot", "--robots=ur5", "--json=true", "--configs=20"], capture_output=True, text=True
     )
     res = json.loads(proc.stdout.strip().splitlines()[-1])
     assert proc.returncode == 0 and res["ok"] is True
     assert {"robot", "dof", "fk_max_err_m", "jac_max_err", "n_spheres", "ok"} <= set(res)
     # q_start leads IK to the benchmark's home TCP and the task region is reachable from there.
     assert res["home_reached"] is True and res["home_pos_err_m"] < 2e-3 and res["workspace_reach"] >= 0.85
-    start = subprocess.run([*exe, "start-pose", "ur5"], capture_output=True, text=True)
+    start = subprocess.run([*exe, "start-pose", "--robots=ur5"], capture_output=True, text=True)
     first, last = start.stdout.strip().splitlines()[0], json.loads(start.stdout.strip().splitlines()[-1])
     assert start.returncode == 0 and first.startswith("q_start: [") and len(first.split(",")) == 6
     assert last["reached"] and last["pos_err_m"] < 2e-3
-    bad = subprocess.run([*exe, "check-robot", "nope"], capture_output=True, text=True)
+    bad = subprocess.run([*exe, "check-robot", "--robots=nope"], capture_output=True, text=True)
     assert bad.returncode == 2 and "unknown robot" in bad.stderr

@@ -37,8 +37,8 @@ def test_demo_runs_and_reports(sim_checkpoint, tmp_path):
 
 @pytest.mark.slow  # a full CLI pipeline: `pytest -m slow` (.ci/run runs both sets)
 def test_demo_cli_last_line_is_json(tmp_path):
-    proc = run_cli("lerobot_embodisteer.cli", ["demo", "--robots", "ur5", "--episodes", "1", "--no-rrd",
-                                               "--out", str(tmp_path / "d")], cwd=tmp_path)  # fmt: skip
+    proc = run_cli("lerobot_embodisteer.cli", ["demo", "--robots=ur5", "--episodes=1", "--rrd=false",
+                                               f"--out={tmp_path / 'd'}"], cwd=tmp_path)  # fmt: skip
     last = json.loads(proc.stdout.strip().splitlines()[-1])
     assert set(last) == {"robots", "ee", "embodisteer"} and last["robots"] == ["ur5"]
     assert "| task | robot | method |" in proc.stdout

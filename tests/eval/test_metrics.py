@@ -24,9 +24,12 @@ def test_summarize_groups_and_percentages():
 def test_bench_prints_breakdown_and_json(capsys):
     import json
 
-    from lerobot_embodisteer.eval.bench import build_parser, main
+    from lerobot_embodisteer.cli import parse
+    from lerobot_embodisteer.eval.bench import main
 
-    summary = main(build_parser().parse_args(["--preset", "tiny", "--repeats", "1", "--robot", "panda"]))
+    command, cfg = parse(["bench", "--preset=tiny", "--repeats=1", "--robots=panda"])
+    assert command == "bench"
+    summary = main(cfg)
     out = capsys.readouterr().out.strip().splitlines()
     assert json.loads(out[-1]) == summary
     assert {"device", "base_ms", "steering_ms", "ratio"} <= set(summary) and summary["base_ms"] > 0

@@ -28,18 +28,18 @@ def _cli(*args: str, cwd=None) -> subprocess.CompletedProcess:
 @pytest.mark.parametrize(
     ("args", "message"),
     [
-        (["--episodes", "-3"], "--episodes must be a positive integer"),
-        (["--episodes", "0"], "--episodes must be a positive integer"),
-        (["--task", "nope"], "unknown task(s) ['nope']; choose from"),
-        (["--methods", "fly"], "unknown method(s) ['fly']; choose from"),
-        (["--obstacles", "weird"], "unknown obstacles 'weird'"),
-        (["--robots", "floating", "--methods", "ee"], "nothing to evaluate"),
-        (["--robots", "nosuchbot"], "unknown robot 'nosuchbot'"),
-        (["--policy", "/no/such/ckpt"], "no such checkpoint folder"),
+        (["--episodes=-3"], "--episodes must be a positive integer"),
+        (["--episodes=0"], "--episodes must be a positive integer"),
+        (["--tasks=nope"], "unknown task(s) ['nope']; choose from"),
+        (["--methods=fly"], "unknown method(s) ['fly']; choose from"),
+        (["--obstacles=weird"], "unknown obstacles 'weird'"),
+        (["--robots=floating", "--methods=ee"], "nothing to evaluate"),
+        (["--robots=nosuchbot"], "unknown robot 'nosuchbot'"),
+        (["--policy.path=/no/such/ckpt"], "no such checkpoint folder"),
     ],
 )
 def test_eval_arguments_are_checked_before_any_work(tmp_path, capsys, args, message):
-    argv = ["eval", "--policy", CKPT, "--out", str(tmp_path / "out"), *args]
+    argv = ["eval", f"--policy.path={CKPT}", f"--out={tmp_path / 'out'}", *args]
     assert embodisteer(argv) == 2
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and err.startswith("embodisteer: error:") and message in err, err
@@ -47,7 +47,7 @@ def test_eval_arguments_are_checked_before_any_work(tmp_path, capsys, args, mess
 
 
 def test_the_console_command_exits_2_with_one_line(tmp_path):
-    proc = _cli("eval", "--policy", CKPT, "--episodes", "-3", "--out", str(tmp_path / "out"))
+    proc = _cli("eval", f"--policy.path={CKPT}", "--episodes=-3", f"--out={tmp_path / 'out'}")
     assert (
         proc.returncode == 2
         and proc.stderr.strip() == "embodisteer: error: --episodes must be a positive integer, got -3"
@@ -57,10 +57,10 @@ def test_the_console_command_exits_2_with_one_line(tmp_path):
 def test_yaml_errors_name_the_file_and_line_and_paths_are_paths(tmp_path):
     bad = tmp_path / "bad.yaml"
     bad.write_text("name: arm\njoints: [a, b\nbase_link: : x\n")
-    proc = _cli("check-robot", str(bad))
+    proc = _cli("check-robot", f"--robots={bad}")
     assert proc.returncode == 2 and "Traceback" not in proc.stderr
     assert f"{bad}: line 3" in proc.stderr and "invalid YAML" in proc.stderr
-    proc = _cli("check-robot", "../../configs/robots/ur5", cwd=tmp_path)
+    proc = _cli("check-robot", "--robots=../../configs/robots/ur5", cwd=tmp_path)
     assert proc.returncode == 2 and "robot file not found: ../../configs/robots/ur5" in proc.stderr
 
 

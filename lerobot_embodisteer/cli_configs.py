@@ -1,0 +1,193 @@
+"""The `embodisteer` subcommands' options as dataclasses, parsed by draccus as LeRobot's own CLIs are.
+
+Flags are `--name=value`; `--config_path=FILE.yaml` reads any of them from a file; `--help` shows each option with
+its default and choices. One name per concept in every subcommand: `--policy.path`, `--policy.device`, `--tasks`,
+`--robots`, `--methods` and `--obstacles` (comma-separated; where one is needed, one), `--episodes`, `--seed`,
+`--out`. Steering settings of the checkpoint are overridden as in lerobot-eval: `--policy.steering.gamma=2`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+__all__ = [
+    "COMMANDS",
+    "BenchCmd",
+    "CheckRobotCmd",
+    "CollectCmd",
+    "DemoCmd",
+    "EvalCmd",
+    "ExportSceneCmd",
+    "FitSpheresCmd",
+    "PolicyArgs",
+    "RecordCmd",
+    "ReproduceCmd",
+    "RobotsCmd",
+    "StartPoseCmd",
+]
+
+
+@dataclass
+class PolicyArgs:
+    """The checkpoint (any `--policy.steering.FIELD=VALUE` overrides its steering settings)."""
+
+    path: str | None = None  # checkpoint folder (a pretrained_model) or Hub repo id
+    device: str = "cpu"  # cpu | cuda
+
+
+@dataclass
+class RobotsCmd:
+    """List the registered arms (name, joints, model source, licence, collision spheres)."""
+
+
+@dataclass
+class CheckRobotCmd:
+    """Validate arm descriptors: FK vs MuJoCo, Jacobian vs finite differences, spheres, home pose, reach."""
+
+    robots: str = "ur5"  # comma-separated registered arms or descriptor YAML paths
+    json: bool = False  # print only the JSON result lines
+    configs: int = 50  # random configurations to test
+    seed: int = 0  # seed of the random configurations
+
+
+@dataclass
+class StartPoseCmd:
+    """The joint configuration at the benchmark's home TCP (a `q_start:` line for the descriptor)."""
+
+    robots: str = "ur5"  # comma-separated registered arms or descriptor YAML paths
+
+
+@dataclass
+class FitSpheresCmd:
+    """Fit collision spheres for arms from their collision meshes and write the sphere files."""
+
+    robots: str = "all"  # comma-separated arms or descriptor YAML paths; all = every arm and the gripper
+    gripper: bool = False  # also fit the shared gripper
+    seed: int = 0  # seed of the fit
+
+
+@dataclass
+class CollectCmd:
+    """Scripted floating-gripper demos (no obstacles) written as a LeRobotDataset v3."""
+
+    tasks: str = "place"  # one task: place | lever | mug
+    episodes: int = 200  # episodes to roll out (failures are not saved)
+    out: str = "data/place"  # dataset root folder
+    repo_id: str | None = None  # dataset repo id (default local/embodisteer_TASK)
+    images: bool = False  # also record the 96x96 wrist camera (as video)
+    seed: int = 0  # first episode seed
+
+
+@dataclass
+class EvalCmd:
+    """Roll a checkpoint out over tasks x robots x methods x obstacle settings x seeds: TSR, RWD, COR, SSR."""
+
+    policy: PolicyArgs = field(default_factory=PolicyArgs)
+    tasks: str = "place"  # comma-separated: place | lever | mug
+    robots: str = "ur5"  # comma-separated registered arms, descriptor YAML paths or floating
+    # comma-separated: none | ee | joint | ee_sampling | ee_cbf | joint_cg | embodisteer
+    methods: str = "ee,embodisteer"
+    obstacles: str = "random"  # comma-separated: none | random | a layout name | a scene name or YAML path
+    episodes: int = 10  # episodes (seeds) per combination
+    seed: int = 0  # first seed
+    videos: int = 0  # episodes per combination to record as MP4
+    out: str = "outputs/eval"  # output folder (episodes.jsonl, summary.json, videos/)
+
+
+@dataclass
+class ReproduceCmd:
+    """The paper end to end: demos -> lerobot-train -> six methods x arms x tasks -> tables and plots (resumable)."""
+
+    policy: PolicyArgs = field(default_factory=PolicyArgs)  # policy.device trains and evaluates; path unused
+    out: str = "outputs/repro"  # output folder; stages whose outputs exist are skipped
+    tasks: str = ""  # comma-separated tasks (empty: place,lever,mug)
+    robots: str = ""  # comma-separated arms (empty: every registered arm)
+    methods: str = ""  # comma-separated methods (empty: the six of the paper)
+    obstacles: str = "none,random"  # comma-separated obstacle settings
+    episodes: int = 10  # episodes (seeds) per task x arm x method x setting
+    seed: int = 0  # first seed (demos and evaluation)
+    demos: int = 200  # scripted demos per task
+    images: bool = False  # record and train on the wrist camera too
+    preset: str = "cpu"  # U-Net size: paper | cpu | tiny
+    steps: int = 6000  # lerobot-train steps per task
+    batch_size: int = 32  # lerobot-train batch size
+    lr: float = 5e-4  # lerobot-train learning rate
+    n_action_steps: int = 8  # actions executed per chunk
+    jobs: int = 1  # parallel evaluation processes
+    checkpoints: str = ""  # TASK=PATH,...: evaluate these checkpoints instead of training
+    ablations: str = ""  # semicolon-separated: gamma | lambda_cbf | schedule | rho, optionally NAME=v1,v2
+    ablation_robots: str = ""  # arms for the ablations (empty: --robots)
+    ablation_tasks: str = ""  # tasks for the ablations (empty: --tasks)
+    ablation_episodes: int | None = None  # episodes per ablation row (empty: --episodes)
+    eval_batch: int = 10  # episodes run in lockstep (batched policy calls)
+    floating: bool = True  # also the base policy on the floating gripper
+    embed_task: str = "place"  # export this task's checkpoint (float16) to OUT/embedded/ (none: skip)
+
+
+@dataclass
+class DemoCmd:
+    """The main job: the embedded checkpoint, ee vs embodisteer on three arms with obstacles, in about a minute."""
+
+    policy: PolicyArgs = field(
+        default_factory=PolicyArgs
+    )  # path: another checkpoint instead of the embedded one
+    tasks: str = "place"  # one task: place | lever | mug
+    robots: str = "ur5,panda,xarm6"  # comma-separated arms or descriptor YAML paths
+    obstacles: str = "random"  # random | a layout name | a scene name or YAML path
+    episodes: int = 5  # episodes (seeds) per arm and method
+    seed: int = 0  # first seed
+    rrd: bool = True  # also write a rerun recording of one episode
+    out: str = "embodisteer_demo"  # output folder (videos, .rrd, summary)
+
+
+@dataclass
+class RecordCmd:
+    """Record one episode as a rerun .rrd file (headless): spheres by clearance, base vs steered chunks, denoising."""
+
+    policy: PolicyArgs = field(default_factory=PolicyArgs)
+    tasks: str = "place"  # one task
+    robots: str = "ur5"  # one arm
+    methods: str = "embodisteer"  # one method
+    obstacles: str = "random"  # random | a layout name | a scene name or YAML path
+    seed: int = 0  # the episode's seed
+    out: str = "episode.rrd"  # the .rrd file to write
+
+
+@dataclass
+class ExportSceneCmd:
+    """Write the obstacles of one benchmark episode (task, arm, layout, seed) as a scene YAML."""
+
+    tasks: str = "place"  # one task
+    robots: str = "ur5"  # one arm
+    obstacles: str = "random"  # random | a layout name | a scene name or YAML path
+    seed: int = 0  # the episode's seed
+    out: str = "scene.yaml"  # the YAML file to write
+
+
+@dataclass
+class BenchCmd:
+    """Runtime breakdown per inference call (ee, joint, embodisteer) and the steering / base-policy ratio."""
+
+    policy: PolicyArgs = field(default_factory=PolicyArgs)  # policy.device: cpu | cuda; path unused
+    robots: str = "panda"  # one arm
+    scene: str = "shelf_and_pillar"  # obstacle scene
+    preset: str = "paper"  # U-Net size: paper | cpu | tiny
+    repeats: int = 20  # timed calls per method (after warm-up)
+    threads: int = 0  # torch CPU threads (0 = leave as is)
+    compile: bool = False  # also time embodisteer with steering.compile=true
+    out: str | None = None  # also write the table and the JSON summary to this Markdown file
+
+
+COMMANDS = {
+    "robots": RobotsCmd,
+    "check-robot": CheckRobotCmd,
+    "start-pose": StartPoseCmd,
+    "fit-spheres": FitSpheresCmd,
+    "collect": CollectCmd,
+    "eval": EvalCmd,
+    "reproduce": ReproduceCmd,
+    "demo": DemoCmd,
+    "record": RecordCmd,
+    "export-scene": ExportSceneCmd,
+    "bench": BenchCmd,
+}
