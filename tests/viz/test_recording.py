@@ -16,6 +16,7 @@ from lerobot_embodisteer.viz.recording import clearance_colors, record_episode
 ENTITIES = (
     "world/obstacles", "world/arm/spheres", "world/arm/links", "world/tcp_trail", "world/chunk/base",
     "world/chunk/steered", "world/denoising", "camera/scene", "metrics/min_clearance_m",
+    "diagnostics/active_constraints", "diagnostics/min_clearance_m",
 )  # fmt: skip
 
 
