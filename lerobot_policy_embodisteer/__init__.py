@@ -6,7 +6,7 @@ policy type, the `embodisteer` env type with the benchmark's gymnasium ids, and 
 """
 
 import lerobot_embodisteer.deploy.config_embodisteer_sim  # noqa: F401  (RobotConfig "embodisteer_sim")
-import lerobot_embodisteer.sim.registration  # noqa: F401  (gym ids + EnvConfig "embodisteer")
+import lerobot_embodisteer.sim.lerobot_env  # noqa: F401  (EnvConfig "embodisteer" + the gym ids)
 from lerobot_embodisteer.policy import (
     EmbodiSteerConfig,
     EmbodiSteerPolicy,

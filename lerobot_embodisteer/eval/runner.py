@@ -15,14 +15,10 @@ from lerobot_embodisteer.embodiment.registry import robot_name
 from lerobot_embodisteer.eval.atomic_files import write_json_atomic, write_text_atomic
 from lerobot_embodisteer.eval.metrics import EpisodeRecord, summarize
 from lerobot_embodisteer.eval.rollout import PolicyRunner, rollout_batch
+from lerobot_embodisteer.sim.control import control_mode_for, wrist_image_size
 from lerobot_embodisteer.steering.config import METHODS
 
 __all__ = ["check_eval_args", "evaluate", "format_table"]
-
-
-def _control_mode(method: str, robot: str) -> str:
-    # Steered methods send joint targets; plain Cartesian output is tracked by the simulator's own IK.
-    return "ee" if method == "none" or robot == "floating" else "joint"
 
 
 def evaluate(
@@ -72,8 +68,8 @@ def evaluate(
         for task, robot, method, obst in combos:
             n_env = max(1, min(batch_size, n_episodes))
             envs = [
-                gym.make(gym_id(task), robot=robot, obstacles=obst, control_mode=_control_mode(method, robot),
-                         image_size=_image_size(runner), min_obstacles=min_obstacles)
+                gym.make(gym_id(task), robot=robot, obstacles=obst, control_mode=control_mode_for(method, robot),
+                         image_size=wrist_image_size(runner.policy.config.image_features), min_obstacles=min_obstacles)
                 for _ in range(n_env)
             ]  # fmt: skip
             runner.configure(method, robot)
@@ -180,12 +176,6 @@ def check_eval_args(
             f"nothing to evaluate: robots {list(robots)} x methods {list(methods)} is empty (the floating "
             "gripper runs only method none)"
         )
-
-
-def _image_size(runner: PolicyRunner) -> int:
-    # Render the wrist camera only when the policy was trained on it.
-    feats = runner.policy.config.image_features
-    return int(next(iter(feats.values())).shape[-1]) if feats else 0
 
 
 def format_table(rows: list[dict]) -> str:

@@ -1,8 +1,8 @@
 """MuJoCo cross-embodiment benchmark: the floating gripper and any registered arm, three tasks, obstacles.
 
 `EmbodiSteerEnv(task, robot, obstacles, control_mode, image_size, ...)` is the gymnasium env;
-`register_all()` registers the gym ids `lerobot_embodisteer/{Place,Lever,Mug}-v0` and the LeRobot env type
-`embodisteer`; `sim_embodiment(name)` is an arm placed as the simulator places it.
+`register_all()` registers the gym ids `lerobot_embodisteer/{Place,Lever,Mug}-v0` (`sim.lerobot_env` holds the
+LeRobot env type `embodisteer`); `sim_embodiment(name)` is an arm placed as the simulator places it.
 """
 
 from __future__ import annotations

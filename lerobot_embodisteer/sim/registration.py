@@ -1,6 +1,5 @@
-"""Gymnasium ids of the benchmark (one per task) and the LeRobot env type, registered by `register_all()`.
-
-Importing this module registers everything (LeRobot's `EnvConfig` imports `package_name` when an id is missing).
+"""Gymnasium ids of the benchmark (one per task), registered by `register_all()` on import (LeRobot's gym
+integration imports `package_name` when an id is missing). The LeRobot env type lives in `sim.lerobot_env`.
 """
 
 from __future__ import annotations
@@ -27,7 +26,7 @@ def gym_id(task: str) -> str:
 
 
 def register_all() -> None:
-    """Register the gym ids (idempotent) and, when LeRobot is installed, the `embodisteer` env type."""
+    """Register the gym ids (idempotent)."""
     for name, tid in TASK_IDS.items():
         full = f"{NAMESPACE}/{tid}"
         if full not in registry:
@@ -37,11 +36,6 @@ def register_all() -> None:
                 max_episode_steps=TASKS[name].max_episode_steps,
                 kwargs={"task": name},
             )
-    try:
-        import lerobot.envs.configs  # noqa: F401
-    except ImportError:
-        return
-    import lerobot_embodisteer.sim.lerobot_env  # noqa: F401  (registers EnvConfig "embodisteer")
 
 
 register_all()

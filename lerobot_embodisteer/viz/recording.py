@@ -66,17 +66,17 @@ def record_episode(
     import rerun as rr
     from lerobot.envs.utils import preprocess_observation
 
-    from lerobot_embodisteer.eval.runner import _control_mode, _image_size
     from lerobot_embodisteer.geometry.clearance import sphere_clearance
     from lerobot_embodisteer.scene.obstacles import obstacles_from_flat
+    from lerobot_embodisteer.sim.control import control_mode_for, wrist_image_size
     from lerobot_embodisteer.sim.registration import gym_id
 
     policy = runner.policy
     runner.configure(method, robot)
     st_cfg = policy.config.steering
     env = gym.make(
-        gym_id(task), robot=robot, obstacles=obstacles, control_mode=_control_mode(method, robot),
-        image_size=_image_size(runner), render_size=render_size, min_obstacles=1 if obstacles == "random" else 0,
+        gym_id(task), robot=robot, obstacles=obstacles, control_mode=control_mode_for(method, robot),
+        image_size=wrist_image_size(runner.policy.config.image_features), render_size=render_size, min_obstacles=1 if obstacles == "random" else 0,
     )  # fmt: skip
     emb = policy.embodiment() if st_cfg.uses_arm else None
     kin = emb.kinematics(torch.float32, torch.device("cpu")) if emb is not None else None

@@ -11,7 +11,7 @@ from lerobot.envs.factory import make_env
 from lerobot.envs.utils import prepare_canonical_observation
 from lerobot.policies.factory import make_pre_post_processors
 
-import lerobot_embodisteer.sim.registration  # noqa: F401  (EnvConfig "embodisteer")
+import lerobot_embodisteer.sim.lerobot_env  # noqa: F401  (EnvConfig "embodisteer")
 from lerobot_embodisteer.eval.demo import embedded_checkpoint
 from lerobot_embodisteer.policy import EmbodiSteerPolicy
 

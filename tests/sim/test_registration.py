@@ -28,7 +28,8 @@ def test_lerobot_env_config_features_and_rollout(arm):
     from lerobot.envs.factory import descriptor_features, make_env
     from lerobot.envs.utils import env_to_policy_features, prepare_canonical_observation
 
-    register_all()
+    import lerobot_embodisteer.sim.lerobot_env  # noqa: F401  (registers EnvConfig "embodisteer")
+
     cls = EnvConfig.get_choice_class("embodisteer")
     cfg = cls(task="lever", robot=arm, obstacles="random", image_size=32, episode_length=7)
     assert cfg.gym_id == "lerobot_embodisteer/Lever-v0" and cfg.fps == 10

@@ -1,0 +1,88 @@
+"""The package's import graph has no cycles: between modules, and between the subpackages (layers)."""
+
+from __future__ import annotations
+
+import ast
+from collections import defaultdict
+from pathlib import Path
+
+import lerobot_embodisteer
+
+ROOT = Path(lerobot_embodisteer.__file__).parent
+
+
+def _graph() -> tuple[set[str], dict[str, set[str]]]:
+    """Module -> the package modules it imports (top level or inside functions)."""
+    mods = {}
+    for path in ROOT.rglob("*.py"):
+        name = ".".join(("lerobot_embodisteer", *path.relative_to(ROOT).with_suffix("").parts))
+        mods[name.removesuffix(".__init__")] = path
+    edges: dict[str, set[str]] = defaultdict(set)
+    for name, path in mods.items():
+        for node in ast.walk(ast.parse(path.read_text())):
+            if (
+                isinstance(node, ast.ImportFrom)
+                and node.module
+                and node.module.startswith("lerobot_embodisteer")
+            ):
+                for alias in node.names:
+                    full = f"{node.module}.{alias.name}"
+                    edges[name].add(full if full in mods else node.module)
+            elif isinstance(node, ast.Import):
+                edges[name] |= {a.name for a in node.names if a.name in mods}
+    return set(mods), edges
+
+
+def _cycles(nodes: set[str], edges: dict[str, set[str]]) -> list[list[str]]:
+    """Strongly connected components with more than one node (Tarjan)."""
+    index, low, stack, on, out, counter = {}, {}, [], set(), [], [0]
+
+    def visit(v: str) -> None:
+        index[v] = low[v] = counter[0]
+        counter[0] += 1
+        stack.append(v)
+        on.add(v)
+        for w in edges.get(v, ()):
+            if w not in nodes:
+                continue
+            if w not in index:
+                visit(w)
+                low[v] = min(low[v], low[w])
+            elif w in on:
+                low[v] = min(low[v], index[w])
+        if low[v] == index[v]:
+            comp = []
+            while True:
+                w = stack.pop()
+                on.discard(w)
+                comp.append(w)
+                if w == v:
+                    break
+            if len(comp) > 1:
+                out.append(sorted(comp))
+
+    for v in sorted(nodes):
+        if v not in index:
+            visit(v)
+    return out
+
+
+def test_no_module_imports_itself_through_others():
+    nodes, edges = _graph()
+    assert len(nodes) > 40
+    assert _cycles(nodes, edges) == []
+
+
+def test_subpackages_form_layers():
+    nodes, edges = _graph()
+
+    def layer(module: str) -> str:
+        return module.split(".")[1] if module.count(".") else "(root)"
+
+    layers = {layer(m) for m in nodes}
+    up: dict[str, set[str]] = defaultdict(set)
+    for a, targets in edges.items():
+        up[layer(a)] |= {layer(b) for b in targets if layer(b) != layer(a)}
+    assert _cycles(layers, up) == [], dict(up)
+    # The bottom stays free of the top: the math knows nothing of policies, simulators or evaluation.
+    assert up["geometry"] <= {"(root)"} and up["steering"] <= {"geometry", "(root)"}
