@@ -145,6 +145,7 @@ class EmbodiSteerEnv(gym.Env):
         self.ik_iters = int(ik_iters)
         self.min_obstacles = int(min_obstacles)  # random layouts: redraw until this many cuboids remain
         self.dropped_obstacles = []
+        self._clearance_obstacles: tuple = (None, None)  # (scene, its float64 Obstacles) for min_clearance
         self.task = self.task_obj.description
         self.task_description = self.task_obj.description
         self.embodiment = None if robot == FLOATING else sim_embodiment(robot, base_rule)
@@ -322,11 +323,13 @@ class EmbodiSteerEnv(gym.Env):
             return None
         from lerobot_embodisteer.geometry.clearance import sphere_clearance
 
+        # Called every step: the episode's obstacle tensors are built once per scene, not per call.
+        if self._clearance_obstacles[0] is not self.scene:
+            self._clearance_obstacles = (self.scene, self.scene.obstacles(torch.float64))
         kin = self.embodiment.kinematics(torch.float64)
         q = torch.as_tensor(self.joint_pos(), dtype=torch.float64)
-        centers = kin(q).sphere_centers
         d, _ = sphere_clearance(
-            centers, kin.sphere_radius, self.scene.obstacles(torch.float64), normals=False
+            kin(q).sphere_centers, kin.sphere_radius, self._clearance_obstacles[1], normals=False
         )
         return float(d.min())
 

@@ -33,8 +33,8 @@ def chunk_diagnostics(
 ) -> dict:
     """Per-row diagnostics of a chunk q (B, H, D) realised from q_start (B, D); target = IK's EE goal (B, H, ...)."""
     info: dict = {"method": cfg.method}
+    st = kin(q)  # one kinematics pass of the chunk for the residual and the clearance
     if target is not None:
-        st = kin(q)
         err = pose_twist(st.tcp_pos, st.tcp_rot, *target)
         info["ik_residual_pos_m"] = err[..., :3].norm(dim=-1).amax(-1).tolist()
         info["ik_residual_rot_rad"] = err[..., 3:].norm(dim=-1).amax(-1).tolist()
@@ -43,7 +43,7 @@ def chunk_diagnostics(
     obs_bh = obstacles.insert_dims(1) if obstacles.box_center.dim() == 3 else obstacles
     radius = kin.sphere_radius
     d0, _ = sphere_clearance(kin(q_start).sphere_centers, radius, obstacles, normals=False)
-    h, grad, st = clearance_and_grad(kin, q, obs_bh, cfg.top_k, cfg.tau)
+    h, grad, _ = clearance_and_grad(kin, q, obs_bh, cfg.top_k, cfg.tau, state=st)
     d, _ = sphere_clearance(st.sphere_centers, radius, obs_bh, normals=False)  # (B, H, N)
     active = h < cfg.d_safe
     degenerate = active & (grad.norm(dim=-1) < _DEGENERATE_GRAD)
