@@ -3,8 +3,12 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from lerobot_embodisteer.config_files import DescriptorError, resolve_config_file
+
+if TYPE_CHECKING:
+    from lerobot_embodisteer.embodiment.descriptor import RobotDescriptor
 
 __all__ = ["configs_dir", "list_robots", "robot_yaml_path", "gripper_yaml_path", "DEFAULT_GRIPPER"]
 
@@ -30,14 +34,17 @@ def robot_yaml_path(name_or_path: str | Path) -> Path:
     return resolve_config_file(name_or_path, configs_dir() / "robots", "robot", list_robots)
 
 
+def load_descriptor(name_or_path: str | Path) -> RobotDescriptor:
+    """The RobotDescriptor of a registered arm (plain name) or a descriptor YAML path."""
+    from lerobot_embodisteer.embodiment.descriptor import RobotDescriptor
+
+    return RobotDescriptor.from_yaml(robot_yaml_path(name_or_path))
+
+
 def robot_name(name_or_path: str | Path) -> str:
     """The descriptor's `name` of a registered arm or YAML path ('floating' stays 'floating'): results and
     file names use it, never a path."""
-    if str(name_or_path) == "floating":
-        return "floating"
-    from lerobot_embodisteer.embodiment.descriptor import RobotDescriptor
-
-    return RobotDescriptor.from_yaml(robot_yaml_path(name_or_path)).name
+    return "floating" if str(name_or_path) == "floating" else load_descriptor(name_or_path).name
 
 
 def gripper_yaml_path(name_or_path: str | Path = DEFAULT_GRIPPER) -> Path:

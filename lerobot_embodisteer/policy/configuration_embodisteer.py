@@ -96,10 +96,9 @@ class EmbodiSteerConfig(DiffusionConfig):
         """Size of what select_action returns: 7 (EE pose + gripper) or the steering arm's D joints + gripper."""
         if not self.steering.uses_arm:
             return STATE_DIM
-        from lerobot_embodisteer.embodiment.descriptor import RobotDescriptor
-        from lerobot_embodisteer.embodiment.registry import robot_yaml_path
+        from lerobot_embodisteer.embodiment.registry import load_descriptor
 
-        return RobotDescriptor.from_yaml(robot_yaml_path(self.steering.robot)).dof + 1
+        return load_descriptor(self.steering.robot).dof + 1
 
     def sync_action_feature(self) -> None:
         """With steering on, the `action` output feature is the arm's joint targets, as LeRobot checks it against
@@ -118,10 +117,9 @@ class EmbodiSteerConfig(DiffusionConfig):
         if not self.steering.uses_arm:
             return getattr(self, "_dataset_action_names", None)
         from lerobot_embodisteer.deploy.motors import action_names
-        from lerobot_embodisteer.embodiment.descriptor import RobotDescriptor
-        from lerobot_embodisteer.embodiment.registry import robot_yaml_path
+        from lerobot_embodisteer.embodiment.registry import load_descriptor
 
-        joints = RobotDescriptor.from_yaml(robot_yaml_path(self.steering.robot)).joints
+        joints = load_descriptor(self.steering.robot).joints
         return action_names(joints, self.steering.motors, self.steering.gripper_motor)
 
     @action_feature_names.setter

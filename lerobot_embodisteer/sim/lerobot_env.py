@@ -16,6 +16,7 @@ from lerobot.configs.types import FeatureType, PolicyFeature
 from lerobot.envs.configs import EnvConfig
 from lerobot.utils.constants import ACTION, OBS_ENV_STATE, OBS_IMAGES, OBS_STATE
 
+from lerobot_embodisteer.embodiment.registry import load_descriptor
 from lerobot_embodisteer.scene.obstacles import CUBOID_DIM
 from lerobot_embodisteer.sim.arm import FLOATING
 from lerobot_embodisteer.sim.registration import gym_id
@@ -27,13 +28,6 @@ __all__ = ["CONTROL_MODES", "EE_NAMES", "EmbodiSteerEnvConfig", "joint_action_na
 CONTROL_MODES = {"ee": "eef_pose", "joint": "position"}
 # Components of observation.state and of an EE action: TCP position (m), axis-angle (rad), gripper width (m).
 EE_NAMES = ("tcp.x", "tcp.y", "tcp.z", "tcp.rx", "tcp.ry", "tcp.rz", "gripper.pos")
-
-
-def _descriptor(robot: str):
-    from lerobot_embodisteer.embodiment.descriptor import RobotDescriptor
-    from lerobot_embodisteer.embodiment.registry import robot_yaml_path
-
-    return RobotDescriptor.from_yaml(robot_yaml_path(robot))
 
 
 def joint_action_names(joints: tuple[str, ...]) -> tuple[str, ...]:
@@ -67,7 +61,7 @@ class EmbodiSteerEnvConfig(EnvConfig):
                 "env.control_mode=joint needs an arm (env.robot); the floating gripper takes EE targets"
             )
         self._joints: tuple[str, ...] = (
-            () if self.robot == FLOATING else tuple(_descriptor(self.robot).joints)
+            () if self.robot == FLOATING else tuple(load_descriptor(self.robot).joints)
         )
         dof = len(self._joints)
         act_dim = 7 if self.control_mode == "ee" else dof + 1
@@ -133,6 +127,6 @@ class EmbodiSteerEnvConfig(EnvConfig):
             "semantics": f"embodisteer-{self.control_mode}-v1",
             "state_names": EE_NAMES,
             "action_names": self.action_names,
-            "robot_type": "floating_gripper" if self.robot == FLOATING else _descriptor(self.robot).name,
+            "robot_type": "floating_gripper" if self.robot == FLOATING else load_descriptor(self.robot).name,
             "kwargs": kwargs,
         }
