@@ -99,20 +99,17 @@ def cmd_robots(args) -> int:
 
 
 def cmd_check_robot(args) -> int:
-    """Validate one descriptor; exit 1 when a check fails."""
-    from lerobot_embodisteer.embodiment.checks import THRESHOLDS, check_robot
+    """Validate descriptors (one JSON line each); exit 1 when a check fails."""
     from lerobot_embodisteer.embodiment.robot import load_embodiment
+
+    results = [_check_one_robot(load_embodiment(name), args) for name in _split(args.robots)]
+    return 0 if all(results) else 1
+
+
+def _check_one_robot(emb, args) -> bool:
+    from lerobot_embodisteer.embodiment.checks import THRESHOLDS, check_robot
     from lerobot_embodisteer.sim.reach import home_configuration, workspace_reach
 
-    ok = True
-    for name in _split(args.robots):
-        ok &= _check_one_robot(
-            load_embodiment(name), args, THRESHOLDS, check_robot, home_configuration, workspace_reach
-        )
-    return 0 if ok else 1
-
-
-def _check_one_robot(emb, args, THRESHOLDS, check_robot, home_configuration, workspace_reach) -> bool:
     res = check_robot(emb, n_configs=args.configs, seed=args.seed)
     # The benchmark's start: q_start must lead IK to the home TCP, and the tabletop must be reachable from there.
     home = home_configuration(emb)
@@ -380,9 +377,7 @@ def parse(argv: Sequence[str]) -> tuple[str, object]:
             file=sys.stderr,
         )
         raise SystemExit(2)
-    overrides = [
-        "--" + a[len(STEERING_FLAG) - len("steering.") :] for a in rest if a.startswith(STEERING_FLAG)
-    ]
+    overrides = ["--" + a.removeprefix("--policy.") for a in rest if a.startswith(STEERING_FLAG)]
     cfg = draccus.parse(C.COMMANDS[command], args=[a for a in rest if not a.startswith(STEERING_FLAG)],
                         prog=f"embodisteer {command}")  # fmt: skip
     if overrides and not hasattr(cfg, "policy"):
