@@ -117,8 +117,7 @@ class EmbodisteerSim(Robot):
         if not self._connected:
             raise RuntimeError(f"{self} is not connected")
         o = self._obs
-        values = [*o["joint_pos"].tolist(), float(o["agent_pos"][6])]
-        obs: dict = dict(zip(self._action_names, values, strict=True))
+        obs: dict = dict(zip(self._action_names, self._present(), strict=True))
         if self.config.task_state:
             obs.update(zip(TASK_STATE_NAMES, o["environment_state"].tolist(), strict=True))
         if self.config.wrist_camera_size:
