@@ -130,6 +130,37 @@ def _check_one_robot(emb, args) -> bool:
 MIN_WORKSPACE_REACH = 0.85  # of the task region's grid, with the approach axis down
 
 
+def cmd_check_physics(args) -> int:
+    """Push test per arm (one JSON line each, last line all arms); exit 1 when an arm sinks in or passes through."""
+    from lerobot_embodisteer.embodiment.registry import list_robots
+    from lerobot_embodisteer.sim.physics_check import MAX_PENETRATION_MM, push_test
+
+    robots = _split(args.robots) or list_robots()
+    try:
+        speeds = tuple(float(v) for v in _split(args.speeds))
+    except ValueError:
+        raise UsageError(f"--speeds expects comma-separated numbers (rad/s), got {args.speeds!r}") from None
+    if not speeds or min(speeds) <= 0:
+        raise UsageError(f"--speeds must be positive rad/s, got {args.speeds!r}")
+    from lerobot_embodisteer.embodiment.registry import load_descriptor
+
+    for name in robots:
+        _check(load_descriptor, name)  # an unknown arm names the registered ones
+    summary = {}
+    for name in robots:
+        res = push_test(name, speeds)
+        summary[res["robot"]] = {k: res[k] for k in ("max_penetration_mm", "pass_through", "contact", "ok")}
+        if not args.json:
+            for v, s in res["speeds"].items():
+                print(f"{name:>10} {v:>5} rad/s: penetration {s['max_penetration_mm']:6.2f} mm "
+                      f"(<= {MAX_PENETRATION_MM}), pass-through {s['pass_through']}, "
+                      f"force {s['peak_force_n']:.0f} N")  # fmt: skip
+        print(json.dumps(res))
+    ok = all(s["ok"] for s in summary.values())
+    print(json.dumps({"robots": summary, "ok": ok}))
+    return 0 if ok else 1
+
+
 def cmd_start_pose(args) -> int:
     """IK from the descriptor's q_start to the benchmark's home TCP; prints a `q_start:` line for the YAML."""
     from lerobot_embodisteer.embodiment.robot import load_embodiment
@@ -208,6 +239,7 @@ def cmd_eval(args) -> int:
     rows = evaluate(
         args.policy.path, args.out, tasks, robots, methods, obstacles,
         args.episodes, args.seed, args.policy.device, args.videos, args.overrides,
+        protective_stop=args.protective_stop,
     )  # fmt: skip
     print(format_table(rows))
     print(json.dumps(rows))
@@ -336,6 +368,7 @@ def cmd_bench(args) -> int:
 HANDLERS = {
     "robots": cmd_robots,
     "check-robot": cmd_check_robot,
+    "check-physics": cmd_check_physics,
     "start-pose": cmd_start_pose,
     "fit-spheres": cmd_fit_spheres,
     "collect": cmd_collect,

@@ -14,6 +14,7 @@ __all__ = [
     "COMMANDS",
     "BenchCmd",
     "CheckRobotCmd",
+    "CheckPhysicsCmd",
     "CollectCmd",
     "DemoCmd",
     "EvalCmd",
@@ -48,6 +49,17 @@ class CheckRobotCmd:
     json: bool = False  # print only the JSON result lines
     configs: int = 50  # random configurations to test
     seed: int = 0  # seed of the random configurations
+
+
+@dataclass
+class CheckPhysicsCmd:
+    """Push test per arm: sweep the pan joint into a 3 cm beam; penetration (mm) and pass-through per speed."""
+
+    robots: str = ""  # comma-separated registered arms or descriptor YAML paths (empty: every registered arm)
+    json: bool = False  # print only the JSON result lines
+    speeds: str = (
+        "0.5,2,5"  # comma-separated pan sweep speeds (rad/s; the servo caps them at the rated speed)
+    )
 
 
 @dataclass
@@ -92,6 +104,7 @@ class EvalCmd:
     seed: int = 0  # first seed
     videos: int = 0  # episodes per combination to record as MP4
     out: str = "outputs/eval"  # output folder (episodes.jsonl, summary.json, videos/)
+    protective_stop: bool = True  # arms stop (episode failed) on contact force > 150 N or a jam in contact
 
 
 @dataclass
@@ -181,6 +194,7 @@ class BenchCmd:
 COMMANDS = {
     "robots": RobotsCmd,
     "check-robot": CheckRobotCmd,
+    "check-physics": CheckPhysicsCmd,
     "start-pose": StartPoseCmd,
     "fit-spheres": FitSpheresCmd,
     "collect": CollectCmd,

@@ -32,11 +32,20 @@ _KEYS = {
     "environment_state": "observation.environment_state",
     "joint_pos": "observation.joint_pos",
     "obstacles": "observation.obstacles",
+    "d_safe": "observation.d_safe",
 }
 
 
-def rollout_actions(ckpt: str | Path, cases=CASES, steps: int = STEPS) -> list[dict]:
-    """Every action of `steps` control steps for each case, with the diffusion noise seeded per case."""
+def rollout_actions(
+    ckpt: str | Path,
+    cases=CASES,
+    steps: int = STEPS,
+    overrides: list[str] = (),
+    env_kwargs: dict | None = None,
+) -> list[dict]:
+    """Every action of `steps` control steps for each case, with the diffusion noise seeded per case.
+
+    overrides / env_kwargs: extra policy config overrides and env options (none under LeRobot 0.6.1)."""
     from lerobot.configs.policies import PreTrainedConfig
     from lerobot.policies.factory import make_pre_post_processors
 
@@ -46,14 +55,18 @@ def rollout_actions(ckpt: str | Path, cases=CASES, steps: int = STEPS) -> list[d
     torch.set_num_threads(1)
     out = []
     for robot, method, obstacles, mode, seed in cases:
-        overrides = [f"--steering.method={method}"] + (
-            [f"--steering.robot={robot}"] if method != "none" else []
-        )
-        cfg = PreTrainedConfig.from_pretrained(ckpt, cli_overrides=overrides)
+        over = [f"--steering.method={method}"] + ([f"--steering.robot={robot}"] if method != "none" else [])
+        cfg = PreTrainedConfig.from_pretrained(ckpt, cli_overrides=[*over, *overrides])
         cfg.device = "cpu"
         policy = EmbodiSteerPolicy.from_pretrained(ckpt, config=cfg).eval()
         pre, post = make_pre_post_processors(cfg, pretrained_path=str(ckpt))
-        env = gym.make("lerobot_embodisteer/Place-v0", robot=robot, obstacles=obstacles, control_mode=mode)
+        env = gym.make(
+            "lerobot_embodisteer/Place-v0",
+            robot=robot,
+            obstacles=obstacles,
+            control_mode=mode,
+            **(env_kwargs or {}),
+        )
         obs, _ = env.reset(seed=seed)
         torch.manual_seed(seed)
         policy.reset()

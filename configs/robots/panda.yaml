@@ -23,3 +23,6 @@ q_start: [0.026, -0.0364, -0.026, -2.3378, -0.0013, 2.3014, -1.5699]
 collision_links: [panda_link0, panda_link1, panda_link2, panda_link3, panda_link4, panda_link5, panda_link6, panda_link7]
 spheres_per_link: {default: 6, panda_link0: 8, panda_link1: 8, panda_link2: 8, panda_link3: 8, panda_link4: 8, panda_link5: 10}
 spheres: spheres/panda.yaml
+rated_torque: [87, 87, 87, 87, 12, 12, 12]  # Nm
+rated_velocity: [2.175, 2.175, 2.175, 2.175, 2.61, 2.61, 2.61]  # rad/s
+rated_source: "Franka Emika Panda datasheet (tau_max 87 / 12 Nm, dq_max 2.175 / 2.61 rad/s), equal to the example-robot-data URDF limits"

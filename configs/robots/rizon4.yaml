@@ -22,3 +22,6 @@ q_start: [0.1872, -0.3751, 0.0205, 2.0592, -0.0115, 0.8634, -1.3558]
 collision_links: [base_link, link1, link2, link3, link4, link5, link6, link7]
 spheres_per_link: {default: 6, link1: 8, link2: 8, link7: 4}
 spheres: spheres/rizon4.yaml
+rated_torque: [123, 123, 64, 64, 39, 39, 39]  # Nm
+rated_velocity: [2.0944, 2.0944, 2.4435, 2.4435, 4.8869, 4.8869, 4.8869]  # rad/s
+rated_source: "Flexiv Rizon 4 limits as written in our configs/models/rizon4 URDF"

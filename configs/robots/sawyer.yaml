@@ -23,3 +23,6 @@ q_start: [-0.2123, -1.3546, -0.1492, 1.9655, 0.0389, 0.9626, -0.2058]
 collision_links: [right_arm_base_link, right_l0, right_l1, right_l2, right_l3, right_l4, right_l5, right_l6]
 spheres_per_link: {default: 6, right_l2: 10, right_l4: 10}
 spheres: spheres/sawyer.yaml
+rated_torque: [80, 80, 40, 40, 9, 9, 9]  # Nm
+rated_velocity: [1.74, 1.328, 1.957, 1.957, 3.485, 3.485, 4.545]  # rad/s
+rated_source: "Rethink Sawyer limits from the robosuite sawyer_arm.urdf (effort and velocity attributes)"

@@ -23,3 +23,6 @@ q_start: [-0.2201, -1.5481, 1.758, -1.7807, -1.5708, -0.2201]
 collision_links: [base_link, shoulder_link, upper_arm_link, forearm_link, wrist_1_link, wrist_2_link, wrist_3_link]
 spheres_per_link: {default: 6, upper_arm_link: 10, forearm_link: 10, wrist_1_link: 4, wrist_2_link: 4, wrist_3_link: 4}
 spheres: spheres/ur5.yaml
+rated_torque: [150, 150, 150, 28, 28, 28]  # Nm
+rated_velocity: [3.1416, 3.1416, 3.1416, 3.1416, 3.1416, 3.1416]  # rad/s
+rated_source: "Universal Robots UR5 specification (size-3 joints 150 Nm, size-1 wrist joints 28 Nm, 180 deg/s), equal to the URDF effort limits MuJoCo imports"

@@ -22,3 +22,6 @@ q_start: [0.0, 0.1169, -1.1873, 0.0, 1.0704, -1.5708]
 collision_links: [link_base, link1, link2, link3, link4, link5, link6]
 spheres_per_link: {default: 6, link2: 10, link6: 4}
 spheres: spheres/xarm6.yaml
+rated_torque: [50, 50, 32, 32, 32, 20]  # Nm
+rated_velocity: [3.14, 3.14, 3.14, 3.14, 3.14, 3.14]  # rad/s
+rated_source: "UFACTORY xArm6 limits as written in our configs/models/xarm6 URDF (max joint speed 180 deg/s)"

@@ -23,3 +23,6 @@ q_start: [-0.0421, 0.1252, 0.0439, 1.1722, -0.0063, 1.0471, -1.5661]
 collision_links: [link_base, link1, link2, link3, link4, link5, link6, link7]
 spheres_per_link: {default: 6, link2: 8, link3: 8, link4: 8, link5: 8, link7: 4}
 spheres: spheres/xarm7.yaml
+rated_torque: [50, 50, 30, 30, 30, 20, 20]  # Nm
+rated_velocity: [3.14, 3.14, 3.14, 3.14, 3.14, 3.14, 3.14]  # rad/s
+rated_source: "UFACTORY xArm7 limits: the example-robot-data URDF effort limits MuJoCo imports, max joint speed 180 deg/s"

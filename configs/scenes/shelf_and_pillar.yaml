@@ -2,6 +2,7 @@
 # path stays free while a raised elbow or a swung forearm runs into them. The table is not an obstacle
 # (the gripper must touch it to grasp), as in the simulator.
 name: shelf_and_pillar
+d_safe: 0.05  # m, the margin guidance keeps around these obstacles
 description: shelf board above the table front, pillar to the left of the reach, crossbar overhead, wall to the right
 cuboids:
   - {name: shelf, xyz: [0.45, 0.0, 0.75], rpy: [0, 0, 0], half_extents: [0.15, 0.35, 0.015]}

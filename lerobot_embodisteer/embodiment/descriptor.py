@@ -134,6 +134,11 @@ class RobotDescriptor:
     joint_limits: dict[str, tuple[float, float]] | None = None
     collision_links: tuple[str, ...] = ()
     spheres_per_link: dict[str, int] = field(default_factory=lambda: {"default": 6})
+    # Rated joint torques (Nm) and speeds (rad/s), one per joint, and where they come from: the simulator's servos
+    # saturate at these (null = the model file's own effort limits, as MuJoCo imports them).
+    rated_torque: tuple[float, ...] | None = None
+    rated_velocity: tuple[float, ...] | None = None
+    rated_source: str = ""
     source_file: Path | None = None
 
     @property
@@ -162,7 +167,8 @@ class RobotDescriptor:
             where,
             optional={
                 "description", "base_pose", "flange_to_gripper", "continuous_joints", "joint_limits",
-                "collision_links", "spheres_per_link", "source_file",
+                "collision_links", "spheres_per_link", "source_file", "rated_torque", "rated_velocity",
+                "rated_source",
             },
         )  # fmt: skip
         if "source_file" in data:
@@ -198,6 +204,15 @@ class RobotDescriptor:
             raise DescriptorError(
                 f"{where}.spheres_per_link: expected a mapping link -> positive int, got {per_link!r}"
             )
+        rated = {}
+        for key in ("rated_torque", "rated_velocity"):
+            if data.get(key) is not None:
+                vals = _floats(data[key], len(joints), f"{where}.{key} (one per joint in `joints`)")
+                if min(vals) <= 0:
+                    raise DescriptorError(f"{where}.{key}: must be positive, got {list(vals)}")
+                rated[key] = tuple(vals)
+        if rated and not str(data.get("rated_source", "")).strip():
+            raise DescriptorError(f"{where}.rated_source: say where rated_torque / rated_velocity come from")
         name = str(data["name"])
         if not name.replace("_", "").isalnum():
             raise DescriptorError(f"{where}.name: {name!r} must be letters, digits and underscores")
@@ -216,6 +231,9 @@ class RobotDescriptor:
             joint_limits=limits,
             collision_links=tuple(data.get("collision_links") or ()),
             spheres_per_link=dict(per_link),
+            rated_torque=rated.get("rated_torque"),
+            rated_velocity=rated.get("rated_velocity"),
+            rated_source=str(data.get("rated_source", "")),
             source_file=source_file,
         )
 

@@ -31,6 +31,8 @@ class EpisodeRecord:
     # Cuboids in the episode, and those dropped at reset because they touched the arm's start pose.
     n_obstacles: int | None = None
     dropped_obstacles: list[str] = field(default_factory=list)
+    # The arm's protective stop ended the episode (contact force or tracking error past the threshold).
+    protective_stop: bool = False
 
     def to_dict(self) -> dict:
         """JSON-able form (one line of episodes.jsonl)."""
@@ -54,6 +56,7 @@ def summarize(records: Iterable[EpisodeRecord | dict], keys: tuple[str, ...] = S
                 "rwd": sum(float(e["max_reward"]) for e in eps) / n,
                 "cor": 100.0 * sum(bool(e["collision"]) for e in eps) / n,
                 "ssr": 100.0 * sum(bool(e["success"]) and not bool(e["collision"]) for e in eps) / n,
+                "stops": 100.0 * sum(bool(e.get("protective_stop")) for e in eps) / n,
             }
         )
     return rows

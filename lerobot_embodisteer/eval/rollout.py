@@ -106,7 +106,7 @@ def rollout_batch(envs: list, runner: PolicyRunner, seeds: list[int], task: str,
     b = len(envs)
     success = [bool(i["is_success"]) for i in infos]
     max_reward = [float(i.get("reward", 0.0)) for i in infos]
-    collision, done, steps = [False] * b, [False] * b, [0] * b
+    collision, done, steps, stopped = [False] * b, [False] * b, [0] * b, [False] * b
     clearance = [i.get("min_clearance") for i in infos]
     limit = getattr(envs[0], "_max_episode_steps", None) or envs[0].spec.max_episode_steps
     record = frames is not None
@@ -122,6 +122,7 @@ def rollout_batch(envs: list, runner: PolicyRunner, seeds: list[int], task: str,
             steps[i] += 1
             success[i] |= bool(info["is_success"])
             collision[i] |= bool(info["collision"])
+            stopped[i] |= bool(info.get("protective_stop"))
             max_reward[i] = max(max_reward[i], float(reward))
             c = info.get("min_clearance")
             if c is not None:
@@ -149,6 +150,7 @@ def rollout_batch(envs: list, runner: PolicyRunner, seeds: list[int], task: str,
             clearance[i],
             infos[i].get("n_obstacles"),
             list(infos[i].get("dropped_obstacles", [])),
+            stopped[i],
         )
         for i, s in enumerate(seeds)
     ]

@@ -38,6 +38,7 @@ def evaluate(
     batch_size: int = 1,
     resume: bool = False,
     min_obstacles: int = 0,
+    protective_stop: bool = True,
 ) -> list[dict]:
     """Evaluate every combination on the same seeds (paired comparison); returns the summary rows.
 
@@ -46,6 +47,7 @@ def evaluate(
     resume=True keeps the episodes already in out_dir/episodes.jsonl (written by the same settings) and runs only
     the lockstep batches that are missing: the same seeds and noise as an uninterrupted run.
     min_obstacles > 0 redraws random layouts until that many cuboids survive the start-pose check (demo, record).
+    protective_stop=False runs arms without their protective stop (contacts then never end an episode early).
     """
     from lerobot_embodisteer.sim.registration import gym_id
 
@@ -69,7 +71,8 @@ def evaluate(
             n_env = max(1, min(batch_size, n_episodes))
             envs = [
                 gym.make(gym_id(task), robot=robot, obstacles=obst, control_mode=control_mode_for(method, robot),
-                         image_size=wrist_image_size(runner.policy.config.image_features), min_obstacles=min_obstacles)
+                         image_size=wrist_image_size(runner.policy.config.image_features), min_obstacles=min_obstacles,
+                         protective_stop=protective_stop)
                 for _ in range(n_env)
             ]  # fmt: skip
             runner.configure(method, robot)

@@ -1,8 +1,13 @@
 """Whole-body clearance h(q) (SPEC "Whole-body clearance") and its joint-space gradient, in closed form.
 
-h = m - (1/tau) log((1/k) sum_{j in K} exp(-tau (d_j - m))): a log-mean-exp soft minimum over the k smallest
-sphere clearances K (m = min d_j). It lies in [m, m + log(k)/tau], equals m when the k closest spheres tie,
-and is smooth where the argmin switches between spheres. dh/dd_j = softmax(-tau d_K)_j.
+Three soft minima over the k smallest sphere clearances K (m = min d_j), selected by name (`SOFT_MINS`):
+- `topk` (the paper): h = m - (1/tau) log((1/k) sum_K exp(-tau (d_j - m))), in [m, m + log(k)/tau]. It over-reads
+  the true minimum by up to log(k)/tau (6.9 cm at k=4, tau=20), so a penetrating arm can read as clear.
+- `topk_exact`: min(topk, m + relu(m)): the exact minimum whenever a sphere penetrates (as the authors' code), and
+  continuous at contact (both sides are 0 at m = 0); outside contact it never reads more than 2m.
+- `lse`: plain log-sum-exp, h = m - (1/tau) log(sum_K exp(-tau (d_j - m))), in [m - log(k)/tau, m]: never over-reads.
+dh/dd_j = softmax(-tau d_K)_j on the smooth branches and the argmin's indicator (x2 when m > 0) on the cap.
+Spheres on links no joint moves are left out (`movable_only`): they cannot be pushed away by any correction.
 """
 
 from __future__ import annotations
@@ -14,7 +19,17 @@ import torch
 from lerobot_embodisteer.geometry.distance import Obstacles, sphere_obstacle_distance
 from lerobot_embodisteer.geometry.kinematics import ArmKinematics, KinematicsState
 
-__all__ = ["sphere_clearance", "smooth_topk_min", "clearance", "clearance_and_grad", "hinge_cost_and_grad"]
+__all__ = [
+    "SOFT_MINS",
+    "sphere_clearance",
+    "smooth_topk_min",
+    "clearance",
+    "clearance_and_grad",
+    "hinge_cost_and_grad",
+    "topk_hinge_cost_and_grad",
+]
+
+SOFT_MINS = ("topk", "topk_exact", "lse")
 
 # Clearances beyond this read as "far": keeps the soft minimum finite with no (or only padded) obstacles.
 FAR_M = 10.0
@@ -39,7 +54,9 @@ def sphere_clearance(
     return d, torch.where(far.unsqueeze(-1), torch.zeros_like(n), n)
 
 
-def _topk(d: torch.Tensor, k: int, tau: float) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+def _topk(
+    d: torch.Tensor, k: int, tau: float, form: str = "topk"
+) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
     k = min(k, d.shape[-1])
     if k < 1:
         raise ValueError("the soft minimum needs at least one sphere")
@@ -48,23 +65,48 @@ def _topk(d: torch.Tensor, k: int, tau: float) -> tuple[torch.Tensor, torch.Tens
     # z <= 0 with z[..., 0] = 0, so the sum of exponentials lies in [1, k]: no overflow, no logsumexp needed.
     e = torch.exp(-tau * (d_k - m))
     total = e.sum(-1, keepdim=True)
-    h = (m - (total.log() - math.log(k)) / tau).squeeze(-1)
-    return h, e / total, idx
+    w = e / total
+    if form == "lse":
+        return (m - total.log() / tau).squeeze(-1), w, idx
+    h = m - (total.log() - math.log(k)) / tau
+    if form == "topk":
+        return h.squeeze(-1), w, idx
+    if form != "topk_exact":
+        raise ValueError(f"steering.soft_min={form!r} is not one of {list(SOFT_MINS)}")
+    cap = m + m.clamp_min(0.0)
+    capped = cap < h
+    onehot = torch.zeros_like(w)
+    onehot[..., 0] = 1.0
+    w = torch.where(capped, onehot * torch.where(m > 0, 2.0, 1.0), w)
+    return torch.minimum(h, cap).squeeze(-1), w, idx
 
 
-def smooth_topk_min(d: torch.Tensor, k: int = 4, tau: float = 20.0) -> tuple[torch.Tensor, torch.Tensor]:
+def smooth_topk_min(
+    d: torch.Tensor, k: int = 4, tau: float = 20.0, form: str = "topk"
+) -> tuple[torch.Tensor, torch.Tensor]:
     """Soft worst-case clearance over the k smallest values and its gradient. d (..., N) -> h (...), w (..., N)."""
-    h, w_k, idx = _topk(d, k, tau)
+    h, w_k, idx = _topk(d, k, tau, form)
     return h, torch.zeros_like(d).scatter(-1, idx, w_k)
 
 
+def _movable(kin: ArmKinematics, d: torch.Tensor) -> torch.Tensor:
+    # Fixed spheres read as far away, so they never enter the k closest.
+    return torch.where(kin.sphere_movable, d, FAR_M)
+
+
 def clearance(
-    kin: ArmKinematics, q: torch.Tensor, obstacles: Obstacles, k: int = 4, tau: float = 20.0
+    kin: ArmKinematics,
+    q: torch.Tensor,
+    obstacles: Obstacles,
+    k: int = 4,
+    tau: float = 20.0,
+    form: str = "topk",
+    movable_only: bool = True,
 ) -> torch.Tensor:
     """h(q) for joint configurations q (..., D) -> (...)."""
     state = kin(q)
     d, _ = sphere_clearance(state.sphere_centers, kin.sphere_radius, obstacles, normals=False)
-    return _topk(d, k, tau)[0]
+    return _topk(_movable(kin, d) if movable_only else d, k, tau, form)[0]
 
 
 def clearance_and_grad(
@@ -74,11 +116,13 @@ def clearance_and_grad(
     k: int = 4,
     tau: float = 20.0,
     state: KinematicsState | None = None,
+    form: str = "topk",
+    movable_only: bool = True,
 ) -> tuple[torch.Tensor, torch.Tensor, KinematicsState]:
     """h(q) and grad_q h in closed form (no autograd). q (..., D) -> h (...), grad (..., D), kinematics state."""
     state = kin(q) if state is None else state
     d, normal = sphere_clearance(state.sphere_centers, kin.sphere_radius, obstacles)
-    h, w_k, idx = _topk(d, k, tau)
+    h, w_k, idx = _topk(_movable(kin, d) if movable_only else d, k, tau, form)
     # Only the k active spheres carry gradient: pull back just their forces (k << N). Normals for all spheres
     # cost the same few elementwise ops as for k of them; a second distance pass would cost more.
     n_k = normal.gather(-2, idx.unsqueeze(-1).expand(*idx.shape, 3))
@@ -99,3 +143,19 @@ def hinge_cost_and_grad(
     gap = (d_safe - d).clamp_min(0.0)
     force = (-2.0 * gap).unsqueeze(-1) * normal  # dL/dc_j = -2 relu(d_safe - d_j) n_j
     return gap.pow(2).sum(-1), kin.sphere_force_to_q(state, force), state
+
+
+def topk_hinge_cost_and_grad(
+    kin: ArmKinematics,
+    q: torch.Tensor,
+    obstacles: Obstacles,
+    d_safe: float,
+    k: int = 4,
+    tau: float = 20.0,
+    state: KinematicsState | None = None,
+    form: str = "topk",
+) -> tuple[torch.Tensor, torch.Tensor, KinematicsState]:
+    """The authors' Joint w/ CG cost: L = relu(d_safe - h)^2 on the aggregated clearance h and grad_q L."""
+    h, grad_h, state = clearance_and_grad(kin, q, obstacles, k, tau, state, form)
+    gap = (d_safe - h).clamp_min(0.0)
+    return gap.pow(2), (-2.0 * gap).unsqueeze(-1) * grad_h, state

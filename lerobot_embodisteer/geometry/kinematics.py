@@ -186,6 +186,11 @@ class ArmKinematics(nn.Module):
         # ancestor[j, k] = 1 when arm joint k moves sphere j (its anchor frame is k+1 or later).
         ancestor = np.asarray(sphere_anchor)[:, None] >= (np.arange(d)[None, :] + 1)
         buf("sphere_ancestor_t", ancestor.T.astype(np.float64), (d, n))
+        # Spheres on links no arm joint moves (the fixed base): no joint can push them away, so the steering
+        # constraint leaves them out (their zero gradient would silently cancel a correction).
+        self.register_buffer(
+            "sphere_movable", torch.as_tensor(np.asarray(sphere_anchor) >= 1, dtype=torch.bool)
+        )
         self._all_revolute = bool(rev.all())
 
     @property

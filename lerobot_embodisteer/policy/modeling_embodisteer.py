@@ -27,7 +27,13 @@ from lerobot_embodisteer.geometry.poses import matrix_to_axis_angle
 from lerobot_embodisteer.policy.configuration_embodisteer import STATE_DIM, EmbodiSteerConfig
 from lerobot_embodisteer.policy.relative_stats import relative_ranges
 from lerobot_embodisteer.policy.representation import StateCodec, cond_state_dim, state_pose
-from lerobot_embodisteer.scene.obstacles import CUBOID_DIM, Scene, load_scene, obstacles_from_flat
+from lerobot_embodisteer.scene.obstacles import (
+    CUBOID_DIM,
+    DEFAULT_D_SAFE,
+    Scene,
+    load_scene,
+    obstacles_from_flat,
+)
 from lerobot_embodisteer.steering.codec import ACTION_DIM, RelativeActionCodec
 from lerobot_embodisteer.steering.sampler import ArmProblem, SteeringResult, steer_chunk
 
@@ -84,6 +90,7 @@ class EmbodiSteerPolicy(DiffusionPolicy):
             self.fit_relative_stats(Path(dataset_meta.root))
         self._embodiment: Embodiment | None = None
         self._scene_obstacles: Obstacles | None = None
+        self._scene_d_safe = DEFAULT_D_SAFE
         self.last_result: SteeringResult | None = None
         # Diagnostics of the latest sampled chunk (steering.diagnostics): clearances, active / degenerate constraints.
         self.last_info: dict = {}
@@ -115,12 +122,12 @@ class EmbodiSteerPolicy(DiffusionPolicy):
         """Obstacles to use when the observation carries none (a Scene, an Obstacles set, a name or a path)."""
         self._clear_actions()  # queued targets were guided around the previous obstacles
         if scene is None or isinstance(scene, Obstacles):
-            self._scene_obstacles = scene
+            self._scene_obstacles, self._scene_d_safe = scene, DEFAULT_D_SAFE
             return
         if not isinstance(scene, Scene):
             self.config.steering.scene = str(scene)
             scene = load_scene(scene)
-        self._scene_obstacles = scene.obstacles()
+        self._scene_obstacles, self._scene_d_safe = scene.obstacles(), scene.safety_margin
 
     def _device_dtype(self) -> tuple[torch.device, torch.dtype]:
         p = next(self.diffusion.parameters())
@@ -228,6 +235,13 @@ class EmbodiSteerPolicy(DiffusionPolicy):
         self._check_same_arm(self.embodiment(), q.to(state.dtype), state[:, :3])
         if steering.obstacles_key in batch:
             check_obstacles(batch[steering.obstacles_key], b, steering.obstacles_key)
+        if steering.d_safe_key in batch:
+            margin = batch[steering.d_safe_key]
+            if margin.shape not in ((b, 1), (b,)) or not torch.isfinite(margin).all() or (margin < 0).any():
+                raise ValueError(
+                    f"{steering.d_safe_key} (steering.d_safe_key) must be (B, 1) = ({b}, 1) finite metres >= 0, "
+                    f"got shape {tuple(margin.shape)}"
+                )
 
     @torch.no_grad()
     def select_action(self, batch: dict[str, Tensor], *, noise: Tensor | None = None) -> Tensor:
@@ -289,12 +303,16 @@ class EmbodiSteerPolicy(DiffusionPolicy):
         emb = self.embodiment()
         device, dtype = base_pos.device, base_pos.dtype
         q = self._joint_positions(batch).to(device=device, dtype=dtype)  # (B, D), checked by _validate_obs
+        scene_d_safe: float | Tensor = DEFAULT_D_SAFE
         if steering.obstacles_key in batch:
             obstacles = obstacles_from_flat(batch[steering.obstacles_key].to(device=device, dtype=dtype))
+            if steering.d_safe_key in batch:
+                scene_d_safe = batch[steering.d_safe_key].to(device=device, dtype=dtype).reshape(-1)
         elif self._scene_obstacles is not None or steering.scene:
             if self._scene_obstacles is None:
                 self.set_scene(steering.scene)
             obstacles = self._scene_obstacles.to(device=device, dtype=dtype)
+            scene_d_safe = self._scene_d_safe
         elif steering.method in _GUIDED:
             raise KeyError(
                 f"steering.method={steering.method!r} needs obstacles: an observation key {steering.obstacles_key!r} "
@@ -304,7 +322,11 @@ class EmbodiSteerPolicy(DiffusionPolicy):
             obstacles = Obstacles.create(dtype=dtype, device=device)
         kin = emb.kinematics(dtype, device)
         lower, upper = emb.limit_tensors(dtype, device)
-        return ArmProblem(kin, q, base_pos, base_rot, obstacles, lower, upper)
+        # The user's steering.d_safe wins over the scene's.
+        d_safe = torch.as_tensor(
+            scene_d_safe if steering.d_safe is None else steering.d_safe, dtype=dtype, device=device
+        ).expand(q.shape[0])
+        return ArmProblem(kin, q, base_pos, base_rot, obstacles, lower, upper, d_safe)
 
     def sample_chunk(
         self,
@@ -360,11 +382,8 @@ class EmbodiSteerPolicy(DiffusionPolicy):
     def predict_action_chunk(self, batch: dict[str, Tensor], *, noise: Tensor | None = None) -> Tensor:
         """The first n_action_steps of a chunk: absolute EE [pos, axis-angle, gripper] or [joints, gripper]."""
         if any(len(q) > 0 for k, q in self._queues.items() if k != ACTION):
-            extra = {
-                k: batch[k]
-                for k in (self.config.steering.joint_state_key, self.config.steering.obstacles_key)
-                if k in batch
-            }
+            st = self.config.steering
+            extra = {k: batch[k] for k in (st.joint_state_key, st.obstacles_key, st.d_safe_key) if k in batch}
             batch = {
                 k: torch.stack(list(self._queues[k]), dim=1)
                 for k in batch

@@ -26,10 +26,13 @@ __all__ = [
     "load_scene",
     "list_scenes",
     "CUBOID_DIM",
+    "DEFAULT_D_SAFE",
     "obstacles_from_flat",
 ]
 
 CUBOID_DIM = 10
+# m: the safety margin of a scene that states none (the paper's smallest per-layout value).
+DEFAULT_D_SAFE = 0.05
 
 
 @dataclass(frozen=True)
@@ -70,6 +73,14 @@ class Scene:
     capsules: tuple[CapsuleObstacle, ...] = ()
     description: str = ""
     source_file: Path | None = field(default=None, compare=False)
+    # The safety margin guidance keeps around these obstacles (m); None = DEFAULT_D_SAFE. The paper sets it per
+    # layout (0.05 / 0.07 / 0.10 m); `--policy.steering.d_safe` overrides it.
+    d_safe: float | None = None
+
+    @property
+    def safety_margin(self) -> float:
+        """The scene's d_safe, or DEFAULT_D_SAFE when it states none."""
+        return DEFAULT_D_SAFE if self.d_safe is None else float(self.d_safe)
 
     def obstacles(
         self, dtype: torch.dtype = torch.float32, device: torch.device | str | None = None
@@ -104,6 +115,8 @@ class Scene:
     def to_dict(self) -> dict:
         """The YAML mapping `from_dict` reads (a round trip gives the same scene)."""
         out: dict = {"name": self.name}
+        if self.d_safe is not None:
+            out["d_safe"] = float(self.d_safe)
         if self.cuboids:
             out["cuboids"] = [
                 {
@@ -128,7 +141,7 @@ class Scene:
     def from_dict(data: dict, source_file: Path | None = None) -> Scene:
         """Validate and build from a YAML mapping."""
         where = str(source_file or "scene")
-        allowed = {"name", "description", "cuboids", "spheres", "capsules"}
+        allowed = {"name", "description", "d_safe", "cuboids", "spheres", "capsules"}
         unknown = sorted(set(data) - allowed)
         if unknown:
             raise DescriptorError(f"{where}: unknown field(s) {unknown}; allowed fields: {sorted(allowed)}")
@@ -184,8 +197,18 @@ class Scene:
             )
             for i, c in enumerate(items("capsules", {"name", "a", "b", "radius"}))
         ]
+        d_safe = data.get("d_safe")
+        if d_safe is not None:
+            try:
+                d_safe = float(d_safe)
+            except (TypeError, ValueError):
+                raise DescriptorError(
+                    f"{where}.d_safe: expected metres (a number >= 0), got {d_safe!r}"
+                ) from None
+            if not (np.isfinite(d_safe) and d_safe >= 0):
+                raise DescriptorError(f"{where}.d_safe: expected metres (a number >= 0), got {d_safe!r}")
         return Scene(str(data["name"]), tuple(cuboids), tuple(spheres), tuple(capsules),
-                     str(data.get("description", "")), source_file)  # fmt: skip
+                     str(data.get("description", "")), source_file, d_safe)  # fmt: skip
 
 
 def list_scenes() -> list[str]:

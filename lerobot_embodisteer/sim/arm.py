@@ -175,6 +175,11 @@ def build_arm_spec(emb: Embodiment, gripper_spec: mujoco.MjSpec | None = None) -
     mujoco.mj_fullM(m, d, full)
     w = 2 * np.pi * _SERVO_HZ
     actuators = []
+    if desc.rated_torque is not None:  # the arm's rated torques replace the model file's effort limits
+        for jn, t in zip(arm_joints, desc.rated_torque, strict=True):
+            joint = spec.joint(jn)
+            joint.actfrclimited = mujoco.mjtLimited.mjLIMITED_TRUE
+            joint.actfrcrange = [-float(t), float(t)]
     for i, jn in enumerate(arm_joints):
         mii = float(full[dadr[i], dadr[i]])
         act = spec.add_actuator(name=f"act_{jn}", target=jn, trntype=mujoco.mjtTrn.mjTRN_JOINT)

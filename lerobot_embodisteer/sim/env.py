@@ -21,6 +21,7 @@ info: `is_success`, `collision` (robot touched an obstacle during this step), `e
 
 from __future__ import annotations
 
+import dataclasses
 import os
 
 os.environ.setdefault("MUJOCO_GL", "egl")
@@ -89,6 +90,15 @@ _RESET_IK_ITERS = 300
 _IK_CHUNK = 2
 _IK_POS_TOL = 2e-4
 _IK_ROT_TOL = 2e-3
+# Protective stop, as UR and Franka controllers have: the arm stops (the episode ends as a failure) when the contact
+# force on obstacles, averaged over a control step, passes STOP_FORCE_N (UR's default normal-mode force limit is 150 N), or when a joint lags its
+# target by more than STOP_TRACKING_RAD while touching an obstacle (a jam the servo cannot push through).
+STOP_FORCE_N = 150.0
+STOP_TRACKING_RAD = 0.25
+# Obstacle contacts: a stiff, barely yielding constraint (time constant 2 physics steps, impedance 0.99) so links
+# stop at the surface: the push test (`embodisteer check-physics`) checks penetration at the fastest chunk speed.
+_OBST_SOLREF = (2 * PHYSICS_DT, 1.0)
+_OBST_SOLIMP = (0.99, 0.999, 0.001, 0.5, 2.0)
 
 
 def _add_lookat_camera(scene: mujoco.MjSpec, name: str, pos, target, fovy: float = 45.0) -> None:
@@ -122,6 +132,7 @@ class EmbodiSteerEnv(gym.Env):
         ik_iters: int = _IK_ITERS,
         min_obstacles: int = 0,
         base_rule: str = "descriptor",
+        protective_stop: bool = True,
     ) -> None:
         super().__init__()
         if control_mode not in ("ee", "joint"):
@@ -144,6 +155,8 @@ class EmbodiSteerEnv(gym.Env):
         self.terminate_on_success = terminate_on_success
         self.ik_iters = int(ik_iters)
         self.min_obstacles = int(min_obstacles)  # random layouts: redraw until this many cuboids remain
+        self.protective_stop = bool(protective_stop)
+        self._stop_reason: str | None = None
         self.dropped_obstacles = []
         self._clearance_obstacles: tuple = (None, None)  # (scene, its float64 Obstacles) for min_clearance
         self.task = self.task_obj.description
@@ -160,6 +173,8 @@ class EmbodiSteerEnv(gym.Env):
             "agent_pos": spaces.Box(-np.inf, np.inf, (7,), np.float32),
             "environment_state": spaces.Box(-np.inf, np.inf, (ENV_STATE_DIM,), np.float32),
             "obstacles": spaces.Box(-np.inf, np.inf, (self.max_cuboids * CUBOID_DIM,), np.float32),
+            # The scene's safety margin (m): guidance keeps the arm this far from the obstacles.
+            "d_safe": spaces.Box(0.0, np.inf, (1,), np.float32),
         }
         # Joint positions only where the action is joint targets: a policy that outputs joint targets fails on
         # an EE-controlled env with an error naming --env.control_mode, instead of being executed as a pose.
@@ -212,7 +227,8 @@ class EmbodiSteerEnv(gym.Env):
         for i in range(self.max_cuboids):
             b = wb.add_body(name=f"obstacle{i}", mocap=True, pos=[0, 0, -5.0])
             b.add_geom(name=f"obstacle{i}", type=mujoco.mjtGeom.mjGEOM_BOX, size=[0.01, 0.01, 0.01],
-                       rgba=[0.9, 0.25, 0.2, 0.55], contype=0, conaffinity=0)  # fmt: skip
+                       rgba=[0.9, 0.25, 0.2, 0.55], contype=0, conaffinity=0, priority=1,
+                       solref=list(_OBST_SOLREF), solimp=list(_OBST_SOLIMP))  # fmt: skip
         self._gripper_desc = self.embodiment.gripper if self.embodiment is not None else load_gripper()
         gspec = build_gripper_spec(self._gripper_desc)
         self._base_in_tcp = np.linalg.inv(self._gripper_desc.tcp_matrix())
@@ -275,6 +291,7 @@ class EmbodiSteerEnv(gym.Env):
             self._free_qadr = m.jnt_qposadr[jid]
             self._free_dadr = m.jnt_dofadr[jid]
             self.dof = 0
+            self._rated_step = None
         else:
             emb = self.embodiment
             self.dof = emb.dof
@@ -285,6 +302,8 @@ class EmbodiSteerEnv(gym.Env):
                 [m.jnt_dofadr[m.joint(ARM_PREFIX + j).id] for j in emb.descriptor.joints]
             )
             self._arm_act = np.array([m.actuator(ARM_PREFIX + a).id for a in self._arm_build.actuators])
+            vel = emb.descriptor.rated_velocity
+            self._rated_step = None if vel is None else np.asarray(vel, dtype=np.float64) / CONTROL_HZ
             self._kin = emb.kinematics(torch.float64)
             self._q_lower = emb.lower.copy()
             self._q_upper = emb.upper.copy()
@@ -349,13 +368,24 @@ class EmbodiSteerEnv(gym.Env):
         return out[0], out[1]
 
     def _robot_obstacle_contact(self) -> bool:
+        """Whether a robot geom touches an obstacle now; also tracks this step's largest force and penetration."""
         d = self.data
         n = d.ncon
         if n == 0:
             return False
         g = d.contact.geom[:n]
         r, o = self._robot_geom, self._obst_geom
-        return bool(((r[g[:, 0]] & o[g[:, 1]]) | (r[g[:, 1]] & o[g[:, 0]])).any())
+        hits = np.flatnonzero((r[g[:, 0]] & o[g[:, 1]]) | (r[g[:, 1]] & o[g[:, 0]]))
+        if len(hits) == 0:
+            return False
+        force = np.zeros(6)
+        total = 0.0
+        for i in hits:
+            mujoco.mj_contactForce(self.model, d, int(i), force)
+            total += abs(force[0])  # normal component
+        self._step_impulse += total * PHYSICS_DT
+        self._step_penetration = max(self._step_penetration, float(-d.contact.dist[hits].min()))
+        return True
 
     # ----- obstacles ----------------------------------------------------------------------------------------
     def _apply_scene(self, scene: Scene) -> None:
@@ -405,6 +435,21 @@ class EmbodiSteerEnv(gym.Env):
                 if self._robot_geom[a] and self._obst_geom[b] and c.dist < margin:
                     out.add(ids.index(b))
         return out
+
+    def _obstacles_inside_margin(self, scene: Scene) -> set[int]:
+        """Cuboids closer than the scene's d_safe to a movable collision sphere of the arm's start pose."""
+        if self.embodiment is None or not scene.cuboids:
+            return set()
+        from lerobot_embodisteer.geometry.distance import sphere_obstacle_distance
+
+        kin = self.embodiment.kinematics(torch.float64)
+        st = kin(torch.as_tensor(self.joint_pos(), dtype=torch.float64))
+        obst = Scene(scene.name, scene.cuboids).obstacles(torch.float64)
+        dist, _ = sphere_obstacle_distance(
+            st.sphere_centers, kin.sphere_radius, obst, normals=False
+        )  # (N, O)
+        close = (dist[kin.sphere_movable] < scene.safety_margin).any(0)
+        return {int(i) for i in torch.nonzero(close).flatten()}
 
     # ----- reset / step -------------------------------------------------------------------------------------
     def _set_robot_home(self) -> None:
@@ -474,12 +519,12 @@ class EmbodiSteerEnv(gym.Env):
             self._apply_scene(scene)
             self.dropped_obstacles: list[str] = []
             if scene.cuboids:
-                near = self._obstacles_near_robot(layouts.START_MARGIN)
+                # Touching the start pose, or inside the margin guidance keeps: the episode would start unsafe.
+                near = self._obstacles_near_robot(layouts.START_MARGIN) | self._obstacles_inside_margin(scene)
                 if near:
                     self.dropped_obstacles = [c.name for i, c in enumerate(scene.cuboids) if i in near]
-                    self._apply_scene(
-                        Scene(scene.name, tuple(c for i, c in enumerate(scene.cuboids) if i not in near))
-                    )
+                    kept = tuple(c for i, c in enumerate(scene.cuboids) if i not in near)
+                    self._apply_scene(dataclasses.replace(scene, cuboids=kept))
             if name != "random" or len(self.scene.cuboids) >= self.min_obstacles:
                 break
         if self.dropped_obstacles:
@@ -497,6 +542,8 @@ class EmbodiSteerEnv(gym.Env):
         self._episode_collision = False
         self._max_reward = 0.0
         self._last_ik_error = 0.0
+        self._stop_reason = None
+        self._step_impulse = self._step_penetration = 0.0
         reward, success = self.task_obj.evaluate(self)
         self._max_reward = reward
         info = self._info(False, reward, success)
@@ -513,6 +560,12 @@ class EmbodiSteerEnv(gym.Env):
             "min_clearance": self.min_clearance(),
             "n_obstacles": len(self.scene.cuboids),
             "dropped_obstacles": list(self.dropped_obstacles),
+            # Robot-obstacle contact force (N) averaged over the last step (100 ms: a force sensor's filter,
+            # where the peak of a rigid impact says more about the solver than the arm) and the deepest penetration (m).
+            "contact_force_n": float(self._step_impulse * CONTROL_HZ),
+            "penetration_m": float(self._step_penetration),
+            "protective_stop": self._stop_reason is not None,
+            "protective_stop_reason": self._stop_reason,
         }
 
     def _obs(self) -> dict:
@@ -522,6 +575,7 @@ class EmbodiSteerEnv(gym.Env):
             "agent_pos": agent,
             "environment_state": self.task_obj.env_state(self.model, self.data).astype(np.float32),
             "obstacles": self.scene.flat_cuboids(self.max_cuboids).astype(np.float32),
+            "d_safe": np.array([self.scene.safety_margin], dtype=np.float32),
         }
         if self.embodiment is not None and self.control_mode == "joint":
             obs["joint_pos"] = self.joint_pos().astype(np.float32)
@@ -542,6 +596,7 @@ class EmbodiSteerEnv(gym.Env):
             raise ValueError("action contains NaN or inf")
         a = np.clip(a, self.action_space.low, self.action_space.high)
         m, d = self.model, self.data
+        self._step_impulse = self._step_penetration = 0.0
         d.ctrl[self._finger_act] = a[-1]
         collision = False
         if self.embodiment is None:
@@ -552,8 +607,8 @@ class EmbodiSteerEnv(gym.Env):
                 d.mocap_pos[self._mocap] = p0 + t * (p1 - p0)
                 d.mocap_quat[self._mocap] = slerp(q0, q1, t)
                 mujoco.mj_step(m, d)
-                if d.ncon and not collision:
-                    collision = self._robot_obstacle_contact()
+                if d.ncon and self._robot_obstacle_contact():
+                    collision = True
             self._target = (p1, q1)
         else:
             if self.control_mode == "ee":
@@ -564,17 +619,28 @@ class EmbodiSteerEnv(gym.Env):
             else:
                 q1 = a[: self.dof]
             q0 = self._target
+            if self._rated_step is not None:  # the servo's target moves at most at the rated joint speed
+                q1 = q0 + np.clip(q1 - q0, -self._rated_step, self._rated_step)
             for k in range(1, N_SUBSTEPS + 1):
                 d.ctrl[self._arm_act] = q0 + (k / N_SUBSTEPS) * (q1 - q0)
                 mujoco.mj_step(m, d)
-                if d.ncon and not collision:
-                    collision = self._robot_obstacle_contact()
+                if d.ncon and self._robot_obstacle_contact():
+                    collision = True
             self._target = q1
+            if self.protective_stop and self._stop_reason is None:
+                lag = float(np.abs(q1 - self.joint_pos()).max())
+                force = self._step_impulse * CONTROL_HZ
+                if force > STOP_FORCE_N:
+                    self._stop_reason = f"contact force {force:.0f} N > {STOP_FORCE_N:.0f} N"
+                elif collision and lag > STOP_TRACKING_RAD:
+                    self._stop_reason = f"tracking error {lag:.2f} rad > {STOP_TRACKING_RAD} rad in contact"
         self._episode_collision |= collision
         mujoco.mj_kinematics(m, d)  # poses of the integrated state (mj_step leaves them one substep behind)
         reward, success = self.task_obj.evaluate(self)
+        success = success and self._stop_reason is None  # a stopped arm has failed the task
         self._max_reward = max(self._max_reward, reward)
-        terminated = bool(success and self.terminate_on_success)
+        # A protective stop ends the episode: the arm halts where it is, the task is failed from here on.
+        terminated = bool(success and self.terminate_on_success) or self._stop_reason is not None
         return self._obs(), float(reward), terminated, False, self._info(collision, reward, success)
 
     # ----- expert -------------------------------------------------------------------------------------------

@@ -15,7 +15,9 @@ object it carries stay >= 2 cm away) while the arm bodies of typical arms pass t
 Options (the env's `obstacles=`): "none"; "random" (elements and their sizes/poses drawn per seed, at least
 one element); a named layout from `LAYOUTS` (the same elements at their nominal sizes); or the name or YAML
 path of a scene in configs/scenes (fixed world cuboids, `lerobot_embodisteer.scene.obstacles.load_scene`).
-Cuboids an arm already touches (within `START_MARGIN`) in its start pose are dropped by the env at reset.
+Each layout states the safety margin guidance keeps around it (`LAYOUT_D_SAFE`, the scene's `d_safe`). At reset the
+env drops the cuboids that would put the arm's start pose inside that margin (any movable collision sphere closer
+than d_safe, or any robot geom within `START_MARGIN`), so guidance never starts from an unsafe configuration.
 """
 
 from __future__ import annotations
@@ -34,12 +36,15 @@ __all__ = [
     "ELEMENTS",
     "RANDOM_PROBS",
     "START_MARGIN",
+    "LAYOUT_D_SAFE",
     "check_layout_name",
     "make_layout",
     "layout_names",
 ]
 
-START_MARGIN = 0.02  # m: obstacles this close to the arm at reset are removed
+START_MARGIN = (
+    0.02  # m: obstacles this close to any robot geom (the floating gripper too) at reset are removed
+)
 
 
 def _box(name: str, xyz, half, yaw: float = 0.0) -> Cuboid:
@@ -114,6 +119,11 @@ LAYOUTS: dict[str, tuple[str, ...]] = {
 }
 
 
+# d_safe (m) per built-in layout. One value for all: the per-element sweep that would justify 0.07 / 0.10 m for
+# some (as the paper's layouts) is not measured yet; a scene YAML sets its own with `d_safe:`.
+LAYOUT_D_SAFE: dict[str, float] = {"random": 0.05, **{name: 0.05 for name in LAYOUTS}}
+
+
 def layout_names() -> list[str]:
     """Every accepted `obstacles` value except scene YAML paths."""
     return ["none", "random", *LAYOUTS, *[s for s in list_scenes() if s not in LAYOUTS]]
@@ -139,9 +149,9 @@ def make_layout(name: str, task, params: dict, rng: np.random.Generator) -> Scen
         chosen = [e for e, p in RANDOM_PROBS.items() if rng.random() < p]
         if not chosen:
             chosen = [list(RANDOM_PROBS)[int(rng.integers(len(RANDOM_PROBS)))]]
-        return Scene("random", tuple(ELEMENTS[e](kp, rng) for e in chosen))
+        return Scene("random", tuple(ELEMENTS[e](kp, rng) for e in chosen), d_safe=LAYOUT_D_SAFE["random"])
     if name in LAYOUTS:
-        return Scene(name, tuple(ELEMENTS[e](kp, None) for e in LAYOUTS[name]))
+        return Scene(name, tuple(ELEMENTS[e](kp, None) for e in LAYOUTS[name]), d_safe=LAYOUT_D_SAFE[name])
     try:
         return load_scene(name)
     except DescriptorError as err:

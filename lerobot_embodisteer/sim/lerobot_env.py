@@ -3,7 +3,7 @@
 LeRobot >= 0.7 builds the env from `sim_settings()` (a gymnasium id, its kwargs, control mode and component
 names) and reads its features from the built env. Observations reach the policy as observation.state (TCP pose,
 7), observation.environment_state (14), observation.joint_pos (D, arms in joint mode only), observation.obstacles
-(max_cuboids * 10), observation.images.scene (the fixed scene camera: lerobot-eval's videos are taken from the
+(max_cuboids * 10), observation.d_safe (the scene's safety margin, 1), observation.images.scene (the fixed scene camera: lerobot-eval's videos are taken from the
 first RGB observation) and, with image_size > 0, observation.images.wrist; the action is 7-D (ee) or D + 1 (joint).
 """
 
@@ -50,6 +50,7 @@ class EmbodiSteerEnvConfig(EnvConfig):
     episode_length: int | None = None  # None = the task's max_episode_steps
     max_cuboids: int = 8
     render_mode: str = "rgb_array"
+    protective_stop: bool = True  # arms stop (episode ends) on contact force > 150 N or a jam in contact
     features: dict[str, PolicyFeature] = field(default_factory=dict)
 
     def __post_init__(self):
@@ -72,6 +73,7 @@ class EmbodiSteerEnvConfig(EnvConfig):
             "observation.obstacles": PolicyFeature(
                 type=FeatureType.STATE, shape=(self.max_cuboids * CUBOID_DIM,)
             ),
+            "observation.d_safe": PolicyFeature(type=FeatureType.STATE, shape=(1,)),
         }
         if dof and self.control_mode == "joint":
             feats["observation.joint_pos"] = PolicyFeature(type=FeatureType.STATE, shape=(dof,))
@@ -101,6 +103,7 @@ class EmbodiSteerEnvConfig(EnvConfig):
             "scene_image_size": self.scene_image_size,
             "max_cuboids": self.max_cuboids,
             "render_mode": self.render_mode,
+            "protective_stop": self.protective_stop,
         }
         if self.episode_length is not None:
             kw["max_episode_steps"] = self.episode_length

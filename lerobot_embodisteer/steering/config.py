@@ -4,12 +4,18 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-__all__ = ["SteeringConfig", "METHODS", "ARM_METHODS", "STATE_INPUTS"]
+__all__ = ["SteeringConfig", "METHODS", "ARM_METHODS", "STATE_INPUTS", "SOFT_MINS", "CG_FORMS"]
 
 # "none" keeps the policy Cartesian (absolute EE targets out); every other method drives an arm (joint targets out).
 METHODS = ("none", "ee", "joint", "ee_sampling", "ee_cbf", "joint_cg", "embodisteer")
 ARM_METHODS = METHODS[1:]
 STATE_INPUTS = ("auto", "ee", "joints")
+# Soft minimum of the sphere clearances (geometry.clearance): the paper's top-k log-mean-exp, the same capped at the
+# exact minimum in contact, or the conservative plain log-sum-exp.
+SOFT_MINS = ("topk", "topk_exact", "lse")
+# Joint w/ CG: the authors' code (hinge on the aggregated top-k h, gradient clipped before scaling by rho_t) or
+# the hinge summed over every sphere with the scaled step clipped.
+CG_FORMS = ("authors", "sum")
 
 
 @dataclass
@@ -22,6 +28,8 @@ class SteeringConfig:
     robot: str | None = None
     # Obstacles: read from this batch key when present (flat cuboids, K x 10), else from `scene`.
     obstacles_key: str = "observation.obstacles"
+    # The scene's safety margin (m, shape (B, 1)) when the batch carries it (the simulator does).
+    d_safe_key: str = "observation.d_safe"
     # A scene name (configs/scenes) or YAML path, used when the batch carries no obstacles.
     scene: str | None = None
     # Current arm joint positions (rad), shape (B, D).
@@ -30,10 +38,12 @@ class SteeringConfig:
     alpha: float = 0.1  # noise-initialisation scale
     lambda_pinv: float = 1e-3  # damping of J+ = J^T (J J^T + lambda I)^-1
     dq_max: float = 0.5  # rad, per-joint clip of each lifting update
-    # Whole-body clearance.
-    d_safe: float = 0.05  # m
+    # Whole-body clearance. d_safe (m): None = the scene's (the d_safe_key observation, else steering.scene's
+    # `d_safe:`, else 0.05); a number overrides every scene.
+    d_safe: float | None = None
     top_k: int = 4
     tau: float = 20.0
+    soft_min: str = "topk_exact"  # topk (the paper) | topk_exact | lse
     # CBF-QP guidance.
     gamma: float = 1.0
     beta: float = 50.0
@@ -44,8 +54,12 @@ class SteeringConfig:
     w_rot: float = 0.1
     dq_cbf_max: float = 0.1  # rad, per-joint clip of each guidance correction
     cbf_eps: float = 1e-8
+    # Bound on the tool displacement one correction may cause (m, predicted |J_pos dq|; 0 = unbounded, the paper):
+    # a larger correction is scaled down and the remaining violation is accepted for this reverse step.
+    max_ee_shift: float = 0.0
     # Joint w/ CG: q <- q_diff - rho_t grad L_coll, rho_t = rho * the same schedule as gamma_t.
     rho: float = 1.0
+    cg_form: str = "authors"  # authors | sum (CG_FORMS)
     # EE w/ Sampling: candidates per inference call.
     n_candidates: int = 16
     # Damped-least-squares IK for the EE baselines.
@@ -91,8 +105,14 @@ class SteeringConfig:
             raise ValueError(
                 f"steering.max_joint_step must be >= 0 (0 = no limit), got {self.max_joint_step}"
             )
-        if self.d_safe < 0 or self.gamma < 0 or self.rho < 0:
+        if (self.d_safe is not None and self.d_safe < 0) or self.gamma < 0 or self.rho < 0:
             raise ValueError("steering.d_safe, steering.gamma and steering.rho must be >= 0")
+        if self.max_ee_shift < 0:
+            raise ValueError(f"steering.max_ee_shift must be >= 0 (0 = unbounded), got {self.max_ee_shift}")
+        if self.soft_min not in SOFT_MINS:
+            raise ValueError(f"steering.soft_min={self.soft_min!r} is not one of {list(SOFT_MINS)}")
+        if self.cg_form not in CG_FORMS:
+            raise ValueError(f"steering.cg_form={self.cg_form!r} is not one of {list(CG_FORMS)}")
 
     @property
     def uses_arm(self) -> bool:

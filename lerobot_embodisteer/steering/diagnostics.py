@@ -30,6 +30,7 @@ def chunk_diagnostics(
     q: torch.Tensor,
     obstacles: Obstacles,
     target: tuple[torch.Tensor, torch.Tensor] | None = None,
+    d_safe: torch.Tensor | float = 0.05,
 ) -> dict:
     """Per-row diagnostics of a chunk q (B, H, D) realised from q_start (B, D); target = IK's EE goal (B, H, ...)."""
     info: dict = {"method": cfg.method}
@@ -43,13 +44,16 @@ def chunk_diagnostics(
     obs_bh = obstacles.insert_dims(1) if obstacles.box_center.dim() == 3 else obstacles
     radius = kin.sphere_radius
     d0, _ = sphere_clearance(kin(q_start).sphere_centers, radius, obstacles, normals=False)
-    h, grad, _ = clearance_and_grad(kin, q, obs_bh, cfg.top_k, cfg.tau, state=st)
+    h, grad, _ = clearance_and_grad(kin, q, obs_bh, cfg.top_k, cfg.tau, state=st, form=cfg.soft_min)
     d, _ = sphere_clearance(st.sphere_centers, radius, obs_bh, normals=False)  # (B, H, N)
-    active = h < cfg.d_safe
+    margin = torch.as_tensor(d_safe, dtype=h.dtype, device=h.device)
+    margin = margin.reshape(-1, 1) if margin.dim() == 1 else margin
+    active = h < margin
     degenerate = active & (grad.norm(dim=-1) < _DEGENERATE_GRAD)
     deepest = d.flatten(1).argmin(-1) % d.shape[-1]  # sphere index of each row's worst distance
     moved = kin.sphere_ancestor_t.sum(0) > 0  # (N,) spheres some joint moves
     info.update(
+        d_safe_m=margin.expand(h.shape[0], 1).squeeze(-1).tolist(),
         min_clearance_start_m=d0.amin(-1).tolist(),
         min_clearance_m=d.flatten(1).amin(-1).tolist(),
         active_constraints=active.sum(-1).tolist(),

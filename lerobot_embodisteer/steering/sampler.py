@@ -21,7 +21,11 @@ from dataclasses import dataclass, field
 
 import torch
 
-from lerobot_embodisteer.geometry.clearance import clearance_and_grad, hinge_cost_and_grad
+from lerobot_embodisteer.geometry.clearance import (
+    clearance_and_grad,
+    hinge_cost_and_grad,
+    topk_hinge_cost_and_grad,
+)
 from lerobot_embodisteer.geometry.distance import Obstacles
 from lerobot_embodisteer.geometry.kinematics import ArmKinematics, KinematicsState
 from lerobot_embodisteer.geometry.poses import pose_twist
@@ -50,6 +54,13 @@ class ArmProblem:
     obstacles: Obstacles  # unbatched (O, ...) or batched (B, O, ...)
     lower: torch.Tensor  # (D,) joint limits (-inf/inf for continuous joints)
     upper: torch.Tensor
+    # Safety margin (m): one for all rows or (B,) per row (each episode's scene states its own).
+    d_safe: torch.Tensor | float = 0.05
+
+    def margin(self, extra_dims: int = 1) -> torch.Tensor:
+        """d_safe shaped to broadcast against (B, H) (extra_dims=1) or (B, H, N) (extra_dims=2) quantities."""
+        m = torch.as_tensor(self.d_safe, dtype=self.q_start.dtype, device=self.q_start.device)
+        return m.reshape(-1, *([1] * extra_dims)) if m.dim() == 1 else m
 
 
 @dataclass
@@ -129,13 +140,22 @@ def _cbf_step(
     timer: _Timer,
 ) -> tuple[torch.Tensor, KinematicsState | None]:
     """One guidance correction at q_diff; also returns FK(q) when q is unchanged (every constraint inactive)."""
-    h, grad, st = clearance_and_grad(prob.kin, q, obstacles, cfg.top_k, cfg.tau)
+    h, grad, st = clearance_and_grad(prob.kin, q, obstacles, cfg.top_k, cfg.tau, form=cfg.soft_min)
     timer.lap("clearance")
-    b = gamma_t * (cfg.d_safe - h)
+    b = gamma_t * (prob.margin() - h)
     if not bool((b > 0).any()):
         return q, st  # safe everywhere: dq* = 0, and the kinematics at q are already known
     dq = cbf_correction(grad, b, task_metric(st.jacobian, cfg.w_pos, cfg.w_rot, cfg.lambda_cbf), cfg.cbf_eps)
-    return _clamp(q + dq.clamp(-cfg.dq_cbf_max, cfg.dq_cbf_max), prob), None
+    return _clamp(q + _bounded(cfg, dq, st.jacobian), prob), None
+
+
+def _bounded(cfg: SteeringConfig, dq: torch.Tensor, jac: torch.Tensor) -> torch.Tensor:
+    """The clipped correction, scaled down where its predicted tool displacement |J_pos dq| passes max_ee_shift."""
+    dq = dq.clamp(-cfg.dq_cbf_max, cfg.dq_cbf_max)
+    if cfg.max_ee_shift <= 0:
+        return dq
+    shift = (jac[..., :3, :] @ dq.unsqueeze(-1)).squeeze(-1).norm(dim=-1, keepdim=True)
+    return dq * (cfg.max_ee_shift / shift.clamp_min(1e-12)).clamp_max(1.0)
 
 
 def _clamp(q: torch.Tensor, prob: ArmProblem) -> torch.Tensor:
@@ -160,6 +180,7 @@ class _JointStep:
         self.cfg, self.prob, self.codec, self.timer = cfg, prob, codec, timer
         self.p0, self.r0 = _bh(prob.base_pos), _bh(prob.base_rot)
         self.obstacles = _obstacles_bh(prob.obstacles)
+        self.margin = prob.margin()  # d_safe against (B, H) clearances
         self.eager = not cfg.compile
         self.fn = self.step if self.eager else _compiled(self.step)
 
@@ -176,18 +197,28 @@ class _JointStep:
         lap("kinematics")
         st = None
         if guide and cfg.method == "embodisteer":
-            h, grad, st_diff = clearance_and_grad(prob.kin, q, self.obstacles, cfg.top_k, cfg.tau)
+            h, grad, st_diff = clearance_and_grad(
+                prob.kin, q, self.obstacles, cfg.top_k, cfg.tau, form=cfg.soft_min
+            )
             lap("clearance")
-            b = gamma_t * (cfg.d_safe - h)
+            b = gamma_t * (self.margin - h)
             if self.eager and not bool((b > 0).any()):
                 st = st_diff  # every constraint inactive: dq* = 0 and FK(q) is already known
             else:
                 metric = task_metric(st_diff.jacobian, cfg.w_pos, cfg.w_rot, cfg.lambda_cbf)
                 dq = cbf_correction(grad, b, metric, cfg.cbf_eps)
-                q = _clamp(q + dq.clamp(-cfg.dq_cbf_max, cfg.dq_cbf_max), prob)
+                q = _clamp(q + _bounded(cfg, dq, st_diff.jacobian), prob)
+            lap("guidance")
+        elif guide and cfg.method == "joint_cg" and cfg.cg_form == "authors":
+            # The authors' form: hinge on the aggregated clearance, gradient clipped, then scaled by rho_t.
+            _, grad, _ = topk_hinge_cost_and_grad(
+                prob.kin, q, self.obstacles, self.margin, cfg.top_k, cfg.tau, form=cfg.soft_min
+            )
+            lap("clearance")
+            q = _clamp(q - gamma_t * grad.clamp(-cfg.dq_cbf_max, cfg.dq_cbf_max), prob)
             lap("guidance")
         elif guide and cfg.method == "joint_cg":
-            _, grad, _ = hinge_cost_and_grad(prob.kin, q, self.obstacles, cfg.d_safe)
+            _, grad, _ = hinge_cost_and_grad(prob.kin, q, self.obstacles, prob.margin(2))
             lap("clearance")
             q = _clamp(q - (gamma_t * grad).clamp(-cfg.dq_cbf_max, cfg.dq_cbf_max), prob)
             lap("guidance")
@@ -291,7 +322,7 @@ def steer_chunk(
     def diagnose(q: torch.Tensor, target=None) -> dict:
         if not cfg.diagnostics:
             return {}
-        return chunk_diagnostics(cfg, prob.kin, prob.q_start, q, prob.obstacles, target)
+        return chunk_diagnostics(cfg, prob.kin, prob.q_start, q, prob.obstacles, target, prob.d_safe)
 
     if cfg.method in ("joint", "joint_cg", "embodisteer"):
         q, grip_norm, st = _joint_space(cfg, denoise, n_steps, codec, prob, noise, timer, steps)
@@ -311,7 +342,7 @@ def steer_chunk(
                      cfg.ik_iters, cfg.ik_damping, cfg.ik_max_step, cfg.ik_rot_weight)  # fmt: skip
         timer.lap("ik")
         obs = prob.obstacles.insert_dims(2) if prob.obstacles.box_center.dim() == 3 else prob.obstacles
-        h, _, _ = clearance_and_grad(prob.kin, q, obs, cfg.top_k, cfg.tau)  # (B, C, H)
+        h, _, _ = clearance_and_grad(prob.kin, q, obs, cfg.top_k, cfg.tau, form=cfg.soft_min)  # (B, C, H)
         timer.lap("clearance")
         best = h.min(-1).values.argmax(-1)  # the candidate whose worst step is safest
         idx = torch.arange(b, device=noise.device)

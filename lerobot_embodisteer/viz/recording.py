@@ -125,7 +125,7 @@ def record_episode(
                 rec.log(
                     "world/arm/spheres",
                     rr.Points3D(ks.sphere_centers[0].numpy(), radii=kin.sphere_radius.numpy(),
-                                colors=clearance_colors(d, st_cfg.d_safe)),
+                                colors=clearance_colors(d, env.unwrapped.scene.safety_margin if st_cfg.d_safe is None else st_cfg.d_safe)),
                 )  # fmt: skip
                 links = torch.cat([ks.joint_origin[0], ks.tcp_pos[0][None]]).numpy()
                 rec.log("world/arm/links", rr.LineStrips3D([links], colors=[[90, 90, 90]], radii=0.01))

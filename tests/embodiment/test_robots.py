@@ -67,8 +67,15 @@ def test_descriptor_errors_name_the_field(tmp_path):
         RobotDescriptor.from_yaml(_yaml(tmp_path, q_start=[0.0, 0.0]))
     with pytest.raises(DescriptorError, match="do not match the movable joints"):
         load_embodiment(
-            _yaml(tmp_path, joints=["shoulder_pan_joint", "shoulder_lift_joint"], q_start=[0.0, 0.0])
-        )
+            _yaml(tmp_path, joints=["shoulder_pan_joint", "shoulder_lift_joint"], q_start=[0.0, 0.0],
+                  rated_torque=None, rated_velocity=None)
+        )  # fmt: skip
+    with pytest.raises(DescriptorError, match=r"rated_torque \(one per joint in `joints`\): expected 6"):
+        RobotDescriptor.from_yaml(_yaml(tmp_path, rated_torque=[150.0, 150.0]))
+    with pytest.raises(DescriptorError, match="rated_velocity: must be positive"):
+        RobotDescriptor.from_yaml(_yaml(tmp_path, rated_velocity=[3.0, 3.0, 3.0, 0.0, 3.0, 3.0]))
+    with pytest.raises(DescriptorError, match="rated_source: say where"):
+        RobotDescriptor.from_yaml(_yaml(tmp_path, rated_source=""))
     with pytest.raises(DescriptorError, match="model.path: file not found"):
         load_embodiment(_yaml(tmp_path, model={"path": "missing.urdf"}))
     with pytest.raises(DescriptorError, match="model.package 'no-such-dist' is not installed"):

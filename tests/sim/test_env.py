@@ -27,7 +27,7 @@ def test_check_env_floating(task):
     env = EmbodiSteerEnv(task, image_size=32, obstacles="random")
     check_env(env)
     obs, info = env.reset(seed=1)
-    assert set(obs) == {"agent_pos", "environment_state", "obstacles", "pixels"}
+    assert set(obs) == {"agent_pos", "environment_state", "obstacles", "d_safe", "pixels"}
     assert obs["pixels"]["wrist"].shape == (32, 32, 3) and obs["pixels"]["wrist"].std() > 0
     frame = env.render()
     assert frame.shape == (240, 320, 3) and frame.dtype == np.uint8 and frame.std() > 0
@@ -242,7 +242,7 @@ def test_policy_kinematics_match_the_simulator(arm):
 
 
 def test_dropped_cuboids_are_reported_and_demo_seeds_keep_obstacles():
-    """Random layouts drop cuboids touching the start pose (reported per episode); with min_obstacles (demo,
+    """Random layouts drop cuboids touching the start pose or inside its d_safe (reported per episode); with min_obstacles (demo,
     record) the layout is drawn again instead of leaving the episode without obstacles."""
     plain = EmbodiSteerEnv("place", robot="panda", obstacles="random")
     _, info = plain.reset(seed=1)
@@ -254,6 +254,6 @@ def test_dropped_cuboids_are_reported_and_demo_seeds_keep_obstacles():
     # Seeds that already had obstacles are unchanged (benchmark episodes do not move).
     _, a = plain.reset(seed=3)
     _, b = kept.reset(seed=3)
-    assert a["n_obstacles"] == b["n_obstacles"] == 4
+    assert a["n_obstacles"] == b["n_obstacles"] == 3
     plain.close()
     kept.close()

@@ -138,7 +138,7 @@ def test_embodisteer_clears_obstacle_and_keeps_ee_better_than_cost_guidance(setu
     _, kin, _, _, codec, _, denoise, _, _ = setup
     obs = _elbow_box(setup)
     prob = _problem(setup, obs)
-    base = SteeringConfig(robot="panda", d_safe=0.05)
+    base = SteeringConfig(robot="panda", d_safe=0.05, soft_min="topk")  # the paper's clearance
     unguided = steer_chunk(dataclasses.replace(base, method="joint"), denoise, T, codec, _noise(), prob)
     assert _min_distance(kin, unguided.q, obs) < 0.0  # the unguided chunk collides
     guided = steer_chunk(dataclasses.replace(base, method="embodisteer"), denoise, T, codec, _noise(), prob)

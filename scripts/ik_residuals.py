@@ -1,0 +1,64 @@
+"""IK residuals of the `ee` baseline without obstacles: how far the joint targets it sends miss the policy's EE targets.
+
+    python scripts/ik_residuals.py --out outputs/ik --episodes 10 [--override --steering.ik_iters=100 ...]
+
+Every chunk's largest position / rotation residual (policy.last_info) is recorded per arm next to the episode's
+success, with the floating gripper's TSR on the same seeds as the reference.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from collections import defaultdict
+from pathlib import Path
+
+import numpy as np
+
+from lerobot_embodisteer.eval.rollout import PolicyRunner
+from lerobot_embodisteer.eval.runner import evaluate
+
+DEFAULT_CKPT = Path(__file__).resolve().parents[1] / "lerobot_embodisteer" / "assets" / "policies" / "place"
+
+
+def main() -> None:
+    """Run ee (and floating) episodes, print residual percentiles and TSR per arm."""
+    p = argparse.ArgumentParser(description=__doc__)
+    p.add_argument("--out", type=Path, required=True)
+    p.add_argument("--checkpoint", type=Path, default=DEFAULT_CKPT)
+    p.add_argument("--task", default="place")
+    p.add_argument("--robots", default="ur5,panda,xarm6")
+    p.add_argument("--episodes", type=int, default=10)
+    p.add_argument("--override", action="append", default=[])
+    args = p.parse_args()
+    runner = PolicyRunner(args.checkpoint, "cpu", args.override)
+    res: dict = defaultdict(lambda: {"pos": [], "rot": []})
+    orig = runner.policy.predict_action_chunk
+
+    def chunk(batch, *, noise=None):
+        out = orig(batch, noise=noise)
+        info = runner.policy.last_info
+        if "ik_residual_pos_m" in info:
+            r = res[runner.policy.config.steering.robot]
+            r["pos"] += info["ik_residual_pos_m"]
+            r["rot"] += info["ik_residual_rot_rad"]
+        return out
+
+    runner.policy.predict_action_chunk = chunk
+    robots = args.robots.split(",")
+    rows = evaluate(args.checkpoint, args.out, [args.task], robots + ["floating"], ["ee", "none"], ["none"],
+                    args.episodes, runner=runner, batch_size=10, progress=False)  # fmt: skip
+    summary = {"overrides": args.override, "tsr": {r["robot"]: r["tsr"] for r in rows}, "residuals": {}}
+    for robot, r in res.items():
+        pos, rot = 1000 * np.asarray(r["pos"]), np.degrees(np.asarray(r["rot"]))
+        summary["residuals"][robot] = {
+            "chunks": len(pos),
+            "pos_mm_p50_p90_max": [round(float(np.percentile(pos, q)), 2) for q in (50, 90, 100)],
+            "rot_deg_p50_p90_max": [round(float(np.percentile(rot, q)), 2) for q in (50, 90, 100)],
+        }
+    (args.out / "ik_residuals.json").write_text(json.dumps(summary, indent=1))
+    print(json.dumps(summary))
+
+
+if __name__ == "__main__":
+    main()
