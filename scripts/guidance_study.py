@@ -32,14 +32,15 @@ def instrument(runner: PolicyRunner, departures: dict) -> None:
     """Record, per arm, the EE departure of every guided chunk from its unguided twin (same noise)."""
     policy = runner.policy
     original = policy.sample_chunk
+    last: dict = {}
 
     def sample_chunk(batch, noise=None, timings=False, trace=None):
         st = policy.config.steering
         if st.method not in ("embodisteer", "joint_cg"):
             return original(batch, noise=noise, timings=timings, trace=trace)
+        b = batch["observation.state"].shape[0]
         if noise is None:  # drawn exactly as sample_chunk would: the episodes equal uninstrumented ones
             device, dtype = policy._device_dtype()
-            b = batch["observation.state"].shape[0]
             noise = torch.randn(b, policy.config.horizon, 10, device=device, dtype=dtype)
         res = original(batch, noise=noise, timings=timings, trace=trace)
         method = st.method
@@ -50,7 +51,16 @@ def instrument(runner: PolicyRunner, departures: dict) -> None:
             st.method = method
         n = policy.config.n_action_steps
         dep = (res.ee_pos[:, :n] - ref.ee_pos[:, :n]).norm(dim=-1).amax(-1)
-        departures[st.robot].extend((1000 * dep).tolist())
+        # Rows whose episode ended keep their last observation in a lockstep batch: their chunks never run.
+        state = batch["observation.state"].reshape(b, -1)
+        prev = last.get("state")
+        live = (
+            torch.ones(len(state), dtype=torch.bool)
+            if prev is None or prev.shape != state.shape
+            else (state != prev).any(-1)
+        )
+        last["state"] = state.clone()
+        departures[st.robot].extend((1000 * dep[live]).tolist())
         return res
 
     policy.sample_chunk = sample_chunk

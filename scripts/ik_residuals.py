@@ -34,21 +34,33 @@ def main() -> None:
     runner = PolicyRunner(args.checkpoint, "cpu", args.override)
     res: dict = defaultdict(lambda: {"pos": [], "rot": []})
     orig = runner.policy.predict_action_chunk
+    last: dict = {}
 
     def chunk(batch, *, noise=None):
         out = orig(batch, noise=noise)
         info = runner.policy.last_info
+        state = batch["observation.state"].reshape(batch["observation.state"].shape[0], -1)
+        # Rows whose episode has ended keep their last observation (lockstep batches): their chunks are never
+        # executed, and the policy's targets there say nothing about tracking. Count live rows only.
+        prev = last.get("state")
+        live = (
+            [True] * len(state)
+            if prev is None or prev.shape != state.shape
+            else (state != prev).any(-1).tolist()
+        )
+        last["state"] = state.clone()
         if "ik_residual_pos_m" in info:
             r = res[runner.policy.config.steering.robot]
-            r["pos"] += info["ik_residual_pos_m"]
-            r["rot"] += info["ik_residual_rot_rad"]
+            r["pos"] += [v for v, ok in zip(info["ik_residual_pos_m"], live, strict=True) if ok]
+            r["rot"] += [v for v, ok in zip(info["ik_residual_rot_rad"], live, strict=True) if ok]
         return out
 
     runner.policy.predict_action_chunk = chunk
     robots = args.robots.split(",")
     rows = evaluate(args.checkpoint, args.out, [args.task], robots + ["floating"], ["ee", "none"], ["none"],
                     args.episodes, runner=runner, batch_size=10, progress=False)  # fmt: skip
-    summary = {"overrides": args.override, "tsr": {r["robot"]: r["tsr"] for r in rows}, "residuals": {}}
+    summary = {"overrides": args.override, "tsr": {f"{r['robot']}/{r['method']}": r["tsr"] for r in rows},
+               "residuals": {}}  # fmt: skip
     for robot, r in res.items():
         pos, rot = 1000 * np.asarray(r["pos"]), np.degrees(np.asarray(r["rot"]))
         summary["residuals"][robot] = {

@@ -76,7 +76,7 @@ def evaluate_checkpoints(args: argparse.Namespace, out: Path) -> list[dict]:
                     seed=1000, batch_size=10, progress=False,
                     overrides=[f"--n_action_steps={args.n_action_steps}"],
                 )  # fmt: skip
-            row = json.loads(summary.read_text())["rows"][0]
+            row = json.loads(summary.read_text())[0]
             k = round(row["tsr"] * row["n_episodes"] / 100)
             lo, hi = wilson(k, row["n_episodes"])
             rows.append({"step": int(step_dir.name), "weights": "ema" if weights.endswith("ema") else "raw",
