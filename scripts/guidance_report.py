@@ -1,0 +1,139 @@
+"""Write results/guidance.md and results/plots/guidance_*.png from the guidance-study, oracle and physics outputs.
+
+python scripts/guidance_report.py --study outputs/guidance --oracle outputs/oracle --out results
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+
+
+def wilson(p: float | None, n: int, z: float = 1.96) -> tuple[float, float]:
+    """95 % Wilson interval (percent) of a rate given in percent over n trials."""
+    if p is None or n == 0:
+        return (float("nan"), float("nan"))
+    q = p / 100
+    den = 1 + z * z / n
+    mid = (q + z * z / (2 * n)) / den
+    half = z * ((q * (1 - q) / n + z * z / (4 * n * n)) ** 0.5) / den
+    return 100 * max(0.0, mid - half), 100 * min(1.0, mid + half)
+
+
+def fmt(p: float | None, n: int) -> str:
+    """'26.7 [17.1, 39.0]' (rate and its interval)."""
+    if p is None:
+        return "-"
+    lo, hi = wilson(p, n)
+    return f"{p:.1f} [{lo:.0f}, {hi:.0f}]"
+
+
+def table(rows: dict, names: list[str]) -> list[str]:
+    """Markdown rows: variant, TSR, COR, success if clean / if collided, stops, n."""
+    out = ["| variant | overrides | TSR [95 % CI] | COR [95 % CI] | success if clean | success if collided | "
+           "protective stops | n |", "|---|---|---|---|---|---|---|---|"]  # fmt: skip
+    for name in names:
+        if name not in rows:
+            continue
+        r, a = rows[name], rows[name]["all"]
+        n_clean = a["n"] - a["n_collided"]
+        out.append(
+            f"| {name} | {' '.join(r['overrides']) or '-'} | {fmt(a['tsr'], a['n'])} | {fmt(a['cor'], a['n'])} | "
+            f"{fmt(a['success_clean'], n_clean)} | {fmt(a['success_given_collision'], a['n_collided'])} | "
+            f"{a['protective_stops']} | {a['n']} |"
+        )
+    return out
+
+
+def main() -> None:
+    """Read the study outputs and write the report."""
+    p = argparse.ArgumentParser(description=__doc__)
+    p.add_argument("--study", type=Path, default=Path("outputs/guidance"))
+    p.add_argument("--oracle", type=Path, default=Path("outputs/oracle"))
+    p.add_argument("--physics", type=Path, default=Path("outputs/physics"))
+    p.add_argument("--out", type=Path, default=Path("results"))
+    args = p.parse_args()
+    runs = {k: json.loads((args.study / k / "table.json").read_text())
+            for k in ("before", "after", "after_nostop") if (args.study / k / "table.json").is_file()}  # fmt: skip
+    md = ["# Guidance fidelity and contact faults: measurements", ""]
+    md += ["Policy: the embedded `place` checkpoint. Task `place`, arms UR5 (6-DoF), Panda (7), xArm6 (6), random "
+           "obstacles, seeds 0-19 per arm (60 episodes per row, the same seeds and diffusion noise for every row). "
+           "Commands: `scripts/guidance_study.py` (variants below), `scripts/oracle.py`, `embodisteer "
+           "check-physics`; this report: `scripts/guidance_report.py`. Intervals: Wilson 95 %.", ""]  # fmt: skip
+    if "before" in runs:
+        md += [
+            "## Before (commit b3cdc62: paper clearance, 2 cm start margin, no protective stop, URDF torques)",
+            "",
+        ]
+        md += table(runs["before"]["rows"], list(runs["before"]["rows"]))
+        md += [""]
+    if "after" in runs:
+        md += ["## After (this issue's simulator: protective stop on, start poses outside d_safe, stiff contacts, "
+               "rated torques / speeds)", ""]  # fmt: skip
+        md += table(runs["after"]["rows"], list(runs["after"]["rows"])) + [""]
+        md += ["EE departure of guided chunks from their unguided twin (same noise and observation, executed part, "
+               "largest distance per chunk, live episodes only):", "",
+               "| variant | arm (DoF) | chunks | median mm | p90 mm |", "|---|---|---|---|---|"]  # fmt: skip
+        dof = {"ur5": 6, "panda": 7, "xarm6": 6}
+        for name, per in runs["after"]["ee_departure"].items():
+            for arm, d in per.items():
+                md.append(
+                    f"| {name} | {arm} ({dof.get(arm, '?')}) | {d['chunks']} | {d['median_mm']} | {d['p90_mm']} |"
+                )
+        md += ["", "Per-seed transitions (collided / clean x failed / succeeded), Joint -> variant:", ""]
+        for pair, tr in runs["after"]["transitions"].items():
+            md.append(f"- `{pair}`: " + ", ".join(f"{k}: {v}" for k, v in sorted(tr.items())))
+        md += [""]
+    if "after_nostop" in runs:
+        md += ["## After, protective stop off (the same simulator otherwise)", ""]
+        md += table(runs["after_nostop"]["rows"], list(runs["after_nostop"]["rows"])) + [""]
+    oracle = args.oracle / "oracle.md"
+    if oracle.is_file():
+        md += ["## Oracle: the expert's EE path with local whole-body collision-aware IK", "",
+               "Per control step: IK to the expert's target, then CBF-QP corrections (EmbodiSteer's metric) while "
+               "the tool stays within 1 cm. Local: it cannot switch to another IK branch (elbow up / down), so a "
+               "contact it cannot avoid may still be avoidable by a planner. `dropped`: the element lies inside "
+               "d_safe of the start pose and the env removes it.", ""]  # fmt: skip
+        md += oracle.read_text().strip().splitlines() + [""]
+    phys = args.physics / "check_physics.log"
+    before = args.physics / "before_default_contacts.json"
+    if phys.is_file():
+        last = json.loads(phys.read_text().strip().splitlines()[-1])["robots"]
+        old = json.loads(before.read_text()) if before.is_file() else {}
+        md += ["## Push test (`embodisteer check-physics`): pan sweep into a 3 cm beam at 0.5 / 2 / 5 rad/s", "",
+               "| arm | max penetration mm, MuJoCo default contacts | max penetration mm, now | pass-through now |",
+               "|---|---|---|---|"]  # fmt: skip
+        for arm, r in last.items():
+            o = old.get(arm, {}).get("max_penetration_mm", "-")
+            md.append(f"| {arm} | {o} | {r['max_penetration_mm']} | {r['pass_through']} |")
+        md += [""]
+    (args.out / "guidance.md").write_text("\n".join(md) + "\n")
+    # Plot: TSR and COR with intervals per variant (after).
+    if "after" in runs:
+        rows = runs["after"]["rows"]
+        names = list(rows)
+        fig, axes = plt.subplots(1, 2, figsize=(11, 3.6))
+        for ax, key in zip(axes, ("tsr", "cor"), strict=True):
+            vals = [rows[n]["all"][key] for n in names]
+            ci = [wilson(v, rows[n]["all"]["n"]) for v, n in zip(vals, names, strict=True)]
+            err = [
+                [v - lo for v, (lo, _) in zip(vals, ci, strict=True)],
+                [hi - v for v, (_, hi) in zip(vals, ci, strict=True)],
+            ]
+            ax.bar(names, vals, yerr=err, capsize=3, color="#4477aa" if key == "tsr" else "#cc6677")
+            ax.set_title(f"{key.upper()} (%), place, ur5/panda/xarm6, 60 episodes, 95 % CI")
+            ax.tick_params(axis="x", rotation=35)
+        fig.tight_layout()
+        (args.out / "plots").mkdir(parents=True, exist_ok=True)
+        fig.savefig(args.out / "plots" / "guidance_variants.png", dpi=110)
+    print(f"wrote {args.out / 'guidance.md'}")
+
+
+if __name__ == "__main__":
+    main()
