@@ -264,7 +264,7 @@ def cmd_reproduce(args) -> int:
         methods=_split(args.methods) if args.methods else defaults.methods,
         obstacles=_split(args.obstacles),
         episodes=args.episodes, seed=args.seed, demos=args.demos, images=args.images, preset=args.preset,
-        steps=args.steps, batch_size=args.batch_size, lr=args.lr, n_action_steps=args.n_action_steps,
+        steps=args.steps, batch_size=args.batch_size, lr=args.lr, ema=args.ema, n_action_steps=args.n_action_steps,
         device=args.policy.device, jobs=args.jobs, checkpoints=ckpts,
         ablations=[a.strip() for a in args.ablations.split(";") if a.strip()],
         ablation_robots=_split(args.ablation_robots) if args.ablation_robots else [],

@@ -125,6 +125,7 @@ class ReproduceCmd:
     steps: int = 6000  # lerobot-train steps per task
     batch_size: int = 32  # lerobot-train batch size
     lr: float = 5e-4  # lerobot-train learning rate
+    ema: bool = True  # keep LeRobot's EMA of the weights (--ema.type=warmup) and evaluate the EMA checkpoint
     n_action_steps: int = 8  # actions executed per chunk
     jobs: int = 1  # parallel evaluation processes
     checkpoints: str = ""  # TASK=PATH,...: evaluate these checkpoints instead of training

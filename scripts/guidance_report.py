@@ -64,7 +64,7 @@ def main() -> None:
     md = ["# Guidance fidelity and contact faults: measurements", ""]
     md += ["Policy: the embedded `place` checkpoint. Task `place`, arms UR5 (6-DoF), Panda (7), xArm6 (6), random "
            "obstacles, seeds 0-19 per arm (60 episodes per row, the same seeds and diffusion noise for every row). "
-           "Commands: `scripts/guidance_study.py` (variants below), `scripts/oracle.py`, `embodisteer "
+           "Raw rows: `results/guidance/*.json`. Commands: `scripts/guidance_study.py` (variants below; the exact invocations are in each JSON's `settings`), `scripts/oracle.py`, `embodisteer "
            "check-physics`; this report: `scripts/guidance_report.py`. Intervals: Wilson 95 %.", ""]  # fmt: skip
     if "before" in runs:
         md += [

@@ -60,6 +60,7 @@ class ReproduceConfig:
     steps: int = 6000
     batch_size: int = 32
     lr: float = 5e-4
+    ema: bool = True  # LeRobot's EMA of the weights; the evaluated (and embedded) checkpoint is the EMA one
     n_action_steps: int = 8
     device: str = "cpu"
     jobs: int = 1
@@ -141,7 +142,7 @@ def train_command(cfg: ReproduceConfig, task: str, data_root: Path, out_dir: Pat
         f"--dataset.repo_id=local/embodisteer_{task}", f"--dataset.root={data_root}",
         f"--steps={cfg.steps}", f"--batch_size={cfg.batch_size}", "--num_workers=1",
         f"--save_freq={cfg.steps}", f"--log_freq={max(1, cfg.steps // 20)}", f"--output_dir={out_dir}",
-        "--trackio.enable=false", f"--seed={cfg.seed}",
+        "--trackio.enable=false", f"--seed={cfg.seed}", *(["--ema.type=warmup"] if cfg.ema else []),
     ]  # fmt: skip
 
 
@@ -150,7 +151,7 @@ def train_stage(cfg: ReproduceConfig, task: str, data_root: Path) -> Path:
     if task in cfg.checkpoints:
         return Path(cfg.checkpoints[task])
     out_dir = cfg.out / "train" / task
-    ckpt = out_dir / "checkpoints" / "last" / "pretrained_model"
+    ckpt = out_dir / "checkpoints" / "last" / ("pretrained_model_ema" if cfg.ema else "pretrained_model")
     if (ckpt / "model.safetensors").is_file():
         return ckpt
     if out_dir.exists():  # lerobot-train refuses to overwrite an output folder
@@ -257,7 +258,7 @@ def embed_stage(cfg: ReproduceConfig, ckpts: dict[str, Path], rows: list[dict]) 
         [
             f"Trained by `embodisteer reproduce` ({datetime.now(UTC).date()}) on {cfg.demos} scripted floating-gripper "
             f"`{task}` demos: `--policy.preset={cfg.preset}`, {cfg.steps} lerobot-train steps, batch {cfg.batch_size}, "
-            f"lr {cfg.lr}, n_action_steps {cfg.n_action_steps}, seed {cfg.seed}. Weight matrices stored in float16.",
+            f"lr {cfg.lr}, n_action_steps {cfg.n_action_steps}, seed {cfg.seed}{', EMA weights (--ema.type=warmup)' if cfg.ema else ''}. Weight matrices stored in float16.",
             "",
             f"- floating gripper, no obstacles: {fmt(base)}",
             f"- `ee` on {', '.join(cfg.robots)}, obstacles `{obst}`: {fmt(ee)}",

@@ -1,0 +1,53 @@
+"""Plot the learning curves written by scripts/learning_curve.py (floating-gripper TSR vs lerobot-train steps, raw
+and EMA weights, 95 % Wilson intervals) as results/plots/learning_curve.png and print them as a Markdown table.
+
+    python scripts/training_report.py outputs/t12/place_cpu_b64_ema outputs/t12/mug_cpu_b64_ema --out results
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+
+
+def main() -> None:
+    """Read curve_nas*.json of every run folder, plot, print the table."""
+    p = argparse.ArgumentParser(description=__doc__)
+    p.add_argument("runs", nargs="+", type=Path)
+    p.add_argument("--out", type=Path, default=Path("results"))
+    args = p.parse_args()
+    fig, ax = plt.subplots(figsize=(7, 4))
+    lines = ["| run | step | weights | floating TSR [95 % CI] | n |", "|---|---|---|---|---|"]
+    for run in args.runs:
+        for curve in sorted(run.glob("curve_nas*.json")):
+            data = json.loads(curve.read_text())
+            for weights, style in (("raw", "--"), ("ema", "-")):
+                rows = sorted((r for r in data["rows"] if r["weights"] == weights), key=lambda r: r["step"])
+                if not rows:
+                    continue
+                x = [r["step"] for r in rows]
+                y = [r["tsr"] for r in rows]
+                lo = [r["tsr"] - r["ci95"][0] for r in rows]
+                hi = [r["ci95"][1] - r["tsr"] for r in rows]
+                ax.errorbar(x, y, yerr=[lo, hi], fmt="o" + style, capsize=3, label=f"{run.name} {weights}")
+                lines += [f"| {run.name} | {r['step']} | {weights} | {r['tsr']:.0f} [{r['ci95'][0]:.0f}, "
+                          f"{r['ci95'][1]:.0f}] | {r['n']} |" for r in rows]  # fmt: skip
+    ax.set_xlabel("lerobot-train steps")
+    ax.set_ylabel("floating-gripper TSR (%), no obstacles")
+    ax.set_ylim(0, 100)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    (args.out / "plots").mkdir(parents=True, exist_ok=True)
+    fig.savefig(args.out / "plots" / "learning_curve.png", dpi=110)
+    print("\n".join(lines))
+
+
+if __name__ == "__main__":
+    main()
