@@ -30,6 +30,8 @@ def main() -> None:
     p.add_argument("--robots", default="ur5,panda,xarm6")
     p.add_argument("--episodes", type=int, default=10)
     p.add_argument("--override", action="append", default=[])
+    p.add_argument("--methods", default="ee,none", help="ee, and none = the env's own IK per step")
+    p.add_argument("--no-floating", action="store_true")
     args = p.parse_args()
     runner = PolicyRunner(args.checkpoint, "cpu", args.override)
     res: dict = defaultdict(lambda: {"pos": [], "rot": []})
@@ -57,7 +59,8 @@ def main() -> None:
 
     runner.policy.predict_action_chunk = chunk
     robots = args.robots.split(",")
-    rows = evaluate(args.checkpoint, args.out, [args.task], robots + ["floating"], ["ee", "none"], ["none"],
+    rows = evaluate(args.checkpoint, args.out, [args.task], robots + ([] if args.no_floating else ["floating"]),
+                    args.methods.split(","), ["none"],
                     args.episodes, runner=runner, batch_size=10, progress=False)  # fmt: skip
     summary = {"overrides": args.override, "tsr": {f"{r['robot']}/{r['method']}": r["tsr"] for r in rows},
                "residuals": {}}  # fmt: skip
