@@ -1,7 +1,7 @@
 """Checkpoints saved under LeRobot 0.6.1 with this plugin load under the current LeRobot and act the same.
 
 The reference file was written by `scripts/checkpoint_actions.py` under LeRobot 0.6.1 / torch 2.11 for the
-embedded `place` checkpoint (five seeded rollouts: Cartesian, ee, joint, embodisteer on UR5 and Panda).
+`place` checkpoint then embedded (kept in tests/fixtures; five seeded rollouts: Cartesian, ee, joint, embodisteer on UR5 and Panda).
 
 The simulator has changed since (stiff obstacle contacts, rated joint speeds, the protective stop, start poses kept
 outside d_safe) and the default clearance is no longer the paper's. The policy itself has not: with the reference's
@@ -17,10 +17,11 @@ from pathlib import Path
 
 import numpy as np
 
-from lerobot_embodisteer.eval.demo import embedded_checkpoint
-
 ROOT = Path(__file__).resolve().parents[2]
-REFERENCE = Path(__file__).resolve().parents[1] / "fixtures" / "embedded_place_actions_lerobot061.json"
+FIXTURES = Path(__file__).resolve().parents[1] / "fixtures"
+REFERENCE = FIXTURES / "embedded_place_actions_lerobot061.json"
+# The checkpoint the reference was made with (the package shipped it until a stronger one replaced it).
+CHECKPOINT = FIXTURES / "checkpoint_lerobot061_place"
 
 
 def _script():
@@ -32,11 +33,11 @@ def _script():
     return module
 
 
-def test_embedded_checkpoint_gives_the_lerobot_061_actions():
+def test_lerobot_061_checkpoint_gives_its_actions():
     ref = json.loads(REFERENCE.read_text())
     assert ref["lerobot"] == "0.6.1"
     now = _script().rollout_actions(
-        embedded_checkpoint("place"),
+        CHECKPOINT,
         overrides=["--steering.soft_min=topk"],
         env_kwargs={"protective_stop": False},
     )
