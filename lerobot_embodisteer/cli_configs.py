@@ -148,7 +148,7 @@ class DemoCmd:
     tasks: str = "place"  # one task: place | lever | mug
     robots: str = "ur5,panda,xarm6"  # comma-separated arms or descriptor YAML paths
     obstacles: str = "random"  # random | a layout name | a scene name or YAML path
-    episodes: int = 5  # episodes (seeds) per arm and method
+    episodes: int = 10  # episodes (seeds) per arm and method
     seed: int = 0  # first seed
     rrd: bool = True  # also write a rerun recording of one episode
     out: str = "embodisteer_demo"  # output folder (videos, .rrd, summary)

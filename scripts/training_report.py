@@ -23,10 +23,11 @@ def main() -> None:
     p.add_argument("--out", type=Path, default=Path("results"))
     args = p.parse_args()
     fig, ax = plt.subplots(figsize=(7, 4))
-    lines = ["| run | step | weights | floating TSR [95 % CI] | n |", "|---|---|---|---|---|"]
+    lines = ["| run, n_action_steps | step | weights | floating TSR [95 % CI] | n |", "|---|---|---|---|---|"]
     for run in args.runs:
         for curve in sorted(run.glob("curve_nas*.json")):
             data = json.loads(curve.read_text())
+            label = f"{run.name} {curve.stem.split('_')[-1]}"  # n_action_steps at evaluation (nas4 / nas8)
             for weights, style in (("raw", "--"), ("ema", "-")):
                 rows = sorted((r for r in data["rows"] if r["weights"] == weights), key=lambda r: r["step"])
                 if not rows:
@@ -35,8 +36,8 @@ def main() -> None:
                 y = [r["tsr"] for r in rows]
                 lo = [r["tsr"] - r["ci95"][0] for r in rows]
                 hi = [r["ci95"][1] - r["tsr"] for r in rows]
-                ax.errorbar(x, y, yerr=[lo, hi], fmt="o" + style, capsize=3, label=f"{run.name} {weights}")
-                lines += [f"| {run.name} | {r['step']} | {weights} | {r['tsr']:.0f} [{r['ci95'][0]:.0f}, "
+                ax.errorbar(x, y, yerr=[lo, hi], fmt="o" + style, capsize=3, label=f"{label} {weights}")
+                lines += [f"| {label} | {r['step']} | {weights} | {r['tsr']:.0f} [{r['ci95'][0]:.0f}, "
                           f"{r['ci95'][1]:.0f}] | {r['n']} |" for r in rows]  # fmt: skip
     ax.set_xlabel("lerobot-train steps")
     ax.set_ylabel("floating-gripper TSR (%), no obstacles")
