@@ -15,7 +15,6 @@ import argparse
 import json
 import os
 import subprocess
-import sys
 import time
 from pathlib import Path
 
@@ -25,17 +24,16 @@ def train(args: argparse.Namespace, out: Path) -> float:
     run = out / "train"
     if (run / "checkpoints" / "last" / "pretrained_model").is_dir():
         return json.loads((out / "train_time.json").read_text())["seconds"]
+    from lerobot_embodisteer.eval.reproduce import ReproduceConfig, train_command
+
+    cfg = ReproduceConfig(
+        out=out, tasks=[args.task], preset=args.preset, steps=args.steps, batch_size=args.batch_size, lr=args.lr,
+        ema=args.ema, n_action_steps=args.n_action_steps, seed=args.seed,
+    )  # fmt: skip
     cmd = [
-        sys.executable, "-m", "lerobot.scripts.lerobot_train",
-        "--policy.type=embodisteer", f"--policy.preset={args.preset}", "--policy.device=cpu",
-        "--policy.push_to_hub=false", f"--policy.optimizer_lr={args.lr}",
-        f"--policy.n_action_steps={args.n_action_steps}",
-        f"--dataset.repo_id=local/embodisteer_{args.task}", f"--dataset.root={args.data}",
-        f"--steps={args.steps}", f"--batch_size={args.batch_size}", "--num_workers=1",
-        f"--save_freq={args.save_freq}", f"--log_freq={max(1, args.steps // 40)}", f"--output_dir={run}",
-        "--trackio.enable=false", f"--seed={args.seed}", *(["--ema.type=warmup"] if args.ema else []),
+        *train_command(cfg, args.task, args.data.resolve(), run.resolve(), args.save_freq),
         *args.train_arg,
-    ]  # fmt: skip
+    ]
     t0 = time.time()
     with open(out / "train.log", "w") as log:
         subprocess.run(

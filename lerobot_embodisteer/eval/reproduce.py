@@ -132,8 +132,10 @@ def collect_stage(cfg: ReproduceConfig, task: str) -> Path:
     return root
 
 
-def train_command(cfg: ReproduceConfig, task: str, data_root: Path, out_dir: Path) -> list[str]:
-    """The `lerobot-train` command line for one task."""
+def train_command(
+    cfg: ReproduceConfig, task: str, data_root: Path, out_dir: Path, save_freq: int | None = None
+) -> list[str]:
+    """The `lerobot-train` command line for one task (saving once at the end unless save_freq is given)."""
     return [
         sys.executable, "-m", "lerobot.scripts.lerobot_train",
         "--policy.type=embodisteer", f"--policy.preset={cfg.preset}", f"--policy.device={cfg.device}",
@@ -141,7 +143,7 @@ def train_command(cfg: ReproduceConfig, task: str, data_root: Path, out_dir: Pat
         f"--policy.n_action_steps={cfg.n_action_steps}",
         f"--dataset.repo_id=local/embodisteer_{task}", f"--dataset.root={data_root}",
         f"--steps={cfg.steps}", f"--batch_size={cfg.batch_size}", "--num_workers=1",
-        f"--save_freq={cfg.steps}", f"--log_freq={max(1, cfg.steps // 20)}", f"--output_dir={out_dir}",
+        f"--save_freq={save_freq or cfg.steps}", f"--log_freq={max(1, cfg.steps // 20)}", f"--output_dir={out_dir}",
         "--trackio.enable=false", f"--seed={cfg.seed}", *(["--ema.type=warmup"] if cfg.ema else []),
     ]  # fmt: skip
 
