@@ -117,16 +117,16 @@ class ReproduceCmd:
     robots: str = ""  # comma-separated arms (empty: every registered arm)
     methods: str = ""  # comma-separated methods (empty: the six of the paper)
     obstacles: str = "none,random"  # comma-separated obstacle settings
-    episodes: int = 10  # episodes (seeds) per task x arm x method x setting
+    episodes: int = 20  # episodes (seeds) per task x arm x method x setting
     seed: int = 0  # first seed (demos and evaluation)
-    demos: int = 200  # scripted demos per task
+    demos: int = 400  # scripted demos per task
     images: bool = False  # record and train on the wrist camera too
     preset: str = "cpu"  # U-Net size: paper | cpu | tiny
-    steps: int = 6000  # lerobot-train steps per task
-    batch_size: int = 32  # lerobot-train batch size
+    steps: int = 16000  # lerobot-train steps per task
+    batch_size: int = 64  # lerobot-train batch size
     lr: float = 5e-4  # lerobot-train learning rate
     ema: bool = True  # keep LeRobot's EMA of the weights (--ema.type=warmup) and evaluate the EMA checkpoint
-    n_action_steps: int = 8  # actions executed per chunk
+    n_action_steps: int = 4  # actions executed per chunk
     jobs: int = 1  # parallel evaluation processes
     checkpoints: str = ""  # TASK=PATH,...: evaluate these checkpoints instead of training
     ablations: str = ""  # semicolon-separated: gamma | lambda_cbf | schedule | rho, optionally NAME=v1,v2

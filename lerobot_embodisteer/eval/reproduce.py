@@ -52,16 +52,16 @@ class ReproduceConfig:
     robots: list[str] = field(default_factory=_all_robots)
     methods: list[str] = field(default_factory=lambda: list(ALL_METHODS))
     obstacles: list[str] = field(default_factory=lambda: ["none", "random"])
-    episodes: int = 10
+    episodes: int = 20
     seed: int = 0
-    demos: int = 200
+    demos: int = 400
     images: bool = False
     preset: str = "cpu"
-    steps: int = 6000
-    batch_size: int = 32
+    steps: int = 16000
+    batch_size: int = 64
     lr: float = 5e-4
     ema: bool = True  # LeRobot's EMA of the weights; the evaluated (and embedded) checkpoint is the EMA one
-    n_action_steps: int = 8
+    n_action_steps: int = 4
     device: str = "cpu"
     jobs: int = 1
     checkpoints: dict[str, str] = field(default_factory=dict)  # task -> existing checkpoint (skips training)
