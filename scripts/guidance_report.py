@@ -62,7 +62,7 @@ def main() -> None:
     runs = {k: json.loads((args.study / k / "table.json").read_text())
             for k in ("before", "after", "after_nostop") if (args.study / k / "table.json").is_file()}  # fmt: skip
     md = ["# Guidance fidelity and contact faults: measurements", ""]
-    md += ["Policy: the embedded `place` checkpoint. Task `place`, arms UR5 (6-DoF), Panda (7), xArm6 (6), random "
+    md += ["Policy: the `place` checkpoint embedded until this issue (now `tests/fixtures/checkpoint_lerobot061_place`; floating TSR 32 % on seeds 1000-1049). Task `place`, arms UR5 (6-DoF), Panda (7), xArm6 (6), random "
            "obstacles, seeds 0-19 per arm (60 episodes per row, the same seeds and diffusion noise for every row). "
            "Raw rows: `results/guidance/*.json`. Commands: `scripts/guidance_study.py` (variants below; the exact invocations are in each JSON's `settings`), `scripts/oracle.py`, `embodisteer "
            "check-physics`; this report: `scripts/guidance_report.py`. Intervals: Wilson 95 %.", ""]  # fmt: skip
