@@ -14,23 +14,14 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
-
-def wilson(p: float | None, n: int, z: float = 1.96) -> tuple[float, float]:
-    """95 % Wilson interval (percent) of a rate given in percent over n trials."""
-    if p is None or n == 0:
-        return (float("nan"), float("nan"))
-    q = p / 100
-    den = 1 + z * z / n
-    mid = (q + z * z / (2 * n)) / den
-    half = z * ((q * (1 - q) / n + z * z / (4 * n * n)) ** 0.5) / den
-    return 100 * max(0.0, mid - half), 100 * min(1.0, mid + half)
+from lerobot_embodisteer.eval.report import wilson_interval  # noqa: E402
 
 
 def fmt(p: float | None, n: int) -> str:
     """'26.7 [17.1, 39.0]' (rate and its interval)."""
     if p is None:
         return "-"
-    lo, hi = wilson(p, n)
+    lo, hi = wilson_interval(p, n)
     return f"{p:.1f} [{lo:.0f}, {hi:.0f}]"
 
 
@@ -121,7 +112,7 @@ def main() -> None:
         fig, axes = plt.subplots(1, 2, figsize=(11, 3.6))
         for ax, key in zip(axes, ("tsr", "cor"), strict=True):
             vals = [rows[n]["all"][key] for n in names]
-            ci = [wilson(v, rows[n]["all"]["n"]) for v, n in zip(vals, names, strict=True)]
+            ci = [wilson_interval(v, rows[n]["all"]["n"]) for v, n in zip(vals, names, strict=True)]
             err = [
                 [v - lo for v, (lo, _) in zip(vals, ci, strict=True)],
                 [hi - v for v, (_, hi) in zip(vals, ci, strict=True)],

@@ -44,19 +44,9 @@ def train(args: argparse.Namespace, out: Path) -> float:
     return seconds
 
 
-def wilson(k: int, n: int, z: float = 1.96) -> tuple[float, float]:
-    """Binomial 95 % interval (Wilson score) of k successes in n trials, in percent."""
-    if n == 0:
-        return 0.0, 0.0
-    p = k / n
-    den = 1 + z * z / n
-    mid = (p + z * z / (2 * n)) / den
-    half = z * ((p * (1 - p) / n + z * z / (4 * n * n)) ** 0.5) / den
-    return 100 * max(0.0, mid - half), 100 * min(1.0, mid + half)
-
-
 def evaluate_checkpoints(args: argparse.Namespace, out: Path) -> list[dict]:
     """Floating-gripper TSR of every saved checkpoint (raw and EMA weights)."""
+    from lerobot_embodisteer.eval.report import wilson_interval
     from lerobot_embodisteer.eval.runner import evaluate
 
     rows = []
@@ -75,8 +65,7 @@ def evaluate_checkpoints(args: argparse.Namespace, out: Path) -> list[dict]:
                     overrides=[f"--n_action_steps={args.n_action_steps}"],
                 )  # fmt: skip
             row = json.loads(summary.read_text())[0]
-            k = round(row["tsr"] * row["n_episodes"] / 100)
-            lo, hi = wilson(k, row["n_episodes"])
+            lo, hi = wilson_interval(row["tsr"], row["n_episodes"])
             rows.append({"step": int(step_dir.name), "weights": "ema" if weights.endswith("ema") else "raw",
                          "tsr": row["tsr"], "ci95": [round(lo, 1), round(hi, 1)], "n": row["n_episodes"]})  # fmt: skip
             print(json.dumps(rows[-1]), flush=True)

@@ -51,7 +51,6 @@ def chunk_diagnostics(
     active = h < margin
     degenerate = active & (grad.norm(dim=-1) < _DEGENERATE_GRAD)
     deepest = d.flatten(1).argmin(-1) % d.shape[-1]  # sphere index of each row's worst distance
-    moved = kin.sphere_ancestor_t.sum(0) > 0  # (N,) spheres some joint moves
     info.update(
         d_safe_m=margin.expand(h.shape[0], 1).squeeze(-1).tolist(),
         min_clearance_start_m=d0.amin(-1).tolist(),
@@ -59,6 +58,6 @@ def chunk_diagnostics(
         active_constraints=active.sum(-1).tolist(),
         qp_degenerate=degenerate.sum(-1).tolist(),
         deepest_sphere=deepest.tolist(),
-        deepest_sphere_fixed=(~moved[deepest]).tolist(),
+        deepest_sphere_fixed=(~kin.sphere_movable[deepest]).tolist(),
     )
     return info

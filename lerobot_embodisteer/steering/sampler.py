@@ -181,6 +181,7 @@ class _JointStep:
         self.p0, self.r0 = _bh(prob.base_pos), _bh(prob.base_rot)
         self.obstacles = _obstacles_bh(prob.obstacles)
         self.margin = prob.margin()  # d_safe against (B, H) clearances
+        self.sphere_margin = prob.margin(2)  # and against (B, H, N) sphere distances (joint_cg, `sum` form)
         self.eager = not cfg.compile
         self.fn = self.step if self.eager else _compiled(self.step)
 
@@ -218,7 +219,7 @@ class _JointStep:
             q = _clamp(q - gamma_t * grad.clamp(-cfg.dq_cbf_max, cfg.dq_cbf_max), prob)
             lap("guidance")
         elif guide and cfg.method == "joint_cg":
-            _, grad, _ = hinge_cost_and_grad(prob.kin, q, self.obstacles, prob.margin(2))
+            _, grad, _ = hinge_cost_and_grad(prob.kin, q, self.obstacles, self.sphere_margin)
             lap("clearance")
             q = _clamp(q - (gamma_t * grad).clamp(-cfg.dq_cbf_max, cfg.dq_cbf_max), prob)
             lap("guidance")
