@@ -185,7 +185,7 @@ class BenchCmd:
     policy: PolicyArgs = field(default_factory=PolicyArgs)  # policy.device: cpu | cuda; path unused
     robots: str = "panda"  # one arm
     scene: str = "shelf_and_pillar"  # obstacle scene
-    preset: str = "paper"  # U-Net size: paper | cpu | tiny
+    preset: str = "cpu,paper"  # U-Net size(s), comma-separated: cpu | paper | tiny
     repeats: int = 20  # timed calls per method (after warm-up)
     threads: int = 0  # torch CPU threads (0 = leave as is)
     compile: bool = False  # also time embodisteer with steering.compile=true

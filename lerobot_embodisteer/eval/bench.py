@@ -1,10 +1,12 @@
 """Runtime breakdown per inference call in the paper's form (Appendix B.3), for ee, joint and embodisteer.
 
-Panda, H = 16, 16 DDIM steps, U-Net down dims [256, 512, 1024] (the paper's preset, random weights: timing does
-not depend on them), the arm's ~60+ collision spheres, a 4-cuboid scene, batch 1. Runs on --policy.device (cpu by default).
-The last line printed is one JSON object with device, base_ms, steering_ms and ratio (for embodisteer).
+Panda, H = 16, 16 DDIM steps, the `cpu` and the paper's U-Net ([64, 128, 256] / [256, 512, 1024]), the arm's ~60+
+collision spheres, a 4-cuboid scene, batch 1. The weights are random: the U-Net's cost does not depend on them, and
+for the steering they are the worst case (every guided step has an active constraint here, and IK targets are out of
+reach so it never stops early). Runs on --policy.device (cpu by default). The last line printed is one JSON object
+with device, base_ms, steering_ms and ratio (for embodisteer; one entry per preset when several are timed).
 
-    embodisteer bench [--policy.device=cpu|cuda] [--repeats=20] [--robots=panda] [--threads=1] [--compile=true]
+    embodisteer bench [--preset=cpu,paper] [--policy.device=cpu|cuda] [--repeats=20] [--threads=1] [--compile=true]
     python scripts/bench_steering.py ...   (the same)
 """
 
@@ -104,16 +106,36 @@ def time_method(policy, batch: dict, method: str, repeats: int, compile: bool = 
 
 
 def main(args: BenchCmd | None = None) -> dict:
-    """Print the breakdown table and the JSON summary line; returns the summary."""
-    from lerobot_embodisteer.scene.obstacles import load_scene
+    """Print the breakdown table(s) and the JSON summary line; returns the summary.
 
+    --preset may list several U-Net sizes (cpu,paper): one table each, and the summary holds one entry per preset.
+    """
     args = args or BenchCmd()
-    device = args.policy.device
-    robot = args.robots
     if args.threads:
         torch.set_num_threads(args.threads)
+    presets = [p.strip() for p in args.preset.split(",") if p.strip()]
+    lines: list[str] = []
+    summaries = [_bench_preset(args, preset, lines) for preset in presets]
+    summary = summaries[0] if len(summaries) == 1 else {"presets": summaries}
+    lines.append(json.dumps(summary))
+    text = "\n".join(lines)
+    print(text)
+    if args.out:
+        from pathlib import Path
+
+        Path(args.out).parent.mkdir(parents=True, exist_ok=True)
+        Path(args.out).write_text(text + "\n")
+    return summary
+
+
+def _bench_preset(args: BenchCmd, preset: str, lines: list[str]) -> dict:
+    """Time one U-Net preset; appends its table to lines and returns its summary."""
+    from lerobot_embodisteer.scene.obstacles import load_scene
+
+    device = args.policy.device
+    robot = args.robots
     torch.manual_seed(0)
-    policy, batch = build_policy(device, robot, args.scene, args.preset)
+    policy, batch = build_policy(device, robot, args.scene, preset)
     n_spheres = policy.embodiment().kinematics().n_spheres
     # Encoding is timed separately and sample_chunk encodes again: subtract it once from "other".
     methods = ["ee", "joint", "embodisteer"]
@@ -132,9 +154,10 @@ def main(args: BenchCmd | None = None) -> dict:
     key = "embodisteer_compiled" if args.compile else "embodisteer"
     base = results[key]["base"]
     device_name = torch.cuda.get_device_name() if device.startswith("cuda") else platform.processor() or "cpu"
-    lines: list[str] = []
-    emit = lines.append  # the table is printed once complete, and optionally saved
-    emit(f"# {robot}: {policy.embodiment().dof} joints, {n_spheres} spheres, {len(load_scene(args.scene).cuboids)} cuboids; "
+    emit = lines.append  # the tables are printed once complete, and optionally saved
+    if lines:
+        emit("")
+    emit(f"# preset {preset} -- {robot}: {policy.embodiment().dof} joints, {n_spheres} spheres, {len(load_scene(args.scene).cuboids)} cuboids; "
           f"H={policy.config.horizon}, {policy.config.num_inference_steps} DDIM steps, U-Net {list(policy.config.down_dims)}; "
           f"device {device} ({device_name}), torch threads {torch.get_num_threads()}, median of {args.repeats}")  # fmt: skip
     emit(f"| component (ms) | {' | '.join(methods)} |")
@@ -152,6 +175,7 @@ def main(args: BenchCmd | None = None) -> dict:
         + " |"
     )
     summary = {
+        "preset": preset,
         "device": device,
         "device_name": device_name,
         "robot": robot,
@@ -160,17 +184,10 @@ def main(args: BenchCmd | None = None) -> dict:
         "method": key,
         "steering_ms": round(steering[key], 3),
         "ratio": round(steering[key] / base, 4),
+        "ik_ms": round(results["ee"]["ik"], 3),
         "total_ms": {m: round(results[m]["total"], 3) for m in methods},
         "steering_ms_by_method": {m: round(v, 3) for m, v in steering.items()},
     }
-    emit(json.dumps(summary))
-    text = "\n".join(lines)
-    print(text)
-    if args.out:
-        from pathlib import Path
-
-        Path(args.out).parent.mkdir(parents=True, exist_ok=True)
-        Path(args.out).write_text(text + "\n")
     return summary
 
 

@@ -67,6 +67,8 @@ class SteeringConfig:
     ik_damping: float = 1e-2
     ik_max_step: float = 0.2  # rad per iteration
     ik_rot_weight: float = 0.5
+    # Early exit: stop once no joint of any waypoint moves more than this in an iteration (rad; 0 = always ik_iters).
+    ik_tol: float = 1e-4
     # Deployment on a robot that reports only its motors (lerobot-rollout): observation.state is then
     # [D joints (rad), gripper (m)] (plus the task state the checkpoint was trained with) and the EE state is FK.
     # Robot motor names of the descriptor's joints, in its joint order (default: the joint names themselves),
@@ -83,7 +85,7 @@ class SteeringConfig:
     # Per-call diagnostics of the returned chunk (policy.last_info): clearances, active / degenerate constraints,
     # IK residual; one extra clearance query per chunk, never a change of the actions.
     diagnostics: bool = True
-    # torch.compile the joint-space step (about 3x faster per step on CPU, after a ~40 s first call per shape).
+    # torch.compile the joint-space step (the same chunks as eager; the first call per shape compiles, 10 s or more).
     compile: bool = False
 
     def validate(self) -> None:
@@ -107,6 +109,8 @@ class SteeringConfig:
             )
         if (self.d_safe is not None and self.d_safe < 0) or self.gamma < 0 or self.rho < 0:
             raise ValueError("steering.d_safe, steering.gamma and steering.rho must be >= 0")
+        if self.ik_tol < 0:
+            raise ValueError(f"steering.ik_tol must be >= 0 (0 = always ik_iters), got {self.ik_tol}")
         if self.max_ee_shift < 0:
             raise ValueError(f"steering.max_ee_shift must be >= 0 (0 = unbounded), got {self.max_ee_shift}")
         if self.soft_min not in SOFT_MINS:

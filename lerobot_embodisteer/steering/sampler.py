@@ -28,13 +28,12 @@ from lerobot_embodisteer.geometry.clearance import (
 )
 from lerobot_embodisteer.geometry.distance import Obstacles
 from lerobot_embodisteer.geometry.kinematics import ArmKinematics, KinematicsState
-from lerobot_embodisteer.geometry.poses import pose_twist
 from lerobot_embodisteer.steering.cbf import cbf_correction, task_metric
 from lerobot_embodisteer.steering.codec import RelativeActionCodec
 from lerobot_embodisteer.steering.config import SteeringConfig
 from lerobot_embodisteer.steering.diagnostics import chunk_diagnostics
 from lerobot_embodisteer.steering.ik import solve_ik
-from lerobot_embodisteer.steering.lifting import lift_update
+from lerobot_embodisteer.steering.joint_step import ChunkFrameKinematics, FrameState
 from lerobot_embodisteer.steering.schedule import gamma_schedule
 
 __all__ = ["ArmProblem", "SteeringResult", "DenoiseFn", "steer_chunk"]
@@ -127,7 +126,7 @@ def _cartesian_sample(
 def _realise_ik(cfg: SteeringConfig, prob: ArmProblem, pos: torch.Tensor, rot: torch.Tensor) -> torch.Tensor:
     return solve_ik(
         prob.kin, pos, rot, _bh(prob.q_start), prob.lower, prob.upper,
-        cfg.ik_iters, cfg.ik_damping, cfg.ik_max_step, cfg.ik_rot_weight,
+        cfg.ik_iters, cfg.ik_damping, cfg.ik_max_step, cfg.ik_rot_weight, cfg.ik_tol,
     )  # fmt: skip
 
 
@@ -146,15 +145,15 @@ def _cbf_step(
     if not bool((b > 0).any()):
         return q, st  # safe everywhere: dq* = 0, and the kinematics at q are already known
     dq = cbf_correction(grad, b, task_metric(st.jacobian, cfg.w_pos, cfg.w_rot, cfg.lambda_cbf), cfg.cbf_eps)
-    return _clamp(q + _bounded(cfg, dq, st.jacobian), prob), None
+    return _clamp(q + _bounded(cfg, dq, lambda: st.jacobian[..., :3, :]), prob), None
 
 
-def _bounded(cfg: SteeringConfig, dq: torch.Tensor, jac: torch.Tensor) -> torch.Tensor:
+def _bounded(cfg: SteeringConfig, dq: torch.Tensor, jac_pos: Callable[[], torch.Tensor]) -> torch.Tensor:
     """The clipped correction, scaled down where its predicted tool displacement |J_pos dq| passes max_ee_shift."""
     dq = dq.clamp(-cfg.dq_cbf_max, cfg.dq_cbf_max)
     if cfg.max_ee_shift <= 0:
         return dq
-    shift = (jac[..., :3, :] @ dq.unsqueeze(-1)).squeeze(-1).norm(dim=-1, keepdim=True)
+    shift = (jac_pos() @ dq.unsqueeze(-1)).squeeze(-1).norm(dim=-1, keepdim=True)
     return dq * (cfg.max_ee_shift / shift.clamp_min(1e-12)).clamp_max(1.0)
 
 
@@ -163,70 +162,83 @@ def _clamp(q: torch.Tensor, prob: ArmProblem) -> torch.Tensor:
     return torch.maximum(torch.minimum(q, prob.upper), prob.lower)
 
 
-# Guidance strengths below this make corrections of order 1e-5 rad or less; eager steps skip the query.
+# Guidance strengths below this make corrections of order 1e-5 rad or less; those steps skip the query (eager and
+# compiled alike, so both take the same decisions).
 _GAMMA_SKIP = 1e-4
 
 
 class _JointStep:
     """The joint-space update of one reverse step: decode A_{t-1}, twist, lift, guide, FK, encode A_{t-1}'.
 
-    Eager mode skips work that cannot change the result (no active constraint, negligible gamma_t);
-    compiled mode (steering.compile) runs one fused graph per step with the same math.
+    Runs on `ChunkFrameKinematics` (flat rows N = B x H, chunk frame, a few dozen batched ops per step). Eager mode
+    skips work that cannot change the result (no active constraint, negligible gamma_t); compiled mode
+    (steering.compile) runs one fused graph per step with the same math.
     """
 
     def __init__(
-        self, cfg: SteeringConfig, prob: ArmProblem, codec: RelativeActionCodec, timer: _Timer
+        self, cfg: SteeringConfig, prob: ArmProblem, codec: RelativeActionCodec, timer: _Timer, horizon: int
     ) -> None:
-        self.cfg, self.prob, self.codec, self.timer = cfg, prob, codec, timer
-        self.p0, self.r0 = _bh(prob.base_pos), _bh(prob.base_rot)
-        self.obstacles = _obstacles_bh(prob.obstacles)
-        self.margin = prob.margin()  # d_safe against (B, H) clearances
-        self.sphere_margin = prob.margin(2)  # and against (B, H, N) sphere distances (joint_cg, `sum` form)
+        self.cfg, self.prob, self.timer = cfg, prob, timer
+        self.ck = ChunkFrameKinematics(
+            prob.kin, prob.lower, prob.upper, prob.base_pos, prob.base_rot, horizon, codec, prob.obstacles
+        )
+        n = prob.q_start.shape[0] * horizon
+        self.margin = prob.margin().expand(-1, horizon).reshape(n) if prob.margin().dim() else prob.margin()
+        self.sphere_margin = self.margin.unsqueeze(-1) if self.margin.dim() else self.margin  # vs (N, Nall)
         self.eager = not cfg.compile
         self.fn = self.step if self.eager else _compiled(self.step)
 
-    def encode(self, st: KinematicsState, grip: torch.Tensor) -> torch.Tensor:
-        """A_t = encode(FK(Q_t)), the gripper channel carried as is."""
-        return torch.cat([self.codec.encode_pose(self.p0, self.r0, st.tcp_pos, st.tcp_rot), grip], -1)
+    def clearance(self, fs: FrameState) -> tuple[torch.Tensor, Callable[[], torch.Tensor]]:
+        """h at FK state fs and a function for grad_q h (the fused cuboid query, or the general one)."""
+        cfg, ck = self.cfg, self.ck
+        if ck.boxes_only:
+            h, query = ck.clearance(fs, cfg.top_k, cfg.tau, cfg.soft_min)
+            return h, lambda: ck.clearance_grad(fs, query)
+        h, grad, _ = clearance_and_grad(
+            self.prob.kin, None, ck.obstacles, cfg.top_k, cfg.tau, state=ck.state(fs), form=cfg.soft_min
+        )
+        return h, lambda: grad
 
-    def step(self, q, tcp_pos, tcp_rot, jac, x_prev, gamma_t, guide: bool):
-        """-> (Q_{t-1}, its TCP pose and Jacobian, and its encoding for the next denoiser call)."""
-        cfg, prob, lap = self.cfg, self.prob, self.timer.lap if self.eager else (lambda name: None)
-        pos, rot, _ = self.codec.decode(self.p0, self.r0, x_prev)
-        xi = pose_twist(tcp_pos, tcp_rot, pos, rot)
-        q = _clamp(lift_update(q, jac, xi, cfg.lambda_pinv, cfg.dq_max), prob)
+    def step(self, q, tcp_pos, tcp_rot, jac_t, x_prev, gamma_t, guide: bool):
+        """(N, ...) rows -> (Q_{t-1}, its chunk-frame TCP pose and J^T, and its encoding for the next denoiser call)."""
+        cfg, ck, kin = self.cfg, self.ck, self.prob.kin
+        lap = self.timer.lap if self.eager else (lambda name: None)
+        fs = FrameState(tcp_pos, tcp_rot, jac_t)
+        pos, rot = ck.decode(x_prev)
+        q = ck.lift(q, fs, ck.twist(fs, pos, rot), cfg.lambda_pinv, cfg.dq_max)
         lap("kinematics")
-        st = None
+        fs = None
         if guide and cfg.method == "embodisteer":
-            h, grad, st_diff = clearance_and_grad(
-                prob.kin, q, self.obstacles, cfg.top_k, cfg.tau, form=cfg.soft_min
-            )
+            fs_d = ck.fk(q)
+            h, grad_fn = self.clearance(fs_d)
             lap("clearance")
             b = gamma_t * (self.margin - h)
             if self.eager and not bool((b > 0).any()):
-                st = st_diff  # every constraint inactive: dq* = 0 and FK(q) is already known
+                fs = fs_d  # every constraint inactive: dq* = 0 and FK(q) is already known
             else:
-                metric = task_metric(st_diff.jacobian, cfg.w_pos, cfg.w_rot, cfg.lambda_cbf)
-                dq = cbf_correction(grad, b, metric, cfg.cbf_eps)
-                q = _clamp(q + _bounded(cfg, dq, st_diff.jacobian), prob)
-            lap("guidance")
-        elif guide and cfg.method == "joint_cg" and cfg.cg_form == "authors":
-            # The authors' form: hinge on the aggregated clearance, gradient clipped, then scaled by rho_t.
-            _, grad, _ = topk_hinge_cost_and_grad(
-                prob.kin, q, self.obstacles, self.margin, cfg.top_k, cfg.tau, form=cfg.soft_min
-            )
-            lap("clearance")
-            q = _clamp(q - gamma_t * grad.clamp(-cfg.dq_cbf_max, cfg.dq_cbf_max), prob)
+                dq = ck.cbf_correction(fs_d, grad_fn(), b, cfg.w_pos, cfg.w_rot, cfg.lambda_cbf, cfg.cbf_eps)
+                q = torch.clamp(
+                    q + _bounded(cfg, dq, lambda: fs_d.jac_t[..., :3].transpose(-1, -2)), ck.lower, ck.upper
+                )
             lap("guidance")
         elif guide and cfg.method == "joint_cg":
-            _, grad, _ = hinge_cost_and_grad(prob.kin, q, self.obstacles, self.sphere_margin)
+            st = ck.state(ck.fk(q))
+            if cfg.cg_form == "authors":
+                # The authors' form: hinge on the aggregated clearance, gradient clipped, then scaled by rho_t.
+                _, grad, _ = topk_hinge_cost_and_grad(
+                    kin, None, ck.obstacles, self.margin, cfg.top_k, cfg.tau, state=st, form=cfg.soft_min
+                )
+                step = gamma_t * grad.clamp(-cfg.dq_cbf_max, cfg.dq_cbf_max)
+            else:
+                _, grad, _ = hinge_cost_and_grad(kin, None, ck.obstacles, self.sphere_margin, state=st)
+                step = (gamma_t * grad).clamp(-cfg.dq_cbf_max, cfg.dq_cbf_max)
             lap("clearance")
-            q = _clamp(q - (gamma_t * grad).clamp(-cfg.dq_cbf_max, cfg.dq_cbf_max), prob)
+            q = torch.clamp(q - step, ck.lower, ck.upper)
             lap("guidance")
-        st = prob.kin(q) if st is None else st
-        x = self.encode(st, x_prev[..., 9:10])
+        fs = ck.fk(q) if fs is None else fs
+        x = ck.encode(fs, x_prev[:, 9:10])
         lap("kinematics")
-        return q, st.tcp_pos, st.tcp_rot, st.jacobian, x
+        return q, fs.tcp_pos, fs.tcp_rot, fs.jac_t, x
 
 
 _COMPILED: dict = {}
@@ -250,36 +262,39 @@ def _joint_space(
     noise: torch.Tensor,
     timer: _Timer,
     trace: list | None = None,
-) -> tuple[torch.Tensor, torch.Tensor, KinematicsState]:
-    kin = prob.kin
+) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor]:
+    """-> final joints (B, H, D), normalised gripper (B, H, 1), world TCP positions and rotations of the chunk."""
     strength = cfg.gamma if cfg.method == "embodisteer" else cfg.rho if cfg.method == "joint_cg" else 0.0
     schedule = [strength * g for g in gamma_schedule(n_steps, 1.0, cfg.beta, cfg.c, cfg.constant_gamma)]
-    stepper = _JointStep(cfg, prob, codec, timer)
+    b, h = noise.shape[:2]
     timer.start()
-    # Step 1: lift the Cartesian noise around q_start with the chunk-start Jacobian.
-    noise_pos, noise_rot, _ = codec.decode(stepper.p0, stepper.r0, noise)
-    st0 = kin(prob.q_start)
-    xi = pose_twist(_bh(st0.tcp_pos), _bh(st0.tcp_rot), noise_pos, noise_rot)
-    q = _clamp(
-        lift_update(_bh(prob.q_start), _bh(st0.jacobian), xi, cfg.lambda_pinv, cfg.dq_max, cfg.alpha), prob
-    )
-    st = kin(q)
-    x = stepper.encode(st, noise[..., 9:10])
-    tcp_pos, tcp_rot, jac = st.tcp_pos, st.tcp_rot, st.jacobian
+    stepper = _JointStep(cfg, prob, codec, timer, h)
+    ck = stepper.ck
+    # Step 1: lift the Cartesian noise around q_start with the chunk-start Jacobian (one row per chunk step).
+    x = noise.reshape(b * h, -1)
+    noise_pos, noise_rot = ck.decode(x)
+    q0 = prob.q_start.repeat_interleave(h, 0)
+    fs0 = ck.fk(q0)
+    q = ck.lift(q0, fs0, ck.twist(fs0, noise_pos, noise_rot), cfg.lambda_pinv, cfg.dq_max, cfg.alpha)
+    fs = ck.fk(q)
+    x = ck.encode(fs, x[:, 9:10])
+    tcp_pos, tcp_rot, jac_t = fs.tcp_pos, fs.tcp_rot, fs.jac_t
     timer.lap("kinematics")
-    if trace is not None:
-        trace.append(tcp_pos)
+    chunk_trace = [tcp_pos] if trace is not None else None
     for k in range(n_steps):
         timer.start()
-        x_prev = denoise(x, k)
+        x_prev = denoise(x.view(b, h, -1), k).reshape(b * h, -1)
         timer.lap("denoiser")
         gamma_t = torch.tensor(schedule[k], dtype=q.dtype, device=q.device)
-        guide = schedule[k] >= _GAMMA_SKIP if stepper.eager else strength > 0
-        q, tcp_pos, tcp_rot, jac, x = stepper.fn(q, tcp_pos, tcp_rot, jac, x_prev, gamma_t, guide)
+        guide = schedule[k] >= _GAMMA_SKIP  # a Python bool: compiled mode keeps one graph per value
+        q, tcp_pos, tcp_rot, jac_t, x = stepper.fn(q, tcp_pos, tcp_rot, jac_t, x_prev, gamma_t, guide)
         timer.lap("steering")
-        if trace is not None:
-            trace.append(tcp_pos)
-    return q, x[..., 9:10], KinematicsState(tcp_pos, tcp_rot, jac, None, None, None)
+        if chunk_trace is not None:
+            chunk_trace.append(tcp_pos)
+    if trace is not None:
+        trace.extend(ck.to_world(p)[0].view(b, h, 3) for p in chunk_trace)
+    pos_w, rot_w = ck.to_world(tcp_pos, tcp_rot)
+    return q.view(b, h, -1), x[:, 9:10].view(b, h, 1), pos_w.view(b, h, 3), rot_w.view(b, h, 3, 3)
 
 
 @torch.no_grad()
@@ -326,10 +341,10 @@ def steer_chunk(
         return chunk_diagnostics(cfg, prob.kin, prob.q_start, q, prob.obstacles, target, prob.d_safe)
 
     if cfg.method in ("joint", "joint_cg", "embodisteer"):
-        q, grip_norm, st = _joint_space(cfg, denoise, n_steps, codec, prob, noise, timer, steps)
+        q, grip_norm, pos, rot = _joint_space(cfg, denoise, n_steps, codec, prob, noise, timer, steps)
         tr = torch.stack(steps) if steps is not None else None
         grip = codec.grip_unnormalize(grip_norm)
-        return SteeringResult(q, st.tcp_pos, st.tcp_rot, grip, timer.ms, tr, diagnose(q))
+        return SteeringResult(q, pos, rot, grip, timer.ms, tr, diagnose(q))
 
     # Cartesian methods: sample, then realise with IK.
     x0 = _cartesian_sample(denoise, noise, n_steps, timer, steps)
@@ -340,7 +355,7 @@ def steer_chunk(
         pos, rot, grip = codec.decode(p0.unsqueeze(1), r0.unsqueeze(1), x0)
         timer.start()
         q = solve_ik(prob.kin, pos, rot, prob.q_start[:, None, None], prob.lower, prob.upper,
-                     cfg.ik_iters, cfg.ik_damping, cfg.ik_max_step, cfg.ik_rot_weight)  # fmt: skip
+                     cfg.ik_iters, cfg.ik_damping, cfg.ik_max_step, cfg.ik_rot_weight, cfg.ik_tol)  # fmt: skip
         timer.lap("ik")
         obs = prob.obstacles.insert_dims(2) if prob.obstacles.box_center.dim() == 3 else prob.obstacles
         h, _, _ = clearance_and_grad(prob.kin, q, obs, cfg.top_k, cfg.tau, form=cfg.soft_min)  # (B, C, H)
