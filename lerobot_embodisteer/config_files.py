@@ -1,4 +1,5 @@
-"""Reading the project's YAML config files (arms, grippers, scenes): one loader and one name-or-path rule.
+"""The primitives every config file shares (arms, grippers, scenes): the YAML loader, the name-or-path rule, field
+checks, the URDF-style `Pose`, and where the registered files live.
 
 A plain name (letters, digits, `_`, `-`, `.`; no path separator, no .yaml suffix) is looked up in a registry
 folder; anything else is a path and must exist. Errors name the file and, for YAML syntax errors, the line.
@@ -6,14 +7,26 @@ folder; anything else is a path and must exist. Errors name the file and, for YA
 
 from __future__ import annotations
 
+import math
 import re
 from collections.abc import Callable
+from dataclasses import dataclass, fields
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import yaml
 
-__all__ = ["DescriptorError", "is_plain_name", "load_yaml_mapping", "resolve_config_file"]
+__all__ = [
+    "DescriptorError",
+    "Pose",
+    "check_keys",
+    "configs_dir",
+    "finite_floats",
+    "is_plain_name",
+    "load_yaml_mapping",
+    "resolve_config_file",
+]
 
 _PLAIN = re.compile(r"^[A-Za-z0-9_][A-Za-z0-9_.-]*$")
 
@@ -60,3 +73,73 @@ def resolve_config_file(
     if not p.is_file():
         raise DescriptorError(f"{kind} file not found: {p} (a plain name is looked up among {known()})")
     return p.resolve()
+
+
+def configs_dir() -> Path:
+    """The data folder: inside the installed wheel, else the repository's `configs/` (editable installs)."""
+    here = Path(__file__).resolve().parent
+    for cand in (here / "_configs", here.parent / "configs"):
+        if (cand / "robots").is_dir():
+            return cand
+    raise DescriptorError(f"no configs folder found next to {here} (looked for _configs/ and ../configs/)")
+
+
+def check_keys(data: dict[str, Any], cls: type, where: str, optional: set[str] = frozenset()) -> None:
+    """Unknown or missing fields of a dataclass-shaped mapping raise, naming the allowed ones."""
+    allowed = {f.name for f in fields(cls) if not f.name.startswith("_")}
+    unknown = sorted(set(data) - allowed)
+    if unknown:
+        raise DescriptorError(f"{where}: unknown field(s) {unknown}; allowed fields: {sorted(allowed)}")
+    required = {f.name for f in fields(cls) if f.name not in optional and not f.name.startswith("_")}
+    missing = sorted(required - set(data))
+    if missing:
+        raise DescriptorError(f"{where}: missing required field(s) {missing}")
+
+
+def finite_floats(value: Any, n: int, where: str) -> list[float]:
+    """Exactly n finite numbers, or an error naming the field."""
+    try:
+        out = [float(v) for v in value]
+    except (TypeError, ValueError):
+        raise DescriptorError(f"{where}: expected {n} numbers, got {value!r}") from None
+    if len(out) != n or not all(math.isfinite(v) for v in out):
+        raise DescriptorError(f"{where}: expected {n} finite numbers, got {value!r}")
+    return out
+
+
+@dataclass(frozen=True)
+class Pose:
+    """A rigid transform as URDF writes it: translation (m) and fixed-axis roll-pitch-yaw (rad)."""
+
+    xyz: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    rpy: tuple[float, float, float] = (0.0, 0.0, 0.0)
+
+    @staticmethod
+    def parse(data: Any, where: str) -> Pose:
+        """Parse {xyz: [...], rpy: [...]} (either key optional)."""
+        if data is None:
+            return Pose()
+        if not isinstance(data, dict):
+            raise DescriptorError(f"{where}: expected a mapping with keys xyz and rpy, got {data!r}")
+        check_keys(data, Pose, where, optional={"xyz", "rpy"})
+        return Pose(
+            tuple(finite_floats(data.get("xyz", (0, 0, 0)), 3, f"{where}.xyz")),
+            tuple(finite_floats(data.get("rpy", (0, 0, 0)), 3, f"{where}.rpy")),
+        )
+
+    def matrix(self) -> np.ndarray:
+        """4x4 homogeneous matrix (float64); R = Rz(yaw) Ry(pitch) Rx(roll) as in URDF."""
+        r, p, y = self.rpy
+        cr, sr, cp, sp, cy, sy = math.cos(r), math.sin(r), math.cos(p), math.sin(p), math.cos(y), math.sin(y)
+        out = np.eye(4)
+        out[:3, :3] = [
+            [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
+            [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
+            [-sp, cp * sr, cp * cr],
+        ]
+        out[:3, 3] = self.xyz
+        return out
+
+    def to_dict(self) -> dict[str, list[float]]:
+        """YAML form."""
+        return {"xyz": list(self.xyz), "rpy": list(self.rpy)}

@@ -7,14 +7,19 @@ carry collision spheres. Errors name the offending field and the file.
 
 from __future__ import annotations
 
-import math
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from lerobot_embodisteer.config_files import DescriptorError, load_yaml_mapping
+from lerobot_embodisteer.config_files import (
+    DescriptorError,
+    Pose,
+    check_keys,
+    finite_floats,
+    load_yaml_mapping,
+)
 
 __all__ = [
     "DescriptorError",
@@ -25,65 +30,6 @@ __all__ = [
     "GripperDescriptor",
     "load_yaml_mapping",
 ]
-
-
-def _check_keys(data: dict[str, Any], cls: type, where: str, optional: set[str] = frozenset()) -> None:
-    allowed = {f.name for f in fields(cls) if not f.name.startswith("_")}
-    unknown = sorted(set(data) - allowed)
-    if unknown:
-        raise DescriptorError(f"{where}: unknown field(s) {unknown}; allowed fields: {sorted(allowed)}")
-    required = {f.name for f in fields(cls) if f.name not in optional and not f.name.startswith("_")}
-    missing = sorted(required - set(data))
-    if missing:
-        raise DescriptorError(f"{where}: missing required field(s) {missing}")
-
-
-def _floats(value: Any, n: int, where: str) -> list[float]:
-    try:
-        out = [float(v) for v in value]
-    except (TypeError, ValueError):
-        raise DescriptorError(f"{where}: expected {n} numbers, got {value!r}") from None
-    if len(out) != n or not all(math.isfinite(v) for v in out):
-        raise DescriptorError(f"{where}: expected {n} finite numbers, got {value!r}")
-    return out
-
-
-@dataclass(frozen=True)
-class Pose:
-    """A rigid transform as URDF writes it: translation (m) and fixed-axis roll-pitch-yaw (rad)."""
-
-    xyz: tuple[float, float, float] = (0.0, 0.0, 0.0)
-    rpy: tuple[float, float, float] = (0.0, 0.0, 0.0)
-
-    @staticmethod
-    def parse(data: Any, where: str) -> Pose:
-        """Parse {xyz: [...], rpy: [...]} (either key optional)."""
-        if data is None:
-            return Pose()
-        if not isinstance(data, dict):
-            raise DescriptorError(f"{where}: expected a mapping with keys xyz and rpy, got {data!r}")
-        _check_keys(data, Pose, where, optional={"xyz", "rpy"})
-        return Pose(
-            tuple(_floats(data.get("xyz", (0, 0, 0)), 3, f"{where}.xyz")),
-            tuple(_floats(data.get("rpy", (0, 0, 0)), 3, f"{where}.rpy")),
-        )
-
-    def matrix(self) -> np.ndarray:
-        """4x4 homogeneous matrix (float64); R = Rz(yaw) Ry(pitch) Rx(roll) as in URDF."""
-        r, p, y = self.rpy
-        cr, sr, cp, sp, cy, sy = math.cos(r), math.sin(r), math.cos(p), math.sin(p), math.cos(y), math.sin(y)
-        out = np.eye(4)
-        out[:3, :3] = [
-            [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
-            [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
-            [-sp, cp * sr, cp * cr],
-        ]
-        out[:3, 3] = self.xyz
-        return out
-
-    def to_dict(self) -> dict[str, list[float]]:
-        """YAML form."""
-        return {"xyz": list(self.xyz), "rpy": list(self.rpy)}
 
 
 @dataclass(frozen=True)
@@ -103,7 +49,7 @@ class ModelSource:
         """Parse the `model:` mapping."""
         if not isinstance(data, dict):
             raise DescriptorError(f"{where}: expected a mapping with at least `path`, got {data!r}")
-        _check_keys(data, ModelSource, where, optional={"format", "package", "license", "notes"})
+        check_keys(data, ModelSource, where, optional={"format", "package", "license", "notes"})
         fmt = str(data.get("format", "mjcf" if str(data["path"]).endswith(".xml") else "urdf"))
         if fmt not in ModelSource.FORMATS:
             raise DescriptorError(f"{where}.format: {fmt!r} is not one of {list(ModelSource.FORMATS)}")
@@ -161,7 +107,7 @@ class RobotDescriptor:
         """Validate and build from a YAML mapping."""
         where = str(source_file or "robot descriptor")
         data = dict(data)
-        _check_keys(
+        check_keys(
             data,
             RobotDescriptor,
             where,
@@ -178,7 +124,7 @@ class RobotDescriptor:
             raise DescriptorError(f"{where}.joints: expected a non-empty list of joint names, got {joints!r}")
         if len(set(joints)) != len(joints):
             raise DescriptorError(f"{where}.joints: duplicate joint names in {joints}")
-        q_start = _floats(data["q_start"], len(joints), f"{where}.q_start (one per joint in `joints`)")
+        q_start = finite_floats(data["q_start"], len(joints), f"{where}.q_start (one per joint in `joints`)")
         continuous = list(data.get("continuous_joints") or [])
         bad = sorted(set(continuous) - set(joints))
         if bad:
@@ -194,7 +140,7 @@ class RobotDescriptor:
                 raise DescriptorError(f"{where}.joint_limits: {bad} are not in joints {joints}")
             parsed = {}
             for j, lu in limits.items():
-                lo, hi = _floats(lu, 2, f"{where}.joint_limits.{j}")
+                lo, hi = finite_floats(lu, 2, f"{where}.joint_limits.{j}")
                 if lo >= hi:
                     raise DescriptorError(f"{where}.joint_limits.{j}: lower {lo} must be below upper {hi}")
                 parsed[j] = (lo, hi)
@@ -207,7 +153,7 @@ class RobotDescriptor:
         rated = {}
         for key in ("rated_torque", "rated_velocity"):
             if data.get(key) is not None:
-                vals = _floats(data[key], len(joints), f"{where}.{key} (one per joint in `joints`)")
+                vals = finite_floats(data[key], len(joints), f"{where}.{key} (one per joint in `joints`)")
                 if min(vals) <= 0:
                     raise DescriptorError(f"{where}.{key}: must be positive, got {list(vals)}")
                 rated[key] = tuple(vals)
@@ -283,18 +229,20 @@ class GripperDescriptor:
         path = Path(path).resolve()
         data = load_yaml_mapping(path)
         where = str(path)
-        _check_keys(data, GripperDescriptor, where, optional={"n_spheres", "description", "source_file"})
+        check_keys(data, GripperDescriptor, where, optional={"n_spheres", "description", "source_file"})
         boxes = []
         for i, b in enumerate(data["boxes"] or []):
             if not isinstance(b, dict) or set(b) != {"name", "center", "half_extents"}:
                 raise DescriptorError(
                     f"{where}.boxes[{i}]: expected keys name, center, half_extents; got {b!r}"
                 )
-            half = _floats(b["half_extents"], 3, f"{where}.boxes[{i}].half_extents")
+            half = finite_floats(b["half_extents"], 3, f"{where}.boxes[{i}].half_extents")
             if min(half) <= 0:
                 raise DescriptorError(f"{where}.boxes[{i}].half_extents: must be positive, got {half}")
             boxes.append(
-                GripperBox(str(b["name"]), tuple(_floats(b["center"], 3, f"{where}.boxes[{i}]")), tuple(half))
+                GripperBox(
+                    str(b["name"]), tuple(finite_floats(b["center"], 3, f"{where}.boxes[{i}]")), tuple(half)
+                )
             )
         if not boxes:
             raise DescriptorError(f"{where}.boxes: the gripper needs at least one collision box")

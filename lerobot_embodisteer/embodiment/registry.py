@@ -5,7 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from lerobot_embodisteer.config_files import DescriptorError, resolve_config_file
+from lerobot_embodisteer.config_files import configs_dir, resolve_config_file
 
 if TYPE_CHECKING:
     from lerobot_embodisteer.embodiment.descriptor import RobotDescriptor
@@ -13,15 +13,6 @@ if TYPE_CHECKING:
 __all__ = ["configs_dir", "list_robots", "robot_yaml_path", "gripper_yaml_path", "DEFAULT_GRIPPER"]
 
 DEFAULT_GRIPPER = "parallel_wrist_cam"
-
-
-def configs_dir() -> Path:
-    """The data folder: inside the installed wheel, else the repository's `configs/` (editable installs)."""
-    here = Path(__file__).resolve().parent.parent
-    for cand in (here / "_configs", here.parent / "configs"):
-        if (cand / "robots").is_dir():
-            return cand
-    raise DescriptorError(f"no configs folder found next to {here} (looked for _configs/ and ../configs/)")
 
 
 def list_robots() -> list[str]:

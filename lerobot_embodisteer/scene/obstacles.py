@@ -13,9 +13,14 @@ import numpy as np
 import torch
 from pytorch_kinematics.transforms import rotation_conversions as rc
 
-from lerobot_embodisteer.config_files import DescriptorError, load_yaml_mapping, resolve_config_file
-from lerobot_embodisteer.embodiment.descriptor import Pose
-from lerobot_embodisteer.embodiment.registry import configs_dir
+from lerobot_embodisteer.config_files import (
+    DescriptorError,
+    Pose,
+    configs_dir,
+    finite_floats,
+    load_yaml_mapping,
+    resolve_config_file,
+)
 from lerobot_embodisteer.geometry.distance import Obstacles
 
 __all__ = [
@@ -149,13 +154,7 @@ class Scene:
             raise DescriptorError(f"{where}: missing required field 'name'")
 
         def vec(v, n, w):
-            try:
-                out = tuple(float(x) for x in v)
-            except TypeError:
-                raise DescriptorError(f"{w}: expected {n} numbers, got {v!r}") from None
-            if len(out) != n or not np.isfinite(out).all():
-                raise DescriptorError(f"{w}: expected {n} finite numbers, got {v!r}")
-            return out
+            return tuple(finite_floats(v, n, w))
 
         def pos(v, w):
             r = float(v)

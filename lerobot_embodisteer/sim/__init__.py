@@ -7,9 +7,7 @@ LeRobot env type `embodisteer`); `sim_embodiment(name)` is an arm placed as the 
 
 from __future__ import annotations
 
-import os
-
-os.environ.setdefault("MUJOCO_GL", "egl")
+# MUJOCO_GL is set once, by the package's own __init__ (imported before any submodule).
 
 __all__ = ["EmbodiSteerEnv", "register_all", "sim_embodiment", "TASKS", "LAYOUTS"]
 

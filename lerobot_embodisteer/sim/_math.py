@@ -7,7 +7,7 @@ import math
 import mujoco
 import numpy as np
 
-from lerobot_embodisteer.embodiment.descriptor import Pose
+from lerobot_embodisteer.config_files import Pose
 
 __all__ = [
     "mat_to_quat",

@@ -26,7 +26,7 @@ import mujoco
 import numpy as np
 import torch
 
-from lerobot_embodisteer.embodiment.descriptor import Pose
+from lerobot_embodisteer.config_files import Pose
 from lerobot_embodisteer.embodiment.model_source import mujoco_spec
 from lerobot_embodisteer.embodiment.robot import Embodiment, load_embodiment
 from lerobot_embodisteer.sim._math import pose_quat

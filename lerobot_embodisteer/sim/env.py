@@ -22,31 +22,27 @@ info: `is_success`, `collision` (robot touched an obstacle during this step), `e
 from __future__ import annotations
 
 import dataclasses
-import os
+import logging
+import math
 
-os.environ.setdefault("MUJOCO_GL", "egl")
+import gymnasium as gym
+import mujoco
+import numpy as np
+import torch
+from gymnasium import spaces
 
-import logging  # noqa: E402
-import math  # noqa: E402
-
-import gymnasium as gym  # noqa: E402
-import mujoco  # noqa: E402
-import numpy as np  # noqa: E402
-import torch  # noqa: E402
-from gymnasium import spaces  # noqa: E402
-
-from lerobot_embodisteer.embodiment.robot import load_gripper  # noqa: E402
-from lerobot_embodisteer.geometry.poses import pose_twist  # noqa: E402
-from lerobot_embodisteer.scene.obstacles import CUBOID_DIM, Scene  # noqa: E402
-from lerobot_embodisteer.sim import layouts  # noqa: E402
-from lerobot_embodisteer.sim._math import (  # noqa: E402
+from lerobot_embodisteer.embodiment.robot import load_gripper
+from lerobot_embodisteer.geometry.poses import pose_twist
+from lerobot_embodisteer.scene.obstacles import CUBOID_DIM, Scene
+from lerobot_embodisteer.sim import layouts
+from lerobot_embodisteer.sim._math import (
     axis_angle_to_mat,
     mat_to_axis_angle,
     mat_to_quat,
     pose_quat,
     slerp,
 )
-from lerobot_embodisteer.sim.arm import (  # noqa: E402
+from lerobot_embodisteer.sim.arm import (
     ARM_PREFIX,
     FLOATING,
     GRIPPER_PREFIX,
@@ -57,7 +53,7 @@ from lerobot_embodisteer.sim.arm import (  # noqa: E402
     build_arm_spec,
     sim_embodiment,
 )
-from lerobot_embodisteer.sim.gripper import (  # noqa: E402
+from lerobot_embodisteer.sim.gripper import (
     FINGER_ACTUATOR,
     FINGER_BODIES,
     FINGER_JOINTS,
@@ -65,8 +61,8 @@ from lerobot_embodisteer.sim.gripper import (  # noqa: E402
     WRIST_CAM,
     build_gripper_spec,
 )
-from lerobot_embodisteer.sim.tasks import ENV_STATE_DIM, OPEN, R_HOME, make_task  # noqa: E402
-from lerobot_embodisteer.steering.ik import solve_ik  # noqa: E402
+from lerobot_embodisteer.sim.tasks import ENV_STATE_DIM, OPEN, R_HOME, make_task
+from lerobot_embodisteer.steering.ik import solve_ik
 
 __all__ = ["EmbodiSteerEnv", "CONTROL_HZ", "PHYSICS_DT"]
 

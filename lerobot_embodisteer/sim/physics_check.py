@@ -14,7 +14,7 @@ import math
 import numpy as np
 import torch
 
-from lerobot_embodisteer.embodiment.descriptor import Pose
+from lerobot_embodisteer.config_files import Pose
 from lerobot_embodisteer.geometry.distance import sphere_obstacle_distance
 from lerobot_embodisteer.scene.obstacles import Cuboid, Scene
 from lerobot_embodisteer.sim.env import CONTROL_HZ, EmbodiSteerEnv

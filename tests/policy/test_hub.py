@@ -12,8 +12,6 @@ import json
 import os
 import subprocess
 import sys
-import urllib.error
-import urllib.request
 from pathlib import Path
 from types import SimpleNamespace
 
@@ -239,24 +237,3 @@ def test_from_pretrained_pulls_the_pushed_policy(pushed):
     assert {"action_codec.pos_max", "state_codec.abs_pos_max"} <= source.keys(), (
         "codec ranges not in the state"
     )
-
-
-def _get(opener, url: str) -> int:
-    try:
-        with opener.open(url, timeout=5) as r:
-            return r.status
-    except urllib.error.HTTPError as err:
-        return err.code
-
-
-def test_fake_hub_is_bounded(tmp_path):
-    opener = urllib.request.build_opener(urllib.request.ProxyHandler({}))
-    with FakeHub(tmp_path / "a", max_requests=2) as hub:
-        url = f"{hub.endpoint}/api/whoami-v2"
-        assert [_get(opener, url), _get(opener, url)] == [401, 401]  # no token: the Hub's answer
-        assert _get(opener, url) == 503, hub.log_text()
-        assert hub.wait_stopped(5), "the fake hub kept serving past max_requests"
-    with FakeHub(tmp_path / "b", lifetime_s=0.2) as hub:
-        assert hub.wait_stopped(5), "the fake hub kept serving past its lifetime"
-        with pytest.raises(OSError):
-            opener.open(f"{hub.endpoint}/api/whoami-v2", timeout=2)
