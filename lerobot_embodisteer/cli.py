@@ -16,6 +16,7 @@ import numpy as np
 
 from lerobot_embodisteer import cli_configs as C
 from lerobot_embodisteer.embodiment.descriptor import DescriptorError
+from lerobot_embodisteer.embodiment.registry import FLOATING
 
 __all__ = ["main"]
 
@@ -210,7 +211,7 @@ def cmd_collect(args) -> int:
     _check(
         _check_eval,
         [_one(args.tasks, "tasks")],
-        ["floating"],
+        [FLOATING],
         ["none"],
         ["none"],
         args.episodes,

@@ -18,6 +18,8 @@ import subprocess
 import time
 from pathlib import Path
 
+from lerobot_embodisteer.sim.tasks import TASKS
+
 
 def train(args: argparse.Namespace, out: Path) -> float:
     """Run lerobot-train (skipped when its last checkpoint exists); returns the wall seconds it took."""
@@ -75,7 +77,7 @@ def evaluate_checkpoints(args: argparse.Namespace, out: Path) -> list[dict]:
 def main() -> None:
     """Parse the arguments, train, evaluate every checkpoint, write curve.json."""
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--task", required=True, choices=["place", "lever", "mug"])
+    p.add_argument("--task", required=True, choices=sorted(TASKS))
     p.add_argument("--data", required=True, type=Path)
     p.add_argument("--out", required=True, type=Path)
     p.add_argument("--steps", type=int, default=20000)

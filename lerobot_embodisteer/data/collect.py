@@ -15,6 +15,7 @@ import numpy as np
 from lerobot.datasets.lerobot_dataset import LeRobotDataset
 from tqdm import tqdm
 
+from lerobot_embodisteer.embodiment.registry import FLOATING
 from lerobot_embodisteer.sim.tasks import ENV_STATE_NAMES
 
 __all__ = ["collect_demos", "demo_features"]
@@ -55,7 +56,7 @@ def collect_demos(
     """Roll the scripted expert out on the floating gripper and save successful episodes; returns counts."""
     from lerobot_embodisteer.sim.registration import gym_id
 
-    env = gym.make(gym_id(task), robot="floating", obstacles="none", control_mode="ee", image_size=image_size)
+    env = gym.make(gym_id(task), robot=FLOATING, obstacles="none", control_mode="ee", image_size=image_size)
     obs, _ = env.reset(seed=seed)
     repo_id = repo_id or f"local/embodisteer_{task}"
     feats = demo_features(obs["environment_state"].shape[0], image_size)

@@ -10,9 +10,18 @@ from lerobot_embodisteer.config_files import configs_dir, resolve_config_file
 if TYPE_CHECKING:
     from lerobot_embodisteer.embodiment.descriptor import RobotDescriptor
 
-__all__ = ["configs_dir", "list_robots", "robot_yaml_path", "gripper_yaml_path", "DEFAULT_GRIPPER"]
+__all__ = [
+    "configs_dir",
+    "list_robots",
+    "robot_yaml_path",
+    "gripper_yaml_path",
+    "DEFAULT_GRIPPER",
+    "FLOATING",
+]
 
 DEFAULT_GRIPPER = "parallel_wrist_cam"
+# The embodiment-agnostic training embodiment: the shared gripper alone, flying (no arm, no joints).
+FLOATING = "floating"
 
 
 def list_robots() -> list[str]:
@@ -35,7 +44,7 @@ def load_descriptor(name_or_path: str | Path) -> RobotDescriptor:
 def robot_name(name_or_path: str | Path) -> str:
     """The descriptor's `name` of a registered arm or YAML path ('floating' stays 'floating'): results and
     file names use it, never a path."""
-    return "floating" if str(name_or_path) == "floating" else load_descriptor(name_or_path).name
+    return FLOATING if str(name_or_path) == FLOATING else load_descriptor(name_or_path).name
 
 
 def gripper_yaml_path(name_or_path: str | Path = DEFAULT_GRIPPER) -> Path:

@@ -12,6 +12,8 @@ from __future__ import annotations
 from collections.abc import Iterable, Sequence
 from statistics import mean
 
+from lerobot_embodisteer.steering.config import METHODS
+
 __all__ = [
     "METHOD_COLORS",
     "METHOD_NAMES",
@@ -27,7 +29,7 @@ __all__ = [
     "targets_table",
 ]
 
-METHOD_ORDER = ("none", "ee", "joint", "ee_sampling", "ee_cbf", "joint_cg", "embodisteer")
+METHOD_ORDER = METHODS
 METHOD_NAMES = {
     "none": "Cartesian (floating)",
     "ee": "EE",

@@ -26,15 +26,18 @@ from pathlib import Path
 
 from tqdm import tqdm
 
+from lerobot_embodisteer.embodiment.registry import FLOATING
 from lerobot_embodisteer.eval.ablations import Ablation, parse_ablation
 from lerobot_embodisteer.eval.eval_units import EvalUnit, run_units
 from lerobot_embodisteer.eval.report import check_targets
 from lerobot_embodisteer.eval.results_files import machine_info, write_reports
+from lerobot_embodisteer.sim.tasks import TASKS
+from lerobot_embodisteer.steering.config import PAPER_METHODS
 
 __all__ = ["ReproduceConfig", "reproduce", "ALL_TASKS", "ALL_METHODS"]
 
-ALL_TASKS = ("place", "lever", "mug")
-ALL_METHODS = ("ee", "ee_sampling", "ee_cbf", "joint", "joint_cg", "embodisteer")
+ALL_TASKS = tuple(TASKS)
+ALL_METHODS = PAPER_METHODS
 
 
 def _all_robots() -> list[str]:
@@ -198,7 +201,7 @@ def eval_units(cfg: ReproduceConfig, ckpts: dict[str, Path]) -> list[EvalUnit]:
     for t in cfg.tasks:
         if cfg.floating:
             units.append(
-                _unit(cfg, ckpts[t], cfg.out / "eval" / t / "floating", t, "floating", ["none"], ["none"])
+                _unit(cfg, ckpts[t], cfg.out / "eval" / t / FLOATING, t, FLOATING, ["none"], ["none"])
             )
         for r in cfg.robots:
             units.append(_unit(cfg, ckpts[t], cfg.out / "eval" / t / r, t, r, cfg.methods, cfg.obstacles))
@@ -244,7 +247,7 @@ def embed_stage(cfg: ReproduceConfig, ckpts: dict[str, Path], rows: list[dict]) 
     from lerobot_embodisteer.policy.export import export_compact
 
     task = cfg.embed_task
-    base = average(rows, task=task, robot="floating", method="none")
+    base = average(rows, task=task, robot=FLOATING, method="none")
     obst = next((o for o in cfg.obstacles if o != "none"), "none")
     ee = average(rows, task=task, method="ee", obstacles=obst)
     es = average(rows, task=task, method="embodisteer", obstacles=obst)

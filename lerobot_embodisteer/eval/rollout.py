@@ -12,6 +12,7 @@ from lerobot.configs.policies import PreTrainedConfig
 from lerobot.envs.utils import preprocess_observation
 from lerobot.policies.factory import make_pre_post_processors
 
+from lerobot_embodisteer.embodiment.registry import FLOATING
 from lerobot_embodisteer.eval.metrics import EpisodeRecord
 from lerobot_embodisteer.policy import EmbodiSteerPolicy
 
@@ -41,7 +42,7 @@ class PolicyRunner:
         """Deploy with `method` on `robot` ('floating' or None = Cartesian output)."""
         st = self.policy.config.steering
         st.method = method
-        st.robot = None if robot in (None, "floating") else robot
+        st.robot = None if robot in (None, FLOATING) else robot
         st.validate()
         self.policy.config.sync_action_feature()
         if st.robot:

@@ -11,7 +11,7 @@ from pathlib import Path
 import gymnasium as gym
 from tqdm import tqdm
 
-from lerobot_embodisteer.embodiment.registry import robot_name
+from lerobot_embodisteer.embodiment.registry import FLOATING, robot_name
 from lerobot_embodisteer.eval.atomic_files import write_json_atomic, write_text_atomic
 from lerobot_embodisteer.eval.metrics import EpisodeRecord, summarize
 from lerobot_embodisteer.eval.rollout import PolicyRunner, rollout_batch
@@ -60,7 +60,7 @@ def evaluate(
     combos = [
         (t, r, m, o)
         for t, r, m, o in itertools.product(tasks, robots, methods, obstacles)
-        if not (r == "floating" and m != "none")
+        if not (r == FLOATING and m != "none")
     ]
     bar = tqdm(total=len(combos) * n_episodes, desc="eval", unit="ep", disable=not progress, mininterval=0.5,
                bar_format="{l_bar}{bar}| {n:.1f}/{total_fmt} ep [{elapsed}<{remaining}{postfix}]")  # fmt: skip
@@ -170,11 +170,11 @@ def check_eval_args(
     if bad:
         raise ValueError(f"unknown method(s) {bad}; choose from {list(METHODS)}")
     for r in robots:
-        if r != "floating":
+        if r != FLOATING:
             robot_yaml_path(r)  # DescriptorError (a ValueError) naming the registered arms
     for o in obstacles:
         layouts.check_layout_name(o)
-    if not any(r != "floating" or m == "none" for r in robots for m in methods):
+    if not any(r != FLOATING or m == "none" for r in robots for m in methods):
         raise ValueError(
             f"nothing to evaluate: robots {list(robots)} x methods {list(methods)} is empty (the floating "
             "gripper runs only method none)"

@@ -35,6 +35,7 @@ from lerobot_embodisteer.scene.obstacles import (
     obstacles_from_flat,
 )
 from lerobot_embodisteer.steering.codec import ACTION_DIM, RelativeActionCodec
+from lerobot_embodisteer.steering.config import GUIDED_METHODS
 from lerobot_embodisteer.steering.sampler import ArmProblem, SteeringResult, steer_chunk
 
 __all__ = ["EmbodiSteerPolicy", "check_obstacles"]
@@ -43,8 +44,7 @@ logger = logging.getLogger(__name__)
 
 # Largest observed-TCP vs FK gap (m) accepted as the same arm (float32 observations agree to ~1e-5 m).
 _SAME_ARM_TOL_M = 0.01
-# Methods whose result depends on the obstacles.
-_GUIDED = ("ee_sampling", "ee_cbf", "joint_cg", "embodisteer")
+_GUIDED = GUIDED_METHODS  # methods whose result depends on the obstacles
 
 
 def check_obstacles(flat: Tensor, batch_size: int, key: str = "observation.obstacles") -> None:

@@ -28,6 +28,7 @@ import torch
 
 from lerobot_embodisteer.config_files import Pose
 from lerobot_embodisteer.embodiment.model_source import mujoco_spec
+from lerobot_embodisteer.embodiment.registry import FLOATING
 from lerobot_embodisteer.embodiment.robot import Embodiment, load_embodiment
 from lerobot_embodisteer.sim._math import pose_quat
 from lerobot_embodisteer.sim.gripper import GRIPPER_ROOT, build_gripper_spec
@@ -50,7 +51,6 @@ __all__ = [
 HOME_TCP = (0.45, 0.0, 0.25)
 ARM_PREFIX = "arm/"
 GRIPPER_PREFIX = "gripper/"
-FLOATING = "floating"
 MOCAP_BODY = "gripper_target"
 
 # Position-servo bandwidth: kp = M_ii w^2, kv = 2 zeta M_ii w, with M_ii the joint-space inertia at q_start.

@@ -4,13 +4,15 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 
+from lerobot_embodisteer.embodiment.registry import FLOATING
+
 __all__ = ["control_mode_for", "wrist_image_size"]
 
 
 def control_mode_for(method: str, robot: str) -> str:
     """`ee` for Cartesian output (method none, or the floating gripper), else `joint` (the methods send joint targets)."""
     # Plain Cartesian output is tracked by the simulator's own IK.
-    return "ee" if method == "none" or robot == "floating" else "joint"
+    return "ee" if method == "none" or robot == FLOATING else "joint"
 
 
 def wrist_image_size(image_features: Mapping) -> int:

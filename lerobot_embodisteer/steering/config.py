@@ -3,19 +3,36 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Literal
 
-__all__ = ["SteeringConfig", "METHODS", "ARM_METHODS", "STATE_INPUTS", "SOFT_MINS", "CG_FORMS"]
+from lerobot_embodisteer.geometry.clearance import SOFT_MINS
 
-# "none" keeps the policy Cartesian (absolute EE targets out); every other method drives an arm (joint targets out).
+__all__ = [
+    "SteeringConfig",
+    "METHODS",
+    "ARM_METHODS",
+    "PAPER_METHODS",
+    "GUIDED_METHODS",
+    "STATE_INPUTS",
+    "SOFT_MINS",
+    "CG_FORMS",
+]
+
+# The one list of methods (the order of the paper's tables). "none" keeps the policy Cartesian (absolute EE targets
+# out); every other method drives an arm (joint targets out).
 METHODS = ("none", "ee", "joint", "ee_sampling", "ee_cbf", "joint_cg", "embodisteer")
 ARM_METHODS = METHODS[1:]
+PAPER_METHODS = ("ee", "ee_sampling", "ee_cbf", "joint", "joint_cg", "embodisteer")  # the six compared
+GUIDED_METHODS = ("ee_sampling", "ee_cbf", "joint_cg", "embodisteer")  # those that need obstacles
 STATE_INPUTS = ("auto", "ee", "joints")
-# Soft minimum of the sphere clearances (geometry.clearance): the paper's top-k log-mean-exp, the same capped at the
-# exact minimum in contact, or the conservative plain log-sum-exp.
-SOFT_MINS = ("topk", "topk_exact", "lse")
 # Joint w/ CG: the authors' code (hinge on the aggregated top-k h, gradient clipped before scaling by rho_t) or
 # the hinge summed over every sphere with the scaled step clipped.
 CG_FORMS = ("authors", "sum")
+# As types, so draccus (lerobot-train / lerobot-eval / embodisteer) lists the choices and refuses others.
+Method = Literal[METHODS]
+StateInput = Literal[STATE_INPUTS]
+SoftMin = Literal[SOFT_MINS]  # geometry.clearance: paper top-k, top-k capped at the exact minimum, plain LSE
+CgForm = Literal[CG_FORMS]
 
 
 @dataclass
@@ -23,7 +40,7 @@ class SteeringConfig:
     """How to deploy a Cartesian policy on an arm; every field has SPEC's default."""
 
     # Which sampler: none | ee | joint | ee_sampling | ee_cbf | joint_cg | embodisteer.
-    method: str = "none"
+    method: Method = "none"
     # Arm: a registered name (`embodisteer robots`) or a descriptor YAML path.
     robot: str | None = None
     # Obstacles: read from this batch key when present (flat cuboids, K x 10), else from `scene`.
@@ -43,7 +60,7 @@ class SteeringConfig:
     d_safe: float | None = None
     top_k: int = 4
     tau: float = 20.0
-    soft_min: str = "topk_exact"  # topk (the paper) | topk_exact | lse
+    soft_min: SoftMin = "topk_exact"  # topk (the paper) | topk_exact | lse
     # CBF-QP guidance.
     gamma: float = 1.0
     beta: float = 50.0
@@ -59,7 +76,7 @@ class SteeringConfig:
     max_ee_shift: float = 0.0
     # Joint w/ CG: q <- q_diff - rho_t grad L_coll, rho_t = rho * the same schedule as gamma_t.
     rho: float = 1.0
-    cg_form: str = "authors"  # authors | sum (CG_FORMS)
+    cg_form: CgForm = "authors"  # authors | sum (CG_FORMS)
     # EE w/ Sampling: candidates per inference call.
     n_candidates: int = 16
     # Damped-least-squares IK for the EE baselines.
@@ -76,7 +93,7 @@ class SteeringConfig:
     motors: list[str] | None = None
     # How observation.state is read: auto = the motors when the observation has neither joint_state_key nor
     # obstacles_key (what a LeRobot robot sends), else the EE state; ee | joints force one reading.
-    state_input: str = "auto"
+    state_input: StateInput = "auto"
     gripper_motor: str = "gripper"
     # Real-arm guards of that path: targets inside the joint limits, at most this joint step per control tick
     # (rad; 0 = no limit), and the last measured position held when an observation is NaN/inf.

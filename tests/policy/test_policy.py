@@ -143,7 +143,7 @@ def test_same_seed_same_actions_after_save_and_load(tiny_checkpoint, reach_datas
     assert torch.equal(a1, a2)
 
 
-def test_bad_inputs_are_named(tiny_checkpoint, reach_dataset):
+def test_bad_inputs_are_named(tiny_checkpoint, reach_dataset, capsys):
     obs = _with_arm(_obs(reach_dataset, tiny_checkpoint))
     policy = _load(tiny_checkpoint, "--steering.method=embodisteer", "--steering.robot=panda")
     bad = dict(obs, **{"observation.joint_pos": obs["observation.joint_pos"][:, :6]})
@@ -158,14 +158,14 @@ def test_bad_inputs_are_named(tiny_checkpoint, reach_dataset):
     nan = dict(obs, **{"observation.state": obs["observation.state"].clone().fill_(float("nan"))})
     with pytest.raises(ValueError, match="observation.state.*NaN"):
         policy.reset(), policy.select_action(nan)
-    for flag, message in (
-        ("--steering.method=fly", "steering.method='fly' is not one of"),
-        ("--steering.method=joint", "needs steering.robot"),
-    ):
-        with pytest.raises(ParsingError) as err:  # draccus wraps our ValueError in a ParsingError
-            _load(tiny_checkpoint, flag)
-        cause = err.value.__cause__ or err.value.__context__
-        assert isinstance(cause, ValueError) and message in str(cause)
+    # steering.method is a Literal: the parser itself refuses an unknown one and lists the choices.
+    with pytest.raises(SystemExit):
+        _load(tiny_checkpoint, "--steering.method=fly")
+    assert "invalid choice: 'fly' (choose from 'none', 'ee', 'joint', 'ee_sampling'" in capsys.readouterr().err
+    with pytest.raises(ParsingError) as err:  # draccus wraps our ValueError in a ParsingError
+        _load(tiny_checkpoint, "--steering.method=joint")
+    cause = err.value.__cause__ or err.value.__context__
+    assert isinstance(cause, ValueError) and "needs steering.robot" in str(cause)
     # An unknown arm is reported when the config is loaded (its action size is needed then), not at the first call.
     with pytest.raises(ParsingError) as err:
         _load(tiny_checkpoint, "--steering.method=joint", "--steering.robot=nosuchbot")
