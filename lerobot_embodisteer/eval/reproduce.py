@@ -30,7 +30,7 @@ from lerobot_embodisteer.embodiment.registry import FLOATING
 from lerobot_embodisteer.eval.ablations import Ablation, parse_ablation
 from lerobot_embodisteer.eval.eval_units import EvalUnit, run_units
 from lerobot_embodisteer.eval.report import check_targets
-from lerobot_embodisteer.eval.results_files import machine_info, write_reports
+from lerobot_embodisteer.eval.results_files import checkpoint_recipe, machine_info, write_reports
 from lerobot_embodisteer.sim.tasks import TASKS
 from lerobot_embodisteer.steering.config import PAPER_METHODS
 
@@ -304,6 +304,7 @@ def reproduce(cfg: ReproduceConfig) -> dict:
                 k: (str(v) if isinstance(v, Path) else v) for k, v in asdict(cfg).items() if k != "progress"
             },
             "checkpoints": {t: str(p) for t, p in ckpts.items()},
+            "recipes": {t: checkpoint_recipe(p) for t, p in ckpts.items()} if cfg.checkpoints else {},
             "embedded": str(embedded) if embedded else None,
             "wall_s": round(time.perf_counter() - t0, 1),
         },

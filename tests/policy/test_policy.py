@@ -161,7 +161,9 @@ def test_bad_inputs_are_named(tiny_checkpoint, reach_dataset, capsys):
     # steering.method is a Literal: the parser itself refuses an unknown one and lists the choices.
     with pytest.raises(SystemExit):
         _load(tiny_checkpoint, "--steering.method=fly")
-    assert "invalid choice: 'fly' (choose from 'none', 'ee', 'joint', 'ee_sampling'" in capsys.readouterr().err
+    assert (
+        "invalid choice: 'fly' (choose from 'none', 'ee', 'joint', 'ee_sampling'" in capsys.readouterr().err
+    )
     with pytest.raises(ParsingError) as err:  # draccus wraps our ValueError in a ParsingError
         _load(tiny_checkpoint, "--steering.method=joint")
     cause = err.value.__cause__ or err.value.__context__
