@@ -31,50 +31,37 @@ import numpy as np
 import torch
 from gymnasium import spaces
 
-from lerobot_embodisteer.embodiment.robot import load_gripper
 from lerobot_embodisteer.geometry.poses import pose_twist
 from lerobot_embodisteer.scene.obstacles import CUBOID_DIM, Scene
 from lerobot_embodisteer.sim import layouts
 from lerobot_embodisteer.sim._math import (
     axis_angle_to_mat,
     mat_to_axis_angle,
-    mat_to_quat,
-    pose_quat,
     slerp,
 )
 from lerobot_embodisteer.sim.arm import (
-    ARM_PREFIX,
     FLOATING,
-    GRIPPER_PREFIX,
     HOME_TCP,
-    MOCAP_BODY,
-    attach_arm,
-    attach_floating_gripper,
-    build_arm_spec,
     sim_embodiment,
 )
 from lerobot_embodisteer.sim.gripper import (
-    FINGER_ACTUATOR,
-    FINGER_BODIES,
-    FINGER_JOINTS,
-    TCP_SITE,
     WRIST_CAM,
-    build_gripper_spec,
 )
 from lerobot_embodisteer.sim.tasks import ENV_STATE_DIM, OPEN, R_HOME, make_task
+from lerobot_embodisteer.sim.world import (
+    CONTROL_HZ,
+    PHYSICS_DT,
+    SCENE_CAM,
+    apply_cuboids,
+    build_world,
+    cuboids_near_robot,
+    gripper_base_from_tcp,
+)
 from lerobot_embodisteer.steering.ik import solve_ik
 
 __all__ = ["EmbodiSteerEnv", "CONTROL_HZ", "PHYSICS_DT"]
 
-CONTROL_HZ = 10
-PHYSICS_DT = 0.002
 N_SUBSTEPS = round(1.0 / CONTROL_HZ / PHYSICS_DT)
-TABLE_TOP_Z = 0.0
-TABLE_CENTER = (0.55, 0.0)
-TABLE_HALF = (0.35, 0.5, 0.03)
-SCENE_CAM = "scene_cam"
-# Collision bits: 1 = table, fixtures and task objects; 2 = obstacles. Robot and objects carry both.
-_BIT_WORLD, _BIT_OBST = 1, 2
 # Action bounds for the EE mode (world frame), and for the gripper width.
 EE_LOW = np.array([-0.3, -0.8, -0.1, -math.pi, -math.pi, -math.pi, 0.0], dtype=np.float32)
 EE_HIGH = np.array([1.1, 0.8, 1.0, math.pi, math.pi, math.pi, 0.085], dtype=np.float32)
@@ -91,21 +78,6 @@ _IK_ROT_TOL = 2e-3
 # target by more than STOP_TRACKING_RAD while touching an obstacle (a jam the servo cannot push through).
 STOP_FORCE_N = 150.0
 STOP_TRACKING_RAD = 0.25
-# Obstacle contacts: a stiff, barely yielding constraint (time constant 2 physics steps, impedance 0.99) so links
-# stop at the surface: the push test (`embodisteer check-physics`) checks penetration at the fastest chunk speed.
-_OBST_SOLREF = (2 * PHYSICS_DT, 1.0)
-_OBST_SOLIMP = (0.99, 0.999, 0.001, 0.5, 2.0)
-
-
-def _add_lookat_camera(scene: mujoco.MjSpec, name: str, pos, target, fovy: float = 45.0) -> None:
-    pos, target = np.asarray(pos, dtype=np.float64), np.asarray(target, dtype=np.float64)
-    back = pos - target
-    back /= np.linalg.norm(back)
-    right = np.cross([0.0, 0.0, 1.0], back)
-    right /= np.linalg.norm(right)
-    up = np.cross(back, right)
-    rot = np.stack([right, up, back], axis=1)
-    scene.worldbody.add_camera(name=name, pos=pos.tolist(), quat=mat_to_quat(rot).tolist(), fovy=fovy)
 
 
 class EmbodiSteerEnv(gym.Env):
@@ -196,108 +168,34 @@ class EmbodiSteerEnv(gym.Env):
 
     # ----- model --------------------------------------------------------------------------------------------
     def _build(self) -> None:
-        scene = mujoco.MjSpec()
-        scene.compiler.degree = False
-        scene.modelname = f"embodisteer_{self.task_name}_{self.robot}"
-        scene.option.timestep = PHYSICS_DT
-        scene.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
-        scene.option.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
-        scene.option.impratio = 5.0
-        vis = scene.visual
-        vis.quality.offsamples = 0
-        vis.quality.shadowsize = 0
-        vis.global_.offwidth = max(640, self.render_size[1], self.image_size)
-        vis.global_.offheight = max(480, self.render_size[0], self.image_size)
-        vis.headlight.ambient = [0.4, 0.4, 0.4]
-        vis.headlight.diffuse = [0.5, 0.5, 0.5]
-        wb = scene.worldbody
-        wb.add_light(pos=[0.4, -0.4, 1.5], dir=[0.0, 0.2, -1.0], castshadow=False, diffuse=[0.5, 0.5, 0.5])
-        wb.add_geom(name="floor", type=mujoco.mjtGeom.mjGEOM_PLANE, pos=[0, 0, -0.75], size=[3, 3, 0.1],
-                    rgba=[0.55, 0.55, 0.5, 1], contype=0, conaffinity=0)  # fmt: skip
-        tx, ty = TABLE_CENTER
-        wb.add_geom(name="table", type=mujoco.mjtGeom.mjGEOM_BOX, pos=[tx, ty, TABLE_TOP_Z - TABLE_HALF[2]],
-                    size=list(TABLE_HALF), rgba=[0.78, 0.7, 0.58, 1], contype=_BIT_WORLD,
-                    conaffinity=_BIT_WORLD, friction=[0.8, 0.005, 0.0001])  # fmt: skip
-        _add_lookat_camera(scene, SCENE_CAM, (1.45, -1.05, 1.0), (0.25, 0.0, 0.25), fovy=45.0)
-        self.task_obj.build(scene)
-        for i in range(self.max_cuboids):
-            b = wb.add_body(name=f"obstacle{i}", mocap=True, pos=[0, 0, -5.0])
-            b.add_geom(name=f"obstacle{i}", type=mujoco.mjtGeom.mjGEOM_BOX, size=[0.01, 0.01, 0.01],
-                       rgba=[0.9, 0.25, 0.2, 0.55], contype=0, conaffinity=0, priority=1,
-                       solref=list(_OBST_SOLREF), solimp=list(_OBST_SOLIMP))  # fmt: skip
-        self._gripper_desc = self.embodiment.gripper if self.embodiment is not None else load_gripper()
-        gspec = build_gripper_spec(self._gripper_desc)
-        self._base_in_tcp = np.linalg.inv(self._gripper_desc.tcp_matrix())
+        rs = self.render_size
+        offscreen = (max(640, rs[1], self.image_size), max(480, rs[0], self.image_size))
+        w = build_world(self.task_obj, self.embodiment, f"embodisteer_{self.task_name}_{self.robot}",
+                        self.max_cuboids, offscreen)  # fmt: skip
+        self.world = w
+        self.model, self.data = w.model, w.data
+        self._gripper_desc, self._base_in_tcp, self._gprefix = w.gripper_desc, w.base_in_tcp, w.gripper_prefix
+        self._tcp_site, self._finger_act = w.tcp_site, w.finger_act
+        self._finger_qadr, self._finger_qadr_r, self._finger_geoms = (
+            w.finger_qadr,
+            w.finger_qadr_r,
+            w.finger_geoms,
+        )
+        self._robot_geom, self._obst_geom = w.robot_geom, w.obst_geom
+        self._obst_geom_ids, self._obst_mocap = w.obst_geom_ids, w.obst_mocap
         if self.embodiment is None:
-            gpos, gquat = self._gripper_base_from_tcp(np.asarray(HOME_TCP), R_HOME)
-            attach_floating_gripper(scene, gspec, gpos, gquat)
-            prefix = GRIPPER_PREFIX
-            robot_bodies_root = GRIPPER_PREFIX + "base"
-        else:
-            build = build_arm_spec(self.embodiment, gspec)
-            attach_arm(scene, build, self.embodiment.descriptor.base_pose)
-            prefix = ARM_PREFIX + GRIPPER_PREFIX
-            robot_bodies_root = ARM_PREFIX + build.root_body
-            self._arm_build = build
-            # A pedestal under the base, for the looks only.
-            bp = np.asarray(self.embodiment.descriptor.base_pose.xyz)
-            h = (bp[2] + 0.75) / 2
-            wb.add_geom(name="pedestal", type=mujoco.mjtGeom.mjGEOM_CYLINDER, pos=[bp[0], bp[1], bp[2] - h],
-                        size=[0.09, h, 0], rgba=[0.3, 0.3, 0.33, 1], contype=0, conaffinity=0)  # fmt: skip
-        self._gprefix = prefix
-        # Robot geoms that collide at all collide with the world (bit 1) and the obstacles (bit 2).
-        stack = [scene.body(robot_bodies_root)]
-        while stack:
-            b = stack.pop()
-            for g in b.geoms:
-                if g.contype or g.conaffinity:
-                    g.contype, g.conaffinity = _BIT_WORLD | _BIT_OBST, _BIT_WORLD | _BIT_OBST
-                if self.embodiment is not None and not b.name.startswith(prefix):
-                    g.rgba = [0.72, 0.74, 0.78, 1.0]
-            stack.extend(b.bodies)
-        for b in scene.bodies:
-            if b.name.startswith("task/"):
-                for g in b.geoms:
-                    if b.mocap:
-                        continue
-                    g.contype, g.conaffinity = _BIT_WORLD | _BIT_OBST, _BIT_WORLD | _BIT_OBST
-        self.model = m = scene.compile()
-        self.data = mujoco.MjData(m)
-        self.task_obj.bind(m)
-        # Ids.
-        self._tcp_site = m.site(prefix + TCP_SITE).id
-        self._finger_act = m.actuator(prefix + FINGER_ACTUATOR).id
-        self._finger_qadr = m.jnt_qposadr[m.joint(prefix + FINGER_JOINTS[0]).id]
-        self._finger_qadr_r = m.jnt_qposadr[m.joint(prefix + FINGER_JOINTS[1]).id]
-        self._finger_geoms = [np.flatnonzero(m.geom_bodyid == m.body(prefix + fb).id) for fb in FINGER_BODIES]
-        self._robot_geom = np.zeros(m.ngeom, dtype=bool)
-        root_id = m.body(robot_bodies_root).id
-        for gid in range(m.ngeom):
-            b = m.geom_bodyid[gid]
-            while b != 0 and b != root_id:
-                b = m.body_parentid[b]
-            self._robot_geom[gid] = b == root_id
-        self._obst_geom = np.zeros(m.ngeom, dtype=bool)
-        self._obst_geom_ids = [m.geom(f"obstacle{i}").id for i in range(self.max_cuboids)]
-        self._obst_mocap = [m.body_mocapid[m.body(f"obstacle{i}").id] for i in range(self.max_cuboids)]
-        self._obst_geom[self._obst_geom_ids] = True
-        if self.embodiment is None:
-            self._mocap = m.body_mocapid[m.body(MOCAP_BODY).id]
-            jid = m.joint(GRIPPER_PREFIX + "free").id
-            self._free_qadr = m.jnt_qposadr[jid]
-            self._free_dadr = m.jnt_dofadr[jid]
+            self._mocap, self._free_qadr, self._free_dadr = w.mocap, w.free_qadr, w.free_dadr
             self.dof = 0
             self._rated_step = None
         else:
             emb = self.embodiment
             self.dof = emb.dof
-            self._arm_qadr = np.array(
-                [m.jnt_qposadr[m.joint(ARM_PREFIX + j).id] for j in emb.descriptor.joints]
+            self._arm_build, self._arm_qadr, self._arm_dadr, self._arm_act = (
+                w.arm_build,
+                w.arm_qadr,
+                w.arm_dadr,
+                w.arm_act,
             )
-            self._arm_dadr = np.array(
-                [m.jnt_dofadr[m.joint(ARM_PREFIX + j).id] for j in emb.descriptor.joints]
-            )
-            self._arm_act = np.array([m.actuator(ARM_PREFIX + a).id for a in self._arm_build.actuators])
             vel = emb.descriptor.rated_velocity
             self._rated_step = None if vel is None else np.asarray(vel, dtype=np.float64) / CONTROL_HZ
             self._kin = emb.kinematics(torch.float64)
@@ -307,10 +205,7 @@ class EmbodiSteerEnv(gym.Env):
             self._upper_t = torch.as_tensor(np.where(np.isfinite(emb.upper), emb.upper, 1e6))
 
     def _gripper_base_from_tcp(self, pos: np.ndarray, rot: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        t = np.eye(4)
-        t[:3, :3], t[:3, 3] = rot, pos
-        b = t @ self._base_in_tcp
-        return b[:3, 3].copy(), mat_to_quat(b[:3, :3])
+        return gripper_base_from_tcp(self._base_in_tcp, pos, rot)
 
     # ----- state --------------------------------------------------------------------------------------------
     def tcp_pos(self) -> np.ndarray:
@@ -385,31 +280,7 @@ class EmbodiSteerEnv(gym.Env):
 
     # ----- obstacles ----------------------------------------------------------------------------------------
     def _apply_scene(self, scene: Scene) -> None:
-        m, d = self.model, self.data
-        if len(scene.cuboids) > self.max_cuboids:
-            raise ValueError(
-                f"layout has {len(scene.cuboids)} cuboids, more than max_cuboids={self.max_cuboids}"
-            )
-        for i in range(self.max_cuboids):
-            gid, mid = self._obst_geom_ids[i], self._obst_mocap[i]
-            bid = m.geom_bodyid[gid]
-            if i < len(scene.cuboids):
-                c = scene.cuboids[i]
-                pos, quat = pose_quat(c.pose)
-                half = np.asarray(c.half_extents, dtype=np.float64)
-                d.mocap_pos[mid], d.mocap_quat[mid] = pos, quat
-                m.geom_size[gid] = half
-                m.geom_rbound[gid] = float(np.linalg.norm(half))
-                m.geom_aabb[gid] = np.concatenate([np.zeros(3), half])
-                m.geom_contype[gid] = m.geom_conaffinity[gid] = _BIT_OBST
-                m.body_contype[bid] = m.body_conaffinity[bid] = _BIT_OBST
-                m.geom_rgba[gid, 3] = 0.55
-            else:
-                d.mocap_pos[mid], d.mocap_quat[mid] = (0.0, 0.0, -5.0), (1.0, 0.0, 0.0, 0.0)
-                m.geom_size[gid] = 0.01
-                m.geom_contype[gid] = m.geom_conaffinity[gid] = 0
-                m.body_contype[bid] = m.body_conaffinity[bid] = 0
-                m.geom_rgba[gid, 3] = 0.0
+        apply_cuboids(self.world, scene)
         self.scene = scene
 
     def set_obstacles(self, scene: Scene) -> None:
@@ -419,18 +290,7 @@ class EmbodiSteerEnv(gym.Env):
 
     def _obstacles_near_robot(self, margin: float) -> set[int]:
         """Indices of the active cuboids within `margin` of a robot geom in the current pose."""
-        m, d = self.model, self.data
-        ids = self._obst_geom_ids
-        m.geom_margin[ids] = margin
-        mujoco.mj_kinematics(m, d)
-        mujoco.mj_collision(m, d)
-        m.geom_margin[ids] = 0.0
-        out = set()
-        for c in d.contact[: d.ncon]:
-            for a, b in ((c.geom1, c.geom2), (c.geom2, c.geom1)):
-                if self._robot_geom[a] and self._obst_geom[b] and c.dist < margin:
-                    out.add(ids.index(b))
-        return out
+        return cuboids_near_robot(self.world, margin)
 
     def _obstacles_inside_margin(self, scene: Scene) -> set[int]:
         """Cuboids closer than the scene's d_safe to a movable collision sphere of the arm's start pose."""

@@ -1,0 +1,53 @@
+"""Refactors must not move a benchmark number: a seeded slice of the benchmark and of `embodisteer demo`, run with
+the embedded checkpoint, must reproduce the recorded episodes exactly (success, contact, length, clearance).
+
+The reference (`tests/fixtures/regeneration_slice.json`) was written by this test with REGENERATE=1 when the
+fused joint-space step landed; regenerate it only for a change that is meant to alter results, and say so.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+
+import pytest
+
+FIXTURE = Path(__file__).parent.parent / "fixtures" / "regeneration_slice.json"
+
+
+def _episode_key(e: dict) -> tuple:
+    return (e["robot"], e["method"], e["seed"])
+
+
+def _outcome(e: dict) -> dict:
+    clearance = e.get("min_clearance")
+    return {
+        "success": e["success"], "collision": e["collision"], "steps": e["steps"],
+        "protective_stop": e.get("protective_stop"),
+        "min_clearance": None if clearance is None else round(clearance, 6),
+    }  # fmt: skip
+
+
+@pytest.mark.slow  # ~1 min: `pytest -m slow` (.ci/run runs both sets)
+def test_benchmark_and_demo_slices_regenerate_identically(tmp_path):
+    import torch
+
+    from lerobot_embodisteer.eval.demo import embedded_checkpoint, run_demo
+    from lerobot_embodisteer.eval.runner import evaluate
+
+    assert torch.get_num_threads() == 1  # actions are bitwise reproducible at a fixed thread count only
+    ckpt = embedded_checkpoint()
+    evaluate(ckpt, tmp_path / "bench", ["place"], ["ur5", "panda"], ["ee", "joint", "embodisteer"], ["random"],
+             n_episodes=2, seed=0, batch_size=2, progress=False)  # fmt: skip
+    episodes = [json.loads(line) for line in (tmp_path / "bench" / "episodes.jsonl").read_text().splitlines()]
+    demo = run_demo(tmp_path / "demo", ["ur5"], episodes=2, record=False, progress=False)
+    got = {
+        "benchmark": {"|".join(map(str, _episode_key(e))): _outcome(e) for e in episodes},
+        "demo": {k: demo[k] for k in ("robots", "ee", "embodisteer")},
+    }
+    if os.environ.get("REGENERATE") == "1":
+        FIXTURE.write_text(json.dumps(got, indent=1, sort_keys=True) + "\n")
+    want = json.loads(FIXTURE.read_text())
+    assert got["benchmark"] == want["benchmark"]
+    assert got["demo"] == want["demo"]
