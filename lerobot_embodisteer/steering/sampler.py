@@ -27,8 +27,7 @@ from lerobot_embodisteer.geometry.clearance import (
     topk_hinge_cost_and_grad,
 )
 from lerobot_embodisteer.geometry.distance import Obstacles
-from lerobot_embodisteer.geometry.kinematics import ArmKinematics, KinematicsState
-from lerobot_embodisteer.steering.cbf import cbf_correction, task_metric
+from lerobot_embodisteer.geometry.kinematics import ArmKinematics
 from lerobot_embodisteer.steering.codec import RelativeActionCodec
 from lerobot_embodisteer.steering.config import SteeringConfig
 from lerobot_embodisteer.steering.diagnostics import chunk_diagnostics
@@ -105,11 +104,6 @@ def _bh(x: torch.Tensor) -> torch.Tensor:
     return x.unsqueeze(1)
 
 
-def _obstacles_bh(obstacles: Obstacles) -> Obstacles:
-    # Batched obstacles (B, O, ...) gain a horizon dim; unbatched ones broadcast as they are.
-    return obstacles.insert_dims(1) if obstacles.box_center.dim() == 3 else obstacles
-
-
 def _cartesian_sample(
     denoise: DenoiseFn, noise: torch.Tensor, n_steps: int, timer: _Timer, trace: list | None = None
 ) -> torch.Tensor:
@@ -123,29 +117,12 @@ def _cartesian_sample(
     return x
 
 
-def _realise_ik(cfg: SteeringConfig, prob: ArmProblem, pos: torch.Tensor, rot: torch.Tensor) -> torch.Tensor:
-    return solve_ik(
-        prob.kin, pos, rot, _bh(prob.q_start), prob.lower, prob.upper,
-        cfg.ik_iters, cfg.ik_damping, cfg.ik_max_step, cfg.ik_rot_weight, cfg.ik_tol,
-    )  # fmt: skip
-
-
-def _cbf_step(
-    cfg: SteeringConfig,
-    prob: ArmProblem,
-    obstacles: Obstacles,
-    q: torch.Tensor,
-    gamma_t: float,
-    timer: _Timer,
-) -> tuple[torch.Tensor, KinematicsState | None]:
-    """One guidance correction at q_diff; also returns FK(q) when q is unchanged (every constraint inactive)."""
-    h, grad, st = clearance_and_grad(prob.kin, q, obstacles, cfg.top_k, cfg.tau, form=cfg.soft_min)
-    timer.lap("clearance")
-    b = gamma_t * (prob.margin() - h)
-    if not bool((b > 0).any()):
-        return q, st  # safe everywhere: dq* = 0, and the kinematics at q are already known
-    dq = cbf_correction(grad, b, task_metric(st.jacobian, cfg.w_pos, cfg.w_rot, cfg.lambda_cbf), cfg.cbf_eps)
-    return _clamp(q + _bounded(cfg, dq, lambda: st.jacobian[..., :3, :]), prob), None
+def _ik(
+    cfg: SteeringConfig, prob: ArmProblem, pos: torch.Tensor, rot: torch.Tensor, seed: torch.Tensor
+) -> torch.Tensor:
+    """The EE baselines' tracker: IK of the targets from the current joints."""
+    return solve_ik(prob.kin, pos, rot, seed, prob.lower, prob.upper, cfg.ik_iters, cfg.ik_damping,
+                    cfg.ik_max_step, cfg.ik_rot_weight, cfg.ik_tol)  # fmt: skip
 
 
 def _bounded(cfg: SteeringConfig, dq: torch.Tensor, jac_pos: Callable[[], torch.Tensor]) -> torch.Tensor:
@@ -155,11 +132,6 @@ def _bounded(cfg: SteeringConfig, dq: torch.Tensor, jac_pos: Callable[[], torch.
         return dq
     shift = (jac_pos() @ dq.unsqueeze(-1)).squeeze(-1).norm(dim=-1, keepdim=True)
     return dq * (cfg.max_ee_shift / shift.clamp_min(1e-12)).clamp_max(1.0)
-
-
-def _clamp(q: torch.Tensor, prob: ArmProblem) -> torch.Tensor:
-    # Targets a real arm will accept: the lifted sample never leaves the joint limits.
-    return torch.maximum(torch.minimum(q, prob.upper), prob.lower)
 
 
 # Guidance strengths below this make corrections of order 1e-5 rad or less; those steps skip the query (eager and
@@ -199,6 +171,24 @@ class _JointStep:
         )
         return h, lambda: grad
 
+    def guide(self, q: torch.Tensor, gamma_t: torch.Tensor) -> tuple[torch.Tensor, FrameState | None]:
+        """One CBF-QP correction of q (N, D); also returns FK(q) when q is unchanged (every constraint inactive)."""
+        cfg, ck = self.cfg, self.ck
+        lap = self.timer.lap if self.eager else (lambda name: None)
+        fs = ck.fk(q)
+        h, grad_fn = self.clearance(fs)
+        lap("clearance")
+        b = gamma_t * (self.margin - h)
+        if self.eager and not bool((b > 0).any()):
+            lap("guidance")
+            return q, fs  # safe everywhere: dq* = 0, and the kinematics at q are already known
+        dq = ck.cbf_correction(fs, grad_fn(), b, cfg.w_pos, cfg.w_rot, cfg.lambda_cbf, cfg.cbf_eps)
+        q = torch.clamp(
+            q + _bounded(cfg, dq, lambda: fs.jac_t[..., :3].transpose(-1, -2)), ck.lower, ck.upper
+        )
+        lap("guidance")
+        return q, None
+
     def step(self, q, tcp_pos, tcp_rot, jac_t, x_prev, gamma_t, guide: bool):
         """(N, ...) rows -> (Q_{t-1}, its chunk-frame TCP pose and J^T, and its encoding for the next denoiser call)."""
         cfg, ck, kin = self.cfg, self.ck, self.prob.kin
@@ -209,18 +199,7 @@ class _JointStep:
         lap("kinematics")
         fs = None
         if guide and cfg.method == "embodisteer":
-            fs_d = ck.fk(q)
-            h, grad_fn = self.clearance(fs_d)
-            lap("clearance")
-            b = gamma_t * (self.margin - h)
-            if self.eager and not bool((b > 0).any()):
-                fs = fs_d  # every constraint inactive: dq* = 0 and FK(q) is already known
-            else:
-                dq = ck.cbf_correction(fs_d, grad_fn(), b, cfg.w_pos, cfg.w_rot, cfg.lambda_cbf, cfg.cbf_eps)
-                q = torch.clamp(
-                    q + _bounded(cfg, dq, lambda: fs_d.jac_t[..., :3].transpose(-1, -2)), ck.lower, ck.upper
-                )
-            lap("guidance")
+            q, fs = self.guide(q, gamma_t)
         elif guide and cfg.method == "joint_cg":
             st = ck.state(ck.fk(q))
             if cfg.cg_form == "authors":
@@ -305,6 +284,7 @@ def steer_chunk(
     codec: RelativeActionCodec,
     noise: torch.Tensor,
     prob: ArmProblem | None = None,
+    *,
     base_pos: torch.Tensor | None = None,
     base_rot: torch.Tensor | None = None,
     timings: bool = False,
@@ -312,7 +292,8 @@ def steer_chunk(
 ) -> SteeringResult:
     """Sample one action chunk per batch row with `cfg.method`. noise: (B, H, 10), or (B * C, H, 10) for ee_sampling.
 
-    trace=True also returns the EE positions of the chunk after every reverse step (for visualisation).
+    prob describes the arm and the world (every method but `none`); `none` needs base_pos / base_rot instead (the
+    chunk-start EE pose the actions are relative to). trace=True also returns the EE positions of the chunk after every reverse step (for visualisation).
     """
     timer = _Timer(timings, noise.device)
     steps: list | None = [] if trace else None
@@ -354,8 +335,7 @@ def steer_chunk(
         x0 = x0.reshape(b, c, *x0.shape[1:])
         pos, rot, grip = codec.decode(p0.unsqueeze(1), r0.unsqueeze(1), x0)
         timer.start()
-        q = solve_ik(prob.kin, pos, rot, prob.q_start[:, None, None], prob.lower, prob.upper,
-                     cfg.ik_iters, cfg.ik_damping, cfg.ik_max_step, cfg.ik_rot_weight, cfg.ik_tol)  # fmt: skip
+        q = _ik(cfg, prob, pos, rot, prob.q_start[:, None, None])
         timer.lap("ik")
         obs = prob.obstacles.insert_dims(2) if prob.obstacles.box_center.dim() == 3 else prob.obstacles
         h, _, _ = clearance_and_grad(prob.kin, q, obs, cfg.top_k, cfg.tau, form=cfg.soft_min)  # (B, C, H)
@@ -367,11 +347,14 @@ def steer_chunk(
     else:
         pos, rot, grip = codec.decode(p0, r0, x0)
         timer.start()
-        q = _realise_ik(cfg, prob, pos, rot)
+        q = _ik(cfg, prob, pos, rot, _bh(prob.q_start))
         timer.lap("ik")
-        if cfg.method == "ee_cbf" and cfg.gamma > 0:
-            q = _cbf_step(cfg, prob, _obstacles_bh(prob.obstacles), q, cfg.gamma, timer)[0]
-            timer.lap("guidance")
+        if (
+            cfg.method == "ee_cbf" and cfg.gamma > 0
+        ):  # one CBF-QP correction of the IK solution per horizon step
+            stepper = _JointStep(cfg, prob, codec, timer, q.shape[1])
+            gamma = torch.tensor(cfg.gamma, dtype=q.dtype, device=q.device)
+            q = stepper.guide(q.reshape(-1, q.shape[-1]), gamma)[0].view(q.shape)
     timer.start()
     st = prob.kin(q)
     timer.lap("kinematics")

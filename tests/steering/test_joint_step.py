@@ -377,3 +377,20 @@ def test_compiled_step_matches_eager():
     eager = steer_chunk(cfg, denoise, 16, codec, noise, prob)
     compiled = steer_chunk(dataclasses.replace(cfg, compile=True), denoise, 16, codec, noise, prob)
     torch.testing.assert_close(compiled.q, eager.q, atol=1e-7, rtol=0)
+
+
+@pytest.mark.parametrize("batched", [True, False])
+def test_ee_cbf_correction_matches_reference(batched):
+    """ee_cbf's one correction of an IK chunk (the same guided step as embodisteer) vs the general modules."""
+    prob = _panda_problem(3, batched)
+    cfg = SteeringConfig(method="ee_cbf", robot="panda")
+    q, _ = _step_inputs(prob, 4)
+    obstacles = prob.obstacles.insert_dims(1) if batched else prob.obstacles
+    h, grad, st = clearance_and_grad(prob.kin, q, obstacles, cfg.top_k, cfg.tau, form=cfg.soft_min)
+    b = cfg.gamma * (prob.margin() - h)
+    dq = cbf_correction(grad, b, task_metric(st.jacobian, cfg.w_pos, cfg.w_rot, cfg.lambda_cbf), cfg.cbf_eps)
+    want = torch.maximum(torch.minimum(q + dq.clamp(-cfg.dq_cbf_max, cfg.dq_cbf_max), prob.upper), prob.lower)
+    stepper = _JointStep(cfg, prob, _codec(), _Timer(False, torch.device("cpu")), H)
+    got = stepper.guide(q.reshape(-1, 7), torch.tensor(cfg.gamma, dtype=F64))[0].view(q.shape)
+    assert float((want - q).abs().max()) > 1e-3  # the correction acted
+    torch.testing.assert_close(got, want, atol=1e-9, rtol=0)

@@ -72,7 +72,7 @@ def _ee_error(setup, res):
 
 def test_cartesian_sampler_reaches_target(setup):
     _, _, _, st, codec, x_star, denoise, _, _ = setup
-    res = steer_chunk(SteeringConfig(), denoise, T, codec, _noise(), None, st.tcp_pos, st.tcp_rot)
+    res = steer_chunk(SteeringConfig(), denoise, T, codec, _noise(), base_pos=st.tcp_pos, base_rot=st.tcp_rot)
     pos, rot, _ = codec.decode(st.tcp_pos[:, None], st.tcp_rot[:, None], x_star)
     assert torch.allclose(res.ee_pos, pos, atol=1e-6) and torch.allclose(res.ee_rot, rot, atol=1e-6)
 
