@@ -19,7 +19,6 @@ __all__ = [
     "so3_log",
     "axis_angle_to_matrix",
     "matrix_to_axis_angle",
-    "rpy_to_matrix",
     "relative_encode",
     "relative_decode",
     "pose_twist",
@@ -100,12 +99,6 @@ def axis_angle_to_matrix(aa: torch.Tensor) -> torch.Tensor:
 def matrix_to_axis_angle(rot: torch.Tensor) -> torch.Tensor:
     """Rotation matrix -> axis-angle (UMI state layout). rot: (..., 3, 3) -> (..., 3)."""
     return so3_log(rot)
-
-
-def rpy_to_matrix(rpy: torch.Tensor) -> torch.Tensor:
-    """URDF roll-pitch-yaw (fixed axes X, then Y, then Z) -> rotation matrix. rpy: (..., 3) -> (..., 3, 3)."""
-    # URDF's rpy is R = Rz(yaw) Ry(pitch) Rx(roll), i.e. intrinsic "ZYX" with angles reversed.
-    return rc.euler_angles_to_matrix(rpy.flip(-1), "ZYX")
 
 
 def relative_encode(

@@ -11,13 +11,11 @@ from lerobot_embodisteer.config_files import Pose
 
 __all__ = [
     "mat_to_quat",
-    "quat_to_mat",
     "axis_angle_to_mat",
     "mat_to_axis_angle",
     "pose_quat",
     "rot_z",
     "slerp",
-    "tf",
 ]
 
 
@@ -26,13 +24,6 @@ def mat_to_quat(rot: np.ndarray) -> np.ndarray:
     q = np.empty(4)
     mujoco.mju_mat2Quat(q, np.ascontiguousarray(rot, dtype=np.float64).reshape(9))
     return q if q[0] >= 0 else -q
-
-
-def quat_to_mat(quat: np.ndarray) -> np.ndarray:
-    """Quaternion (w, x, y, z) -> 3x3 rotation."""
-    m = np.empty(9)
-    mujoco.mju_quat2Mat(m, np.asarray(quat, dtype=np.float64))
-    return m.reshape(3, 3)
 
 
 def axis_angle_to_mat(aa: np.ndarray) -> np.ndarray:
@@ -78,11 +69,3 @@ def slerp(q0: np.ndarray, q1: np.ndarray, t: float) -> np.ndarray:
         return out / np.linalg.norm(out)
     th = math.acos(d)
     return (math.sin((1 - t) * th) * q0 + math.sin(t * th) * q1) / math.sin(th)
-
-
-def tf(pos: np.ndarray, rot: np.ndarray) -> np.ndarray:
-    """(pos, 3x3) -> 4x4."""
-    out = np.eye(4)
-    out[:3, :3] = rot
-    out[:3, 3] = pos
-    return out

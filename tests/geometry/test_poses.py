@@ -52,10 +52,13 @@ def test_so3_exp_gradient_finite_at_zero():
     assert torch.isfinite(w.grad).all()
 
 
-def test_rpy_matches_urdf_convention():
-    rpy = torch.tensor([[0.3, -0.7, 1.9]], dtype=torch.float64)
-    want = Rotation.from_euler("xyz", rpy.numpy()).as_matrix()  # extrinsic x, y, z = URDF rpy
-    assert torch.allclose(poses.rpy_to_matrix(rpy), torch.tensor(want), atol=1e-12)
+def test_descriptor_pose_rpy_matches_urdf_convention():
+    from lerobot_embodisteer.config_files import Pose
+
+    rpy = (0.3, -0.7, 1.9)
+    want = Rotation.from_euler("xyz", rpy).as_matrix()  # extrinsic x, y, z = URDF rpy
+    m = Pose((0.1, 0.2, 0.3), rpy).matrix()
+    assert abs(m[:3, :3] - want).max() < 1e-12 and list(m[:3, 3]) == [0.1, 0.2, 0.3]
 
 
 def test_relative_encode_decode_round_trip_and_identity():
