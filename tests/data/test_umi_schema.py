@@ -73,6 +73,7 @@ def test_relative_conditioning_ignores_the_slam_frame():
     assert math.isfinite(float(rel.abs().max()))
 
 
+@pytest.mark.slow  # a full CLI pipeline: `pytest -m slow` (.ci/run runs both sets)
 def test_lerobot_train_on_the_umi_schema(umi_root, tmp_path):
     out = tmp_path / "train"
     run_cli(

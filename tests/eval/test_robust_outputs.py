@@ -46,6 +46,7 @@ def test_eval_arguments_are_checked_before_any_work(tmp_path, capsys, args, mess
     assert not (tmp_path / "out").exists()  # nothing was started
 
 
+@pytest.mark.slow  # a full CLI pipeline: `pytest -m slow` (.ci/run runs both sets)
 def test_the_console_command_exits_2_with_one_line(tmp_path):
     proc = _cli("eval", f"--policy.path={CKPT}", "--episodes=-3", f"--out={tmp_path / 'out'}")
     assert (

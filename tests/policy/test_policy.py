@@ -30,6 +30,7 @@ def test_lerobot_eval_cli_finds_the_plugin_without_flags():
     assert "embodisteer" in proc.stdout  # our policy type is among --policy.type's choices
 
 
+@pytest.mark.slow  # a full CLI pipeline: `pytest -m slow` (.ci/run runs both sets)
 def test_dataset_without_actions_trains_on_future_states(tmp_path):
     """UMI datasets such as lerobot/umi_cup_in_the_wild have no action column: the future states serve."""
     from cli_utils import run_cli
