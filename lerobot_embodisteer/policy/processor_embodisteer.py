@@ -47,7 +47,9 @@ def _index_of(steps: list, cls: type, default: int) -> int:
 def add_robot_steps(
     config: EmbodiSteerConfig, pre: PolicyProcessorPipeline, post: PolicyProcessorPipeline
 ) -> Pipelines:
-    """Insert the joint-state input (before the normaliser) and the guards (after the unnormaliser)."""
+    """Insert the joint-state input (before the normaliser) and the guards (after the unnormaliser), once."""
+    if any(isinstance(step, JointStateInputStep) for step in pre.steps):
+        return pre, post
     env = (config.input_features or {}).get(OBS_ENV_STATE)
     inputs = JointStateInputStep(config.steering, env.shape[0] if env is not None else 0)
     pre.steps.insert(_index_of(pre.steps, NormalizerProcessorStep, len(pre.steps)), inputs)
@@ -67,7 +69,13 @@ def make_embodisteer_pre_post_processors_from_pretrained(
     preprocessor_config_filename: str = "policy_preprocessor.json",
     postprocessor_config_filename: str = "policy_postprocessor.json",
 ) -> Pipelines:
-    """LeRobot's loading hook for this policy type: the saved pipelines plus the robot path's steps."""
+    """LeRobot's loading hook for this policy type: the saved pipelines plus the robot path's steps.
+
+    lerobot-train (fine-tuning or resuming from a checkpoint, the only caller that overrides the normaliser's
+    features) saves the pipelines it gets into the new checkpoint: there the robot steps are left out, since saved
+    by class path they would make that checkpoint need trust_remote_code to load.
+    """
+    training = "normalizer_processor" in (preprocessor_overrides or {})
     pre, post = load_pretrained_policy_processors(
         pretrained_path,
         revision=revision,
@@ -77,4 +85,4 @@ def make_embodisteer_pre_post_processors_from_pretrained(
         postprocessor_config_filename=postprocessor_config_filename,
         trust_remote_code=config.trust_remote_code,
     )
-    return add_robot_steps(config, pre, post)
+    return (pre, post) if training else add_robot_steps(config, pre, post)

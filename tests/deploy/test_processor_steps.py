@@ -142,3 +142,26 @@ def cfg_joints(robot: str) -> list[str]:
     from lerobot_embodisteer.embodiment.robot import load_embodiment
 
     return list(load_embodiment(robot).descriptor.joints)
+
+
+def test_finetuning_saves_pipelines_that_load_without_remote_code(tmp_path):
+    """lerobot-train --policy.path=CKPT: the pipelines it gets (and saves) leave the robot steps out."""
+    from lerobot.processor import PolicyProcessorPipeline
+
+    path = embedded_checkpoint("place")
+    cfg = PreTrainedConfig.from_pretrained(path)
+    # What lerobot-train passes when it fine-tunes or resumes from a checkpoint.
+    overrides = {
+        "device_processor": {"device": "cpu"},
+        "normalizer_processor": {"features": {**cfg.input_features, **cfg.output_features},
+                                 "norm_map": cfg.normalization_mapping},
+        "rename_observations_processor": {"rename_map": {}},
+    }  # fmt: skip
+    pre, post = make_pre_post_processors(cfg, pretrained_path=str(path), preprocessor_overrides=overrides)
+    assert "JointStateInputStep" not in [type(s).__name__ for s in pre.steps]
+    assert "JointTargetGuardStep" not in [type(s).__name__ for s in post.steps]
+    pre.save_pretrained(tmp_path, config_filename="policy_preprocessor.json")
+    post.save_pretrained(tmp_path, config_filename="policy_postprocessor.json")
+    for name in ("policy_preprocessor.json", "policy_postprocessor.json"):
+        assert "lerobot_embodisteer" not in (tmp_path / name).read_text()
+        PolicyProcessorPipeline.from_pretrained(tmp_path, config_filename=name)  # no trust_remote_code needed
