@@ -22,7 +22,8 @@ def main() -> None:
     p.add_argument("runs", nargs="+", type=Path)
     p.add_argument("--out", type=Path, default=Path("results"))
     args = p.parse_args()
-    fig, ax = plt.subplots(figsize=(7, 4))
+    fig, ax = plt.subplots(figsize=(10, 4.5))
+    ax.set_prop_cycle(color=plt.cm.tab20.colors)  # one colour per curve for up to 20 curves
     lines = ["| run, n_action_steps | step | weights | floating TSR [95 % CI] | n |", "|---|---|---|---|---|"]
     for run in args.runs:
         for curve in sorted(run.glob("curve_nas*.json")):
@@ -43,7 +44,7 @@ def main() -> None:
     ax.set_ylabel("floating-gripper TSR (%), no obstacles")
     ax.set_ylim(0, 100)
     ax.grid(alpha=0.3)
-    ax.legend(fontsize=7)
+    ax.legend(fontsize=7, bbox_to_anchor=(1.02, 1.0), loc="upper left")
     fig.tight_layout()
     (args.out / "plots").mkdir(parents=True, exist_ok=True)
     fig.savefig(args.out / "plots" / "learning_curve.png", dpi=110)
