@@ -1,4 +1,5 @@
-"""The package's import graph has no cycles: between modules, and between the subpackages (layers)."""
+"""The package's import graph: no cycles between modules or subpackages, and no import from a lower layer to a
+higher one. Every import counts, module level or inside a function (a lazy import is still a dependency)."""
 
 from __future__ import annotations
 
@@ -86,3 +87,50 @@ def test_subpackages_form_layers():
     assert _cycles(layers, up) == [], dict(up)
     # The bottom stays free of the top: the math knows nothing of policies, simulators or evaluation.
     assert up["geometry"] <= {"(root)"} and up["steering"] <= {"geometry", "(root)"}
+
+
+# Lower layers first; a module may import its own subpackage and any subpackage of a lower layer.
+LAYERS = [
+    {"config_files", "cli_configs"},  # primitives and plain config schemas: import nothing of the package
+    {"geometry"},
+    {"embodiment"},
+    {"scene"},
+    {"steering"},
+    {"sim"},
+    {"data", "deploy"},
+    {"policy"},
+    {"viz"},
+    {"eval"},
+    {"cli", "__main__", "(root)"},
+]
+LAYER = {name: i for i, names in enumerate(LAYERS) for name in names}
+
+
+def _layer_of(module: str) -> str:
+    return module.split(".")[1] if module.count(".") else "(root)"
+
+
+def test_every_import_points_down_the_layers():
+    nodes, edges = _graph()
+    packages = {_layer_of(m) for m in nodes}
+    assert packages <= set(LAYER), f"subpackages without a layer: {sorted(packages - set(LAYER))}"
+    upward = sorted(
+        f"{a} -> {b}"
+        for a, targets in edges.items()
+        for b in targets
+        if b in nodes and _layer_of(a) != _layer_of(b) and LAYER[_layer_of(b)] >= LAYER[_layer_of(a)]
+    )
+    assert not upward, "imports from a lower layer to a higher (or the same) one:\n" + "\n".join(upward)
+
+
+def test_public_api_is_small_lazy_and_resolves():
+    import subprocess
+    import sys
+
+    assert len(lerobot_embodisteer.__all__) <= 12
+    for name in lerobot_embodisteer.__all__:
+        assert getattr(lerobot_embodisteer, name).__name__ == name
+    # Importing the package alone loads neither torch nor LeRobot nor MuJoCo.
+    code = "import sys, lerobot_embodisteer; print(sorted(m for m in ('torch', 'lerobot', 'mujoco') if m in sys.modules))"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.strip() == "[]", out
