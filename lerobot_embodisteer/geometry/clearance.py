@@ -23,6 +23,7 @@ __all__ = [
     "SOFT_MINS",
     "sphere_clearance",
     "smooth_topk_min",
+    "topk_soft_min",
     "clearance",
     "clearance_and_grad",
     "hinge_cost_and_grad",
@@ -54,9 +55,13 @@ def sphere_clearance(
     return d, torch.where(far.unsqueeze(-1), torch.zeros_like(n), n)
 
 
-def _topk(
-    d: torch.Tensor, k: int, tau: float, form: str = "topk"
-) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+def topk_soft_min(
+    d: torch.Tensor, k: int, tau: float, form: str = "topk", first: torch.Tensor | None = None
+) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor]:
+    """The soft minimum over the k smallest d (..., N): h (...), weights, indices and values of those k (..., k).
+
+    first: the one-hot (k,) on the closest sphere (topk_exact's capped branch), when the caller keeps one.
+    """
     k = min(k, d.shape[-1])
     if k < 1:
         raise ValueError("the soft minimum needs at least one sphere")
@@ -67,18 +72,24 @@ def _topk(
     total = e.sum(-1, keepdim=True)
     w = e / total
     if form == "lse":
-        return (m - total.log() / tau).squeeze(-1), w, idx
+        return (m - total.log() / tau).squeeze(-1), w, idx, d_k
     h = m - (total.log() - math.log(k)) / tau
     if form == "topk":
-        return h.squeeze(-1), w, idx
+        return h.squeeze(-1), w, idx, d_k
     if form != "topk_exact":
         raise ValueError(f"steering.soft_min={form!r} is not one of {list(SOFT_MINS)}")
     cap = m + m.clamp_min(0.0)
-    capped = cap < h
-    onehot = torch.zeros_like(w)
-    onehot[..., 0] = 1.0
-    w = torch.where(capped, onehot * torch.where(m > 0, 2.0, 1.0), w)
-    return torch.minimum(h, cap).squeeze(-1), w, idx
+    if first is None:
+        first = torch.zeros(k, dtype=w.dtype, device=w.device)
+        first[0] = 1.0
+    w = torch.where(cap < h, first * torch.where(m > 0, 2.0, 1.0), w)
+    return torch.minimum(h, cap).squeeze(-1), w, idx, d_k
+
+
+def _topk(
+    d: torch.Tensor, k: int, tau: float, form: str = "topk"
+) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    return topk_soft_min(d, k, tau, form)[:3]
 
 
 def smooth_topk_min(

@@ -13,6 +13,7 @@ import torch
 
 __all__ = [
     "Obstacles",
+    "box_local_normal",
     "sphere_box_distance",
     "sphere_sphere_distance",
     "sphere_capsule_distance",
@@ -144,6 +145,21 @@ def box_coordinates(centers: torch.Tensor, box_center: torch.Tensor, box_rot: to
     return u.reshape(*u.shape[:-1], n_box, 3)
 
 
+def box_local_normal(
+    u: torch.Tensor,
+    q_out: torch.Tensor,
+    out_norm: torch.Tensor,
+    q_max: torch.Tensor,
+    q_arg: torch.Tensor,
+    axes: torch.Tensor | None = None,
+) -> torch.Tensor:
+    """Unit gradient of the box SDF in box coordinates: radial from the nearest surface point outside, the nearest
+    face's normal inside. u, q_out (..., 3); out_norm, q_max, q_arg (..., 1); axes = arange(3) when kept by the caller."""
+    axes = torch.arange(3, device=u.device) if axes is None else axes
+    face = (axes == q_arg).to(u.dtype)
+    return torch.copysign(torch.where(q_max > 0, q_out / out_norm, face), u)
+
+
 def sphere_box_distance(
     centers: torch.Tensor,
     radii: torch.Tensor,
@@ -165,9 +181,7 @@ def sphere_box_distance(
     dist = out_norm - _EPS_SQRT + q_max.clamp_max(0.0) - radii.unsqueeze(-1)
     if not normals:
         return dist, None
-    # Gradient in box coordinates: radial from the nearest surface point outside, the nearest face's normal inside.
-    face = (torch.arange(3, device=u.device) == q_arg.unsqueeze(-1)).to(u.dtype)
-    g_box = torch.copysign(torch.where((q_max > 0).unsqueeze(-1), q_out / out_norm.unsqueeze(-1), face), u)
+    g_box = box_local_normal(u, q_out, out_norm.unsqueeze(-1), q_max.unsqueeze(-1), q_arg.unsqueeze(-1))
     normal = (box_rot.unsqueeze(-4) * g_box.unsqueeze(-2)).sum(-1)  # R @ g, elementwise (no batched matmul)
     return dist, normal
 

@@ -21,8 +21,8 @@ from dataclasses import dataclass
 
 import torch
 
-from lerobot_embodisteer.geometry.clearance import FAR_M, SOFT_MINS
-from lerobot_embodisteer.geometry.distance import _EPS, _EPS_SQRT, Obstacles
+from lerobot_embodisteer.geometry.clearance import FAR_M, topk_soft_min
+from lerobot_embodisteer.geometry.distance import _EPS, _EPS_SQRT, Obstacles, box_local_normal
 from lerobot_embodisteer.geometry.kinematics import ArmKinematics, KinematicsState
 from lerobot_embodisteer.steering.arm_constants import ArmConstants
 from lerobot_embodisteer.steering.codec import RelativeActionCodec
@@ -246,19 +246,21 @@ class ChunkFrameKinematics:
         k = min(k, self.arm.sphere_radius.numel())
         # Sphere centres as one product: frames (N, 4, 4 D) @ S (4 D, Nm), S holding each sphere's local point.
         centers = fs.frames.view(-1, 4, 4 * self.kin.dof) @ self.arm.sphere_matrix
-        first = self.arm.constant(("first", k), lambda: _one_hot_first(k, centers))
+        first = self.arm.constant(
+            ("first", k), lambda: torch.eye(k, dtype=centers.dtype, device=centers.device)[0]
+        )
         if self.n_box == 0:
             d = torch.full(
                 (centers.shape[0], centers.shape[-1]), FAR_M, dtype=centers.dtype, device=centers.device
             )
-            (h, _), w, idx = _soft_min(d, k, tau, form, first)
+            h, w, idx, _ = topk_soft_min(d, k, tau, form, first)
             return h, _Query(centers, None, None, idx, torch.zeros_like(w))
         # Box coordinates of every sphere for every cuboid, (N, O, 3, Nm): reductions run over the short axis.
         u = torch.bmm(self.box_inv_t, centers).view(-1, self.n_box, 3, centers.shape[-1])
         qv = u.abs() - self.box_half
         out_norm = (qv.clamp_min(0.0).square().sum(-2) + _EPS).sqrt()
         d, box = ((out_norm + qv.amax(-2).clamp_max(0.0)) - self.radius_pad).min(1)  # (N, Nm)
-        (h, d_k), w, idx = _soft_min(d.clamp_max(FAR_M), k, tau, form, first)
+        h, w, idx, d_k = topk_soft_min(d.clamp_max(FAR_M), k, tau, form, first)
         return h, _Query(centers, u, box, idx, torch.where(d_k < FAR_M, w, 0.0))
 
     def clearance_grad(self, fs: FrameState, query: _Query) -> torch.Tensor:
@@ -272,9 +274,8 @@ class ChunkFrameKinematics:
         q_out = qv.clamp_min(0.0)
         out_norm = (q_out.square().sum(-1, keepdim=True) + _EPS).sqrt()
         q_max, q_arg = qv.max(-1, keepdim=True)
-        # Radial from the nearest surface point outside, the nearest face's normal inside (box coordinates).
-        face = (q_arg == self.arm.constant(("axes",), lambda: torch.arange(3, device=u.device))).to(u.dtype)
-        g_box = torch.copysign(torch.where(q_max > 0, q_out / out_norm, face), u)
+        axes = self.arm.constant(("axes",), lambda: torch.arange(3, device=u.device))
+        g_box = box_local_normal(u, q_out, out_norm, q_max, q_arg, axes)
         force = query.w.unsqueeze(-1) * (self.obstacles.box_rot[rows, box] @ g_box.unsqueeze(-1)).squeeze(-1)
         anc = self.arm.sphere_ancestor_rows[idx].transpose(1, 2)  # (N, D, k)
         centers = query.centers[rows, :3, idx]  # (N, k, 3)
@@ -301,31 +302,3 @@ class ChunkFrameKinematics:
         h_inv_a = torch.linalg.solve_ex(metric, grad.unsqueeze(-1))[0].squeeze(-1)
         scale = b.clamp_min(0.0) / (torch.linalg.vecdot(grad, h_inv_a) + eps)
         return scale.unsqueeze(-1) * h_inv_a
-
-
-def _one_hot_first(k: int, like: torch.Tensor) -> torch.Tensor:
-    first = torch.zeros(k, dtype=like.dtype, device=like.device)
-    first[0] = 1.0
-    return first
-
-
-def _soft_min(
-    d: torch.Tensor, k: int, tau: float, form: str, first: torch.Tensor
-) -> tuple[tuple[torch.Tensor, torch.Tensor], torch.Tensor, torch.Tensor]:
-    """`geometry.clearance`'s soft minima over the k smallest d: (h, d_k), weights (.., k), indices (.., k)."""
-    if form not in SOFT_MINS:
-        raise ValueError(f"steering.soft_min={form!r} is not one of {list(SOFT_MINS)}")
-    if k < 1:
-        raise ValueError("the soft minimum needs at least one sphere")
-    d_k, idx = torch.topk(d, k, dim=-1, largest=False)
-    m = d_k[..., :1]
-    e = torch.exp((m - d_k) * tau)
-    total = e.sum(-1, keepdim=True)
-    w = e / total
-    h = torch.add(m if form == "lse" else m + math.log(k) / tau, total.log(), alpha=-1.0 / tau)
-    if form != "topk_exact":
-        return (h.squeeze(-1), d_k), w, idx
-    m_pos = m.clamp_min(0.0)
-    cap = m + m_pos
-    w = torch.where(cap < h, first * (1.0 + torch.sign(m_pos)), w)
-    return (torch.minimum(h, cap).squeeze(-1), d_k), w, idx

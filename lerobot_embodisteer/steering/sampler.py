@@ -155,7 +155,8 @@ class _JointStep:
             prob.kin, prob.lower, prob.upper, prob.base_pos, prob.base_rot, horizon, codec, prob.obstacles
         )
         n = prob.q_start.shape[0] * horizon
-        self.margin = prob.margin().expand(-1, horizon).reshape(n) if prob.margin().dim() else prob.margin()
+        m = prob.margin()  # (B, 1) per row, or one value for all
+        self.margin = m.expand(-1, horizon).reshape(n) if m.dim() else m
         self.sphere_margin = self.margin.unsqueeze(-1) if self.margin.dim() else self.margin  # vs (N, Nall)
         self.eager = not cfg.compile
         self.fn = self.step if self.eager else _compiled(self.step)
