@@ -35,7 +35,7 @@ from lerobot_embodisteer.steering.sampler import ArmProblem, _JointStep, _Timer,
 F64 = torch.float64
 H = 16
 # Top-level aten ops of one eager reverse step (B = 1, H = 16, Panda, 4 cuboids), views included, measured when the
-# fused step landed (71 / 115 / 188) plus a little headroom, so a change that adds work fails here.
+# fused step landed (71 / 115 / 188; 189 after it reused geometry's soft minimum) plus a little headroom, so a change that adds work fails here.
 OP_BUDGET = {"joint": 75, "embodisteer_inactive": 120, "embodisteer_active": 195}
 
 
