@@ -240,7 +240,7 @@ def cmd_eval(args) -> int:
     rows = evaluate(
         args.policy.path, args.out, tasks, robots, methods, obstacles,
         args.episodes, args.seed, args.policy.device, args.videos, args.overrides,
-        protective_stop=args.protective_stop,
+        protective_stop=args.protective_stop, obstacle_source=args.obstacle_source,
     )  # fmt: skip
     print(format_table(rows))
     print(json.dumps(rows))

@@ -9,6 +9,7 @@ its default and choices. One name per concept in every subcommand: `--policy.pat
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Literal
 
 __all__ = [
     "COMMANDS",
@@ -105,6 +106,8 @@ class EvalCmd:
     videos: int = 0  # episodes per combination to record as MP4
     out: str = "outputs/eval"  # output folder (episodes.jsonl, summary.json, videos/)
     protective_stop: bool = True  # arms stop (episode failed) on contact force > 150 N or a jam in contact
+    # known = the policy reads the cuboids; depth = the depth cameras' point cloud (rows labelled <obstacles>-depth)
+    obstacle_source: Literal["known", "depth"] = "known"
 
 
 @dataclass

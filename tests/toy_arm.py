@@ -32,3 +32,21 @@ TOY_URDF = """<?xml version="1.0"?>
 </robot>
 """
 TOY_JOINTS = ["j1", "j2", "j3", "j4", "j5"]
+
+
+def toy_kinematics(toy_urdf):
+    """The toy arm with 24 random collision spheres (seeded), float64."""
+    import numpy as np
+    import torch
+
+    from lerobot_embodisteer.embodiment.descriptor import ModelSource
+    from lerobot_embodisteer.embodiment.model_source import build_pk_chain
+    from lerobot_embodisteer.geometry.kinematics import ArmKinematics, fold_chain
+
+    chain = build_pk_chain(ModelSource(str(toy_urdf)), toy_urdf)
+    folded = fold_chain(chain, "world_mount", "flange", TOY_JOINTS, np.eye(4))
+    rng = np.random.default_rng(1)
+    anchors = rng.integers(0, 6, 24)
+    return ArmKinematics(
+        folded, np.eye(4), anchors, rng.normal(0, 0.08, (24, 3)), rng.uniform(0.02, 0.05, 24), torch.float64
+    )

@@ -39,6 +39,7 @@ def evaluate(
     resume: bool = False,
     min_obstacles: int = 0,
     protective_stop: bool = True,
+    obstacle_source: str = "known",
 ) -> list[dict]:
     """Evaluate every combination on the same seeds (paired comparison); returns the summary rows.
 
@@ -48,10 +49,16 @@ def evaluate(
     the lockstep batches that are missing: the same seeds and noise as an uninterrupted run.
     min_obstacles > 0 redraws random layouts until that many cuboids survive the start-pose check (demo, record).
     protective_stop=False runs arms without their protective stop (contacts then never end an episode early).
+    obstacle_source="depth" gives the policy the depth cameras' point cloud instead of the cuboids (rows are
+    labelled `<obstacles>-depth`); the collisions are still those of the true cuboids.
     """
     from lerobot_embodisteer.sim.registration import gym_id
 
     check_eval_args(tasks, robots, methods, obstacles, n_episodes, seed, batch_size)
+    from lerobot_embodisteer.sim.depth import OBSTACLE_SOURCES
+
+    if obstacle_source not in OBSTACLE_SOURCES:
+        raise ValueError(f"obstacle_source={obstacle_source!r} is not one of {list(OBSTACLE_SOURCES)}")
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     done = _finished_episodes(out / "episodes.jsonl") if resume else {}
@@ -72,11 +79,13 @@ def evaluate(
             envs = [
                 gym.make(gym_id(task), robot=robot, obstacles=obst, control_mode=control_mode_for(method, robot),
                          image_size=wrist_image_size(runner.policy.config.image_features), min_obstacles=min_obstacles,
-                         protective_stop=protective_stop)
+                         protective_stop=protective_stop, obstacle_source=obstacle_source)
                 for _ in range(n_env)
             ]  # fmt: skip
             runner.configure(method, robot)
             label, obst_label = robot_name(robot), _file_label(obst)  # a YAML path is never a result label
+            if obstacle_source != "known" and obst != "none":
+                obst_label = f"{obst_label}-{obstacle_source}"
             for start in range(0, n_episodes, n_env):
                 seeds = [seed + i for i in range(start, min(start + n_env, n_episodes))]
                 kept = [done.get((task, label, method, obst_label, s)) for s in seeds]

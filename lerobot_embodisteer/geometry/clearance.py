@@ -13,14 +13,16 @@ Spheres on links no joint moves are left out (`movable_only`): they cannot be pu
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import torch
 
-from lerobot_embodisteer.geometry.distance import Obstacles, sphere_obstacle_distance
+from lerobot_embodisteer.geometry.distance import _EPS, Obstacles, sphere_obstacle_distance
 from lerobot_embodisteer.geometry.kinematics import ArmKinematics, KinematicsState
 
 __all__ = [
     "SOFT_MINS",
+    "NEAREST_FIRST",
     "sphere_clearance",
     "smooth_topk_min",
     "topk_soft_min",
@@ -36,6 +38,36 @@ SOFT_MINS = ("topk", "topk_exact", "lse")
 FAR_M = 10.0
 
 
+# Ball obstacles beyond this count (a perceived point cloud) are searched distance-first: one matrix product for
+# every (sphere, ball) pair, then the exact distance and normal of the nearest ball only.
+NEAREST_FIRST = 16
+
+
+def _nearest_ball(
+    centers: torch.Tensor, radii: torch.Tensor, obstacles: Obstacles, normals: bool
+) -> tuple[torch.Tensor, torch.Tensor | None]:
+    """Distance (..., N) and unit normal (..., N, 3) of each sphere to its nearest valid ball obstacle."""
+    balls, ball_r = obstacles.sphere_center, obstacles.sphere_radius
+    # |c - p|^2 = |c|^2 + |p|^2 - 2 c.p: one (N, P) product; float rounding only affects which ball is chosen.
+    d2 = centers.pow(2).sum(-1, keepdim=True) + balls.pow(2).sum(-1).unsqueeze(-2)
+    d2 = d2 - 2.0 * (centers @ balls.transpose(-1, -2))
+    approx = d2.clamp_min(0.0).sqrt() - ball_r.unsqueeze(-2)
+    approx = torch.where(obstacles.sphere_valid.unsqueeze(-2), approx, math.inf)
+    best, idx = approx.min(-1)  # (..., N)
+    shape = idx.shape
+    near = (
+        balls.unsqueeze(-3)
+        .expand(*shape, *balls.shape[-2:])
+        .gather(-2, idx[..., None, None].expand(*shape, 1, 3))
+    )
+    near_r = ball_r.unsqueeze(-2).expand(*shape, ball_r.shape[-1]).gather(-1, idx.unsqueeze(-1)).squeeze(-1)
+    # The exact distance and normal of sphere_sphere_distance, for the chosen ball.
+    rel = centers - near.squeeze(-2)
+    n = (rel.pow(2).sum(-1) + _EPS).sqrt()
+    d = torch.where(torch.isfinite(best), n - radii - near_r, math.inf)
+    return d, (rel / n.unsqueeze(-1) if normals else None)
+
+
 def sphere_clearance(
     centers: torch.Tensor, radii: torch.Tensor, obstacles: Obstacles, normals: bool = True
 ) -> tuple[torch.Tensor, torch.Tensor | None]:
@@ -43,6 +75,20 @@ def sphere_clearance(
 
     centers (..., N, 3), radii (N,) or (..., N) -> d (..., N) capped at FAR_M, normal (..., N, 3) or None
     """
+    if obstacles.sphere_center.shape[-2] > NEAREST_FIRST:
+        d_ball, n_ball = _nearest_ball(centers, radii, obstacles, normals)
+        rest = replace(
+            obstacles,
+            sphere_center=obstacles.sphere_center[..., :0, :],
+            sphere_radius=obstacles.sphere_radius[..., :0],
+            sphere_valid=obstacles.sphere_valid[..., :0],
+        )
+        d, n = sphere_clearance(centers, radii, rest, normals)
+        closer = d_ball < d
+        d = torch.where(closer, d_ball.clamp_max(FAR_M), d)
+        if not normals:
+            return d, None
+        return d, torch.where(closer.unsqueeze(-1), n_ball, n)
     dist, normal = sphere_obstacle_distance(centers, radii, obstacles, normals)
     if dist.shape[-1] == 0:
         return centers.new_full(centers.shape[:-1], FAR_M), torch.zeros_like(centers) if normals else None

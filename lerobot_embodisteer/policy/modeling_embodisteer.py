@@ -34,6 +34,12 @@ from lerobot_embodisteer.scene.obstacles import (
     load_scene,
     obstacles_from_flat,
 )
+from lerobot_embodisteer.scene.point_cloud import (
+    add_points,
+    check_points,
+    points_to_obstacles,
+    robot_point_mask,
+)
 from lerobot_embodisteer.steering.codec import ACTION_DIM, RelativeActionCodec
 from lerobot_embodisteer.steering.config import GUIDED_METHODS
 from lerobot_embodisteer.steering.sampler import ArmProblem, SteeringResult, steer_chunk
@@ -313,7 +319,7 @@ class EmbodiSteerPolicy(DiffusionPolicy):
                 self.set_scene(steering.scene)
             obstacles = self._scene_obstacles.to(device=device, dtype=dtype)
             scene_d_safe = self._scene_d_safe
-        elif steering.method in _GUIDED:
+        elif steering.method in _GUIDED and steering.points_key not in batch:
             raise KeyError(
                 f"steering.method={steering.method!r} needs obstacles: an observation key {steering.obstacles_key!r} "
                 "(steering.obstacles_key) or steering.scene"
@@ -321,12 +327,33 @@ class EmbodiSteerPolicy(DiffusionPolicy):
         else:
             obstacles = Obstacles.create(dtype=dtype, device=device)
         kin = emb.kinematics(dtype, device)
+        if steering.points_key in batch:
+            obstacles = self._with_points(batch[steering.points_key], obstacles, kin, q)
         lower, upper = emb.limit_tensors(dtype, device)
         # The user's steering.d_safe wins over the scene's.
         d_safe = torch.as_tensor(
             scene_d_safe if steering.d_safe is None else steering.d_safe, dtype=dtype, device=device
         ).expand(q.shape[0])
         return ArmProblem(kin, q, base_pos, base_rot, obstacles, lower, upper, d_safe)
+
+    def _with_points(self, points: Tensor, obstacles: Obstacles, kin, q: Tensor) -> Obstacles:
+        """Add a perceived cloud (B, P, 3 | 4) to the obstacles, minus the points on the arm itself."""
+        steering = self.config.steering
+        check_points(points, steering.points_key)
+        if points.shape[0] != q.shape[0]:
+            raise ValueError(
+                f"{steering.points_key} has {points.shape[0]} rows for a batch of {q.shape[0]} observations"
+            )
+        points = points.to(device=q.device, dtype=q.dtype)
+        if points.shape[-1] == 3:
+            points = torch.cat([points, torch.ones_like(points[..., :1])], -1)
+        own = robot_point_mask(
+            points[..., :3], kin(q).sphere_centers, kin.sphere_radius, steering.point_self_inflate
+        )
+        points = torch.cat([points[..., :3], points[..., 3:] * (~own).unsqueeze(-1)], -1)
+        if obstacles.box_center.dim() == 2 and obstacles.box_center.shape[0] == 0:
+            return points_to_obstacles(points, steering.point_radius)
+        return add_points(obstacles, points, steering.point_radius)
 
     def sample_chunk(
         self,
@@ -375,7 +402,8 @@ class EmbodiSteerPolicy(DiffusionPolicy):
         """The first n_action_steps of a chunk: absolute EE [pos, axis-angle, gripper] or [joints, gripper]."""
         if any(len(q) > 0 for k, q in self._queues.items() if k != ACTION):
             st = self.config.steering
-            extra = {k: batch[k] for k in (st.joint_state_key, st.obstacles_key, st.d_safe_key) if k in batch}
+            keys = (st.joint_state_key, st.obstacles_key, st.d_safe_key, st.points_key)
+            extra = {k: batch[k] for k in keys if k in batch}
             batch = {
                 k: torch.stack(list(self._queues[k]), dim=1)
                 for k in batch

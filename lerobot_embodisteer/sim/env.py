@@ -33,6 +33,7 @@ from gymnasium import spaces
 
 from lerobot_embodisteer.geometry.poses import pose_twist
 from lerobot_embodisteer.scene.obstacles import CUBOID_DIM, Scene
+from lerobot_embodisteer.scene.point_cloud import POINT_DIM
 from lerobot_embodisteer.sim import layouts
 from lerobot_embodisteer.sim._math import (
     axis_angle_to_mat,
@@ -44,6 +45,7 @@ from lerobot_embodisteer.sim.arm import (
     HOME_TCP,
     sim_embodiment,
 )
+from lerobot_embodisteer.sim.depth import OBSTACLE_SOURCES, DepthSensor, DepthSettings
 from lerobot_embodisteer.sim.gripper import (
     WRIST_CAM,
 )
@@ -101,6 +103,8 @@ class EmbodiSteerEnv(gym.Env):
         min_obstacles: int = 0,
         base_rule: str = "descriptor",
         protective_stop: bool = True,
+        obstacle_source: str = "known",
+        depth: DepthSettings | None = None,
     ) -> None:
         super().__init__()
         if control_mode not in ("ee", "joint"):
@@ -110,6 +114,9 @@ class EmbodiSteerEnv(gym.Env):
         if render_mode not in (None, "rgb_array"):
             raise ValueError(f"render_mode must be 'rgb_array' or None, got {render_mode!r}")
         layouts.check_layout_name(obstacles)
+        if obstacle_source not in OBSTACLE_SOURCES:
+            raise ValueError(f"obstacle_source={obstacle_source!r} is not one of {list(OBSTACLE_SOURCES)}")
+        self.obstacle_source = obstacle_source
         self.task_name = task
         self.task_obj = make_task(task)
         self.robot = robot
@@ -132,6 +139,9 @@ class EmbodiSteerEnv(gym.Env):
         self.embodiment = None if robot == FLOATING else sim_embodiment(robot, base_rule)
         self._build()
         self._renderers: dict = {}
+        self._depth = (
+            DepthSensor(self.model, depth or DepthSettings()) if obstacle_source == "depth" else None
+        )
         self.scene: Scene = Scene("none")
         self._episode_collision = False
         self._max_reward = 0.0
@@ -144,6 +154,11 @@ class EmbodiSteerEnv(gym.Env):
             # The scene's safety margin (m): guidance keeps the arm this far from the obstacles.
             "d_safe": spaces.Box(0.0, np.inf, (1,), np.float32),
         }
+        if self._depth is not None:
+            # Perceived obstacles replace the known cuboids (whose slots then stay all-zero padding).
+            obs["obstacle_points"] = spaces.Box(
+                -np.inf, np.inf, (self._depth.settings.max_points, POINT_DIM), np.float32
+            )
         # Joint positions only where the action is joint targets: a policy that outputs joint targets fails on
         # an EE-controlled env with an error naming --env.control_mode, instead of being executed as a pose.
         if self.embodiment is not None and control_mode == "joint":
@@ -430,11 +445,17 @@ class EmbodiSteerEnv(gym.Env):
         obs = {
             "agent_pos": agent,
             "environment_state": self.task_obj.env_state(self.model, self.data).astype(np.float32),
-            "obstacles": self.scene.flat_cuboids(self.max_cuboids).astype(np.float32),
+            "obstacles": (
+                self.scene.flat_cuboids(self.max_cuboids)
+                if self._depth is None
+                else np.zeros(self.max_cuboids * CUBOID_DIM)
+            ).astype(np.float32),
             "d_safe": np.array([self.scene.safety_margin], dtype=np.float32),
         }
         if self.embodiment is not None and self.control_mode == "joint":
             obs["joint_pos"] = self.joint_pos().astype(np.float32)
+        if self._depth is not None:
+            obs["obstacle_points"] = self._depth.cloud(self.data, self._robot_spheres())
         pixels = {}
         if self.scene_image_size > 0:
             pixels["scene"] = self._render_camera(SCENE_CAM, self.scene_image_size, self.scene_image_size)
@@ -527,7 +548,17 @@ class EmbodiSteerEnv(gym.Env):
             return None
         return self._render_camera(SCENE_CAM, *self.render_size)
 
+    def _robot_spheres(self) -> tuple[torch.Tensor, torch.Tensor] | None:
+        """The arm's collision spheres at the measured joints (world frame), for the depth self-filter."""
+        if self.embodiment is None:
+            return None
+        st = self._kin(torch.as_tensor(self.joint_pos(), dtype=torch.float64))
+        return st.sphere_centers, self._kin.sphere_radius
+
     def close(self) -> None:
         for r in self._renderers.values():
             r.close()
         self._renderers = {}
+        if self._depth is not None:
+            self._depth.close()
+            self._depth = None

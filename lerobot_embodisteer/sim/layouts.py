@@ -11,6 +11,8 @@ object it carries stay >= 2 cm away) while the arm bodies of typical arms pass t
 - `overhang`: a board 0.40-0.46 m above the table just beyond the target (away from the centre line): the
   wrist and forearm above the hand hit it when the hand works at the target; the hand itself passes below.
 - `side_wall`: a tall wall beside the reach on the object's side, for arms whose elbow swings out.
+- `bar` / `pole`: the shelf and the object-side pillar as thin rods (1.2 cm square): obstacles thin enough for an
+  arm to pass *between* two waypoints that both keep the margin (layout `thin`, the swept-safety benchmark).
 
 Options (the env's `obstacles=`): "none"; "random" (elements and their sizes/poses drawn per seed, at least
 one element); a named layout from `LAYOUTS` (the same elements at their nominal sizes); or the name or YAML
@@ -101,6 +103,23 @@ def side_wall(kp: dict, rng: np.random.Generator | None) -> Cuboid:
     return _box("side_wall", (0.1, s * _u(rng, 0.22, 0.3), h / 2), (0.2, 0.01, h / 2))
 
 
+# Half thickness of the thin rods (m).
+_ROD = 0.006
+
+
+def bar(kp: dict, rng: np.random.Generator | None) -> Cuboid:
+    x = _u(rng, 0.17, 0.22)
+    return _box("bar", (x, _u(rng, -0.05, 0.05), _u(rng, 0.3, 0.36)), (_ROD, _u(rng, 0.3, 0.45), _ROD),
+                _u(rng, -0.15, 0.15))  # fmt: skip
+
+
+def pole(kp: dict, rng: np.random.Generator | None) -> Cuboid:
+    xy = kp["object"]
+    ang = math.atan2(xy[1], xy[0]) + _u(rng, -0.12, 0.12)
+    r, h = _u(rng, 0.2, 0.26), _u(rng, 0.4, 0.55)
+    return _box("pole", (r * math.cos(ang), r * math.sin(ang), h / 2), (_ROD, _ROD, h / 2), ang)
+
+
 Element = Callable[[dict, "np.random.Generator | None"], Cuboid]
 ELEMENTS: dict[str, Element] = {
     "shelf": shelf,
@@ -108,6 +127,8 @@ ELEMENTS: dict[str, Element] = {
     "pillar_target": pillar_target,
     "overhang": overhang,
     "side_wall": side_wall,
+    "bar": bar,
+    "pole": pole,
 }
 # Probability of each element in the random layout (at least one is always present).
 RANDOM_PROBS = {"shelf": 0.45, "pillar_object": 0.5, "pillar_target": 0.5, "overhang": 0.45, "side_wall": 0.3}
@@ -116,6 +137,7 @@ LAYOUTS: dict[str, tuple[str, ...]] = {
     "pillars": ("pillar_object", "pillar_target"),
     "overhang": ("overhang", "side_wall"),
     "mixed": ("shelf", "pillar_object", "overhang"),
+    "thin": ("bar", "pole"),
 }
 
 

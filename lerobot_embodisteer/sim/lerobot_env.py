@@ -3,7 +3,7 @@
 LeRobot >= 0.7 builds the env from `sim_settings()` (a gymnasium id, its kwargs, control mode and component
 names) and reads its features from the built env. Observations reach the policy as observation.state (TCP pose,
 7), observation.environment_state (14), observation.joint_pos (D, arms in joint mode only), observation.obstacles
-(max_cuboids * 10), observation.d_safe (the scene's safety margin, 1), observation.images.scene (the fixed scene camera: lerobot-eval's videos are taken from the
+(max_cuboids * 10), observation.obstacle_points (max_points x 4, with obstacle_source=depth), observation.d_safe (the scene's safety margin, 1), observation.images.scene (the fixed scene camera: lerobot-eval's videos are taken from the
 first RGB observation) and, with image_size > 0, observation.images.wrist; the action is 7-D (ee) or D + 1 (joint).
 """
 
@@ -18,7 +18,9 @@ from lerobot.utils.constants import ACTION, OBS_ENV_STATE, OBS_IMAGES, OBS_STATE
 
 from lerobot_embodisteer.embodiment.registry import load_descriptor
 from lerobot_embodisteer.scene.obstacles import CUBOID_DIM
+from lerobot_embodisteer.scene.point_cloud import POINT_DIM
 from lerobot_embodisteer.sim.arm import FLOATING
+from lerobot_embodisteer.sim.depth import OBSTACLE_SOURCES, DepthSettings
 from lerobot_embodisteer.sim.registration import gym_id
 from lerobot_embodisteer.sim.tasks import ENV_STATE_DIM
 
@@ -51,6 +53,10 @@ class EmbodiSteerEnvConfig(EnvConfig):
     max_cuboids: int = 8
     render_mode: str = "rgb_array"
     protective_stop: bool = True  # arms stop (episode ends) on contact force > 150 N or a jam in contact
+    # known = observation.obstacles holds the cuboids; depth = the depth cameras' cloud in
+    # observation.obstacle_points (max_points x 4) and all-zero cuboid slots (sim.depth)
+    obstacle_source: str = "known"
+    max_points: int = 512
     features: dict[str, PolicyFeature] = field(default_factory=dict)
 
     def __post_init__(self):
@@ -75,6 +81,14 @@ class EmbodiSteerEnvConfig(EnvConfig):
             ),
             "observation.d_safe": PolicyFeature(type=FeatureType.STATE, shape=(1,)),
         }
+        if self.obstacle_source not in OBSTACLE_SOURCES:
+            raise ValueError(
+                f"env.obstacle_source={self.obstacle_source!r} is not one of {list(OBSTACLE_SOURCES)}"
+            )
+        if self.obstacle_source == "depth":
+            feats["observation.obstacle_points"] = PolicyFeature(
+                type=FeatureType.STATE, shape=(self.max_points, POINT_DIM)
+            )
         if dof and self.control_mode == "joint":
             feats["observation.joint_pos"] = PolicyFeature(type=FeatureType.STATE, shape=(dof,))
         if self.scene_image_size > 0:
@@ -104,7 +118,10 @@ class EmbodiSteerEnvConfig(EnvConfig):
             "max_cuboids": self.max_cuboids,
             "render_mode": self.render_mode,
             "protective_stop": self.protective_stop,
+            "obstacle_source": self.obstacle_source,
         }
+        if self.obstacle_source == "depth":
+            kw["depth"] = DepthSettings(max_points=self.max_points)
         if self.episode_length is not None:
             kw["max_episode_steps"] = self.episode_length
         return kw

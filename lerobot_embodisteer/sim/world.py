@@ -42,6 +42,8 @@ __all__ = [
     "CONTROL_HZ",
     "PHYSICS_DT",
     "SCENE_CAM",
+    "REAR_CAM",
+    "TABLE_TOP_Z",
 ]
 
 CONTROL_HZ = 10
@@ -50,6 +52,9 @@ TABLE_TOP_Z = 0.0
 TABLE_CENTER = (0.55, 0.0)
 TABLE_HALF = (0.35, 0.5, 0.03)
 SCENE_CAM = "scene_cam"
+# A second, high camera behind the robot's left: with the scene camera it sees most faces of the obstacles
+# (`obstacle_source="depth"`); a single view leaves the faces towards the robot unseen.
+REAR_CAM = "rear_cam"
 # Collision bits: 1 = table, fixtures and task objects; 2 = obstacles. Robot and objects carry both.
 BIT_WORLD, BIT_OBST = 1, 2
 # Obstacle contacts: a stiff, barely yielding constraint (time constant 2 physics steps, impedance 0.99) so links
@@ -137,6 +142,7 @@ def build_world(
                 size=list(TABLE_HALF), rgba=[0.78, 0.7, 0.58, 1], contype=BIT_WORLD,
                 conaffinity=BIT_WORLD, friction=[0.8, 0.005, 0.0001])  # fmt: skip
     _add_lookat_camera(scene, SCENE_CAM, (1.45, -1.05, 1.0), (0.25, 0.0, 0.25), fovy=45.0)
+    _add_lookat_camera(scene, REAR_CAM, (-0.55, 0.75, 1.3), (0.35, -0.05, 0.15), fovy=55.0)
     task_obj.build(scene)
     for i in range(max_cuboids):
         b = wb.add_body(name=f"obstacle{i}", mocap=True, pos=[0, 0, -5.0])

@@ -47,6 +47,12 @@ class SteeringConfig:
     obstacles_key: str = "observation.obstacles"
     # The scene's safety margin (m, shape (B, 1)) when the batch carries it (the simulator does).
     d_safe_key: str = "observation.d_safe"
+    # Perceived obstacles: a point cloud (B, P, 3) or (B, P, 4) rows [x, y, z, valid] in the obstacles' frame (a
+    # calibrated depth camera; the simulator's --env.obstacle_source=depth), added to any cuboids. Each point is a
+    # ball of point_radius (m); points inside the arm's own spheres grown by point_self_inflate (m) are dropped.
+    points_key: str = "observation.obstacle_points"
+    point_radius: float = 0.01
+    point_self_inflate: float = 0.03
     # A scene name (configs/scenes) or YAML path, used when the batch carries no obstacles.
     scene: str | None = None
     # Current arm joint positions (rad), shape (B, D).
@@ -61,6 +67,11 @@ class SteeringConfig:
     top_k: int = 4
     tau: float = 20.0
     soft_min: SoftMin = "topk_exact"  # topk (the paper) | topk_exact | lse
+    # Swept safety: each waypoint's constraint takes the worst clearance over configurations interpolated from the
+    # previous waypoint (the current joints for the first), as many as keep every sphere's gap under d_safe, at
+    # most swept_max_samples; off = the paper (waypoints only).
+    swept: bool = False
+    swept_max_samples: int = 8
     # CBF-QP guidance.
     gamma: float = 1.0
     beta: float = 50.0
@@ -126,6 +137,10 @@ class SteeringConfig:
             )
         if (self.d_safe is not None and self.d_safe < 0) or self.gamma < 0 or self.rho < 0:
             raise ValueError("steering.d_safe, steering.gamma and steering.rho must be >= 0")
+        if self.swept_max_samples < 1:
+            raise ValueError(f"steering.swept_max_samples must be >= 1, got {self.swept_max_samples}")
+        if self.point_radius < 0 or self.point_self_inflate < 0:
+            raise ValueError("steering.point_radius and steering.point_self_inflate must be >= 0")
         if self.ik_tol < 0:
             raise ValueError(f"steering.ik_tol must be >= 0 (0 = always ik_iters), got {self.ik_tol}")
         if self.max_ee_shift < 0:

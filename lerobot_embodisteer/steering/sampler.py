@@ -34,6 +34,7 @@ from lerobot_embodisteer.steering.diagnostics import chunk_diagnostics
 from lerobot_embodisteer.steering.ik import solve_ik
 from lerobot_embodisteer.steering.joint_step import ChunkFrameKinematics, FrameState
 from lerobot_embodisteer.steering.schedule import gamma_schedule
+from lerobot_embodisteer.steering.swept import segment_samples, swept_clearance_and_grad
 
 __all__ = ["ArmProblem", "SteeringResult", "DenoiseFn", "steer_chunk"]
 
@@ -172,12 +173,27 @@ class _JointStep:
         )
         return h, lambda: grad
 
+    def swept(self, q: torch.Tensor) -> tuple[torch.Tensor, Callable[[], torch.Tensor]]:
+        """The worst h over each waypoint's move from the previous one, and its gradient (`steering.swept`)."""
+        cfg, prob = self.cfg, self.prob
+        qb = q.view(prob.q_start.shape[0], -1, q.shape[-1])
+        if self.eager:
+            gap = float(torch.as_tensor(self.margin).min())
+            n = segment_samples(prob.kin, prob.q_start, qb, gap, cfg.swept_max_samples)
+        else:
+            n = cfg.swept_max_samples  # one graph: a data-dependent count would recompile
+        h, grad = swept_clearance_and_grad(
+            prob.kin, prob.q_start, qb, prob.obstacles, n, cfg.top_k, cfg.tau, cfg.soft_min
+        )
+        grad = grad.reshape(q.shape)
+        return h.reshape(-1), lambda: grad
+
     def guide(self, q: torch.Tensor, gamma_t: torch.Tensor) -> tuple[torch.Tensor, FrameState | None]:
         """One CBF-QP correction of q (N, D); also returns FK(q) when q is unchanged (every constraint inactive)."""
         cfg, ck = self.cfg, self.ck
         lap = self.timer.lap if self.eager else (lambda name: None)
         fs = ck.fk(q)
-        h, grad_fn = self.clearance(fs)
+        h, grad_fn = self.swept(q) if cfg.swept else self.clearance(fs)
         lap("clearance")
         b = gamma_t * (self.margin - h)
         if self.eager and not bool((b > 0).any()):

@@ -5,10 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import torch
-from toy_arm import TOY_JOINTS
+from toy_arm import toy_kinematics
 
-from lerobot_embodisteer.embodiment.descriptor import ModelSource
-from lerobot_embodisteer.embodiment.model_source import build_pk_chain
 from lerobot_embodisteer.geometry.clearance import (
     clearance_and_grad,
     hinge_cost_and_grad,
@@ -16,7 +14,6 @@ from lerobot_embodisteer.geometry.clearance import (
     sphere_clearance,
 )
 from lerobot_embodisteer.geometry.distance import Obstacles
-from lerobot_embodisteer.geometry.kinematics import ArmKinematics, fold_chain
 
 
 def test_smooth_topk_min_brute_force():
@@ -37,13 +34,7 @@ def test_smooth_topk_min_brute_force():
 
 
 def _toy_kin(toy_urdf):
-    chain = build_pk_chain(ModelSource(str(toy_urdf)), toy_urdf)
-    folded = fold_chain(chain, "world_mount", "flange", TOY_JOINTS, np.eye(4))
-    rng = np.random.default_rng(1)
-    anchors = rng.integers(0, 6, 24)
-    return ArmKinematics(
-        folded, np.eye(4), anchors, rng.normal(0, 0.08, (24, 3)), rng.uniform(0.02, 0.05, 24), torch.float64
-    )
+    return toy_kinematics(toy_urdf)
 
 
 def test_clearance_gradient_matches_finite_differences(toy_urdf):
