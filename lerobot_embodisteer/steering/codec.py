@@ -11,9 +11,11 @@ from torch import nn
 
 from lerobot_embodisteer.geometry.poses import relative_decode, relative_encode
 
-__all__ = ["RelativeActionCodec", "ACTION_DIM"]
+__all__ = ["RelativeActionCodec", "ACTION_DIM", "POS", "ROT6D", "GRIP"]
 
 ACTION_DIM = 10
+# The channels of a 10-D action: relative position, rot6d (two rotation columns), gripper.
+POS, ROT6D, GRIP = slice(0, 3), slice(3, 9), slice(9, 10)
 
 
 class RelativeActionCodec(nn.Module):
@@ -66,9 +68,9 @@ class RelativeActionCodec(nn.Module):
     def unnormalize(self, x: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
         """x (..., 10) -> dp (..., 3), r6 (..., 6), grip (..., 1)."""
         return (
-            self._from_unit(x[..., :3], self.pos_min, self.pos_max),
-            x[..., 3:9],
-            self._from_unit(x[..., 9:10], self.grip_min, self.grip_max),
+            self._from_unit(x[..., POS], self.pos_min, self.pos_max),
+            x[..., ROT6D],
+            self._from_unit(x[..., GRIP], self.grip_min, self.grip_max),
         )
 
     def encode_pose(self, p0, rot0, pos, rot) -> torch.Tensor:

@@ -12,6 +12,7 @@ from lerobot_embodisteer.geometry.distance import Obstacles
 from lerobot_embodisteer.geometry.kinematics import ArmKinematics
 from lerobot_embodisteer.geometry.poses import pose_twist
 from lerobot_embodisteer.steering.config import SteeringConfig
+from lerobot_embodisteer.steering.swept import segment_configurations, segment_samples
 
 __all__ = ["chunk_diagnostics"]
 
@@ -43,7 +44,18 @@ def chunk_diagnostics(
         return info
     obs_bh = obstacles.insert_dims(1) if obstacles.box_center.dim() == 3 else obstacles
     radius = kin.sphere_radius
-    d0, _ = sphere_clearance(kin(q_start).sphere_centers, radius, obstacles, normals=False)
+    c0 = kin(q_start).sphere_centers
+    # How far any sphere travels from one waypoint to the next (from the current joints to the first): moves
+    # longer than twice d_safe can carry a link across an obstacle that both ends clear (steering.swept).
+    path = torch.cat([c0.unsqueeze(1), st.sphere_centers], 1)
+    info["max_sphere_step_m"] = (path[:, 1:] - path[:, :-1]).norm(dim=-1).flatten(1).amax(-1).tolist()
+    if cfg.swept:
+        gap = float(torch.as_tensor(d_safe).min())
+        n = segment_samples(kin, q_start, q, gap, cfg.swept_max_samples)
+        q_s, _ = segment_configurations(q_start, q, n)
+        d_s, _ = sphere_clearance(kin(q_s).sphere_centers, radius, obs_bh, normals=False)  # (S, B, H, N)
+        info["min_swept_clearance_m"] = d_s.movedim(0, 1).flatten(1).amin(-1).tolist()
+    d0, _ = sphere_clearance(c0, radius, obstacles, normals=False)
     h, grad, _ = clearance_and_grad(kin, q, obs_bh, cfg.top_k, cfg.tau, state=st, form=cfg.soft_min)
     d, _ = sphere_clearance(st.sphere_centers, radius, obs_bh, normals=False)  # (B, H, N)
     margin = torch.as_tensor(d_safe, dtype=h.dtype, device=h.device)

@@ -25,7 +25,7 @@ from lerobot_embodisteer.geometry.clearance import FAR_M, topk_soft_min
 from lerobot_embodisteer.geometry.distance import _EPS, _EPS_SQRT, Obstacles, box_local_normal
 from lerobot_embodisteer.geometry.kinematics import ArmKinematics, KinematicsState
 from lerobot_embodisteer.steering.arm_constants import ArmConstants
-from lerobot_embodisteer.steering.codec import RelativeActionCodec
+from lerobot_embodisteer.steering.codec import POS, RelativeActionCodec
 
 __all__ = ["ChunkFrameKinematics", "FrameState"]
 
@@ -193,7 +193,7 @@ class ChunkFrameKinematics:
     # -- codec ---------------------------------------------------------------------------------------------------
     def decode(self, x: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """Normalised actions (N, 10) -> chunk-frame tool positions and rotations (6D Gram-Schmidt)."""
-        pos = torch.addcmul(self.pos_offset, x[:, :3], self.pos_scale)
+        pos = torch.addcmul(self.pos_offset, x[:, POS], self.pos_scale)
         a1, a2 = x[:, 3:6], x[:, 6:9]
         b1 = a1 / torch.linalg.vector_norm(a1, dim=-1, keepdim=True).clamp_min(1e-12)
         b2 = torch.addcmul(a2, torch.linalg.vecdot(b1, a2).unsqueeze(-1), b1, value=-1.0)

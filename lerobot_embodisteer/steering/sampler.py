@@ -28,7 +28,7 @@ from lerobot_embodisteer.geometry.clearance import (
 )
 from lerobot_embodisteer.geometry.distance import Obstacles
 from lerobot_embodisteer.geometry.kinematics import ArmKinematics
-from lerobot_embodisteer.steering.codec import RelativeActionCodec
+from lerobot_embodisteer.steering.codec import GRIP, RelativeActionCodec
 from lerobot_embodisteer.steering.config import SteeringConfig
 from lerobot_embodisteer.steering.diagnostics import chunk_diagnostics
 from lerobot_embodisteer.steering.ik import solve_ik
@@ -232,7 +232,7 @@ class _JointStep:
             q = torch.clamp(q - step, ck.lower, ck.upper)
             lap("guidance")
         fs = ck.fk(q) if fs is None else fs
-        x = ck.encode(fs, x_prev[:, 9:10])
+        x = ck.encode(fs, x_prev[:, GRIP])
         lap("kinematics")
         return q, fs.tcp_pos, fs.tcp_rot, fs.jac_t, x
 
@@ -273,7 +273,7 @@ def _joint_space(
     fs0 = ck.fk(q0)
     q = ck.lift(q0, fs0, ck.twist(fs0, noise_pos, noise_rot), cfg.lambda_pinv, cfg.dq_max, cfg.alpha)
     fs = ck.fk(q)
-    x = ck.encode(fs, x[:, 9:10])
+    x = ck.encode(fs, x[:, GRIP])
     tcp_pos, tcp_rot, jac_t = fs.tcp_pos, fs.tcp_rot, fs.jac_t
     timer.lap("kinematics")
     chunk_trace = [tcp_pos] if trace is not None else None
@@ -290,7 +290,7 @@ def _joint_space(
     if trace is not None:
         trace.extend(ck.to_world(p)[0].view(b, h, 3) for p in chunk_trace)
     pos_w, rot_w = ck.to_world(tcp_pos, tcp_rot)
-    return q.view(b, h, -1), x[:, 9:10].view(b, h, 1), pos_w.view(b, h, 3), rot_w.view(b, h, 3, 3)
+    return q.view(b, h, -1), x[:, GRIP].view(b, h, 1), pos_w.view(b, h, 3), rot_w.view(b, h, 3, 3)
 
 
 @torch.no_grad()

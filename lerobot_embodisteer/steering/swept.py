@@ -18,12 +18,19 @@ from lerobot_embodisteer.geometry.clearance import clearance_and_grad
 from lerobot_embodisteer.geometry.distance import Obstacles
 from lerobot_embodisteer.geometry.kinematics import ArmKinematics
 
-__all__ = ["segment_samples", "swept_clearance_and_grad"]
+__all__ = ["segment_configurations", "segment_samples", "swept_clearance_and_grad"]
 
 
-def _segments(q_start: torch.Tensor, q: torch.Tensor) -> torch.Tensor:
-    """(B, D), (B, H, D) -> each waypoint's start (B, H, D): the current joints, then the previous waypoint."""
-    return torch.cat([q_start.unsqueeze(1), q[:, :-1]], 1)
+def segment_configurations(
+    q_start: torch.Tensor, q: torch.Tensor, n_samples: int
+) -> tuple[torch.Tensor, torch.Tensor]:
+    """The S samples of every move, q(s) (S, B, H, D) at s = 1/S .. 1 (the waypoint last), and s as (S, 1, 1, 1).
+
+    q_start (B, D) current joints, q (B, H, D) waypoints: move h runs from waypoint h - 1 (q_start for h = 0) to h.
+    """
+    s = torch.arange(1, n_samples + 1, dtype=q.dtype, device=q.device).view(-1, 1, 1, 1) / n_samples
+    start = torch.cat([q_start.unsqueeze(1), q[:, :-1]], 1)
+    return start + s * (q - start), s
 
 
 def segment_samples(
@@ -51,10 +58,7 @@ def swept_clearance_and_grad(
 
     obstacles: unbatched (O, ...) or batched per chunk (B, O, ...).
     """
-    s = torch.arange(1, n_samples + 1, dtype=q.dtype, device=q.device) / n_samples  # (S,), s = 1 last
-    s4 = s.view(-1, 1, 1, 1)
-    start = _segments(q_start, q)
-    q_s = start + s4 * (q - start)  # (S, B, H, D)
+    q_s, s4 = segment_configurations(q_start, q, n_samples)
     obs = obstacles.insert_dims(1) if obstacles.box_center.dim() == 3 else obstacles  # (B, 1, O, ...)
     h, grad, _ = clearance_and_grad(kin, q_s, obs, k, tau, form=form)  # (S, B, H), (S, B, H, D)
     worst, j = h.min(0)
