@@ -45,6 +45,12 @@ from lerobot_embodisteer.sim.arm import (
     HOME_TCP,
     sim_embodiment,
 )
+from lerobot_embodisteer.sim.contacts import (
+    cuboids_inside_margin,
+    finger_contacts,
+    robot_obstacle_contacts,
+    sphere_min_clearance,
+)
 from lerobot_embodisteer.sim.depth import OBSTACLE_SOURCES, DepthSensor, DepthSettings
 from lerobot_embodisteer.sim.gripper import (
     WRIST_CAM,
@@ -246,52 +252,22 @@ class EmbodiSteerEnv(gym.Env):
         for the floating gripper or an empty scene (the quantity guidance keeps above d_safe)."""
         if self.embodiment is None or not self.scene.cuboids:
             return None
-        from lerobot_embodisteer.geometry.clearance import sphere_clearance
-
         # Called every step: the episode's obstacle tensors are built once per scene, not per call.
         if self._clearance_obstacles[0] is not self.scene:
             self._clearance_obstacles = (self.scene, self.scene.obstacles(torch.float64))
-        kin = self.embodiment.kinematics(torch.float64)
-        q = torch.as_tensor(self.joint_pos(), dtype=torch.float64)
-        d, _ = sphere_clearance(
-            kin(q).sphere_centers, kin.sphere_radius, self._clearance_obstacles[1], normals=False
-        )
-        return float(d.min())
+        return sphere_min_clearance(self._kin, self.joint_pos(), self._clearance_obstacles[1])
 
     def finger_contacts(self, *geom_ids: int) -> tuple[bool, bool]:
         """Whether the left / right finger touches any of the given geoms."""
-        d = self.data
-        if d.ncon == 0:
-            return False, False
-        g = d.contact.geom[: d.ncon]
-        targets = np.asarray(geom_ids)
-        out = []
-        for fg in self._finger_geoms:
-            hit = (np.isin(g[:, 0], fg) & np.isin(g[:, 1], targets)) | (
-                np.isin(g[:, 1], fg) & np.isin(g[:, 0], targets)
-            )
-            out.append(bool(hit.any()))
-        return out[0], out[1]
+        return finger_contacts(self.data, self._finger_geoms, geom_ids)
 
     def _robot_obstacle_contact(self) -> bool:
         """Whether a robot geom touches an obstacle now; also tracks this step's largest force and penetration."""
-        d = self.data
-        n = d.ncon
-        if n == 0:
-            return False
-        g = d.contact.geom[:n]
-        r, o = self._robot_geom, self._obst_geom
-        hits = np.flatnonzero((r[g[:, 0]] & o[g[:, 1]]) | (r[g[:, 1]] & o[g[:, 0]]))
-        if len(hits) == 0:
-            return False
-        force = np.zeros(6)
-        total = 0.0
-        for i in hits:
-            mujoco.mj_contactForce(self.model, d, int(i), force)
-            total += abs(force[0])  # normal component
-        self._step_impulse += total * PHYSICS_DT
-        self._step_penetration = max(self._step_penetration, float(-d.contact.dist[hits].min()))
-        return True
+        hit, force, depth = robot_obstacle_contacts(self.model, self.data, self._robot_geom, self._obst_geom)
+        if hit:
+            self._step_impulse += force * PHYSICS_DT
+            self._step_penetration = max(self._step_penetration, depth)
+        return hit
 
     # ----- obstacles ----------------------------------------------------------------------------------------
     def _apply_scene(self, scene: Scene) -> None:
@@ -309,18 +285,9 @@ class EmbodiSteerEnv(gym.Env):
 
     def _obstacles_inside_margin(self, scene: Scene) -> set[int]:
         """Cuboids closer than the scene's d_safe to a movable collision sphere of the arm's start pose."""
-        if self.embodiment is None or not scene.cuboids:
+        if self.embodiment is None:
             return set()
-        from lerobot_embodisteer.geometry.distance import sphere_obstacle_distance
-
-        kin = self.embodiment.kinematics(torch.float64)
-        st = kin(torch.as_tensor(self.joint_pos(), dtype=torch.float64))
-        obst = Scene(scene.name, scene.cuboids).obstacles(torch.float64)
-        dist, _ = sphere_obstacle_distance(
-            st.sphere_centers, kin.sphere_radius, obst, normals=False
-        )  # (N, O)
-        close = (dist[kin.sphere_movable] < scene.safety_margin).any(0)
-        return {int(i) for i in torch.nonzero(close).flatten()}
+        return cuboids_inside_margin(self._kin, self.joint_pos(), scene)
 
     # ----- reset / step -------------------------------------------------------------------------------------
     def _set_robot_home(self) -> None:

@@ -1,0 +1,69 @@
+"""What touches what in the simulated cell: robot-obstacle contacts (with force and depth), finger contacts, and the
+collision spheres' clearance to the episode's cuboids (what guidance keeps above d_safe)."""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+import torch
+
+from lerobot_embodisteer.geometry.clearance import sphere_clearance
+from lerobot_embodisteer.geometry.distance import Obstacles, sphere_obstacle_distance
+from lerobot_embodisteer.geometry.kinematics import ArmKinematics
+from lerobot_embodisteer.scene.obstacles import Scene
+
+__all__ = ["robot_obstacle_contacts", "finger_contacts", "sphere_min_clearance", "cuboids_inside_margin"]
+
+
+def robot_obstacle_contacts(
+    model: mujoco.MjModel, data: mujoco.MjData, robot_geom: np.ndarray, obst_geom: np.ndarray
+) -> tuple[bool, float, float]:
+    """Whether a robot geom touches an obstacle now, the summed normal force (N) and the deepest penetration (m)."""
+    n = data.ncon
+    if n == 0:
+        return False, 0.0, 0.0
+    g = data.contact.geom[:n]
+    hits = np.flatnonzero(
+        (robot_geom[g[:, 0]] & obst_geom[g[:, 1]]) | (robot_geom[g[:, 1]] & obst_geom[g[:, 0]])
+    )
+    if len(hits) == 0:
+        return False, 0.0, 0.0
+    force = np.zeros(6)
+    total = 0.0
+    for i in hits:
+        mujoco.mj_contactForce(model, data, int(i), force)
+        total += abs(force[0])  # normal component
+    return True, total, float(-data.contact.dist[hits].min())
+
+
+def finger_contacts(data: mujoco.MjData, finger_geoms: list[np.ndarray], geom_ids) -> tuple[bool, bool]:
+    """Whether the left / right finger (their geom id arrays) touches any of the given geoms."""
+    if data.ncon == 0:
+        return False, False
+    g = data.contact.geom[: data.ncon]
+    targets = np.asarray(geom_ids)
+    out = []
+    for fg in finger_geoms:
+        hit = (np.isin(g[:, 0], fg) & np.isin(g[:, 1], targets)) | (
+            np.isin(g[:, 1], fg) & np.isin(g[:, 0], targets)
+        )
+        out.append(bool(hit.any()))
+    return out[0], out[1]
+
+
+def sphere_min_clearance(kin: ArmKinematics, q: np.ndarray, obstacles: Obstacles) -> float:
+    """Hard minimum signed distance (m) of the arm's collision spheres at joints q to the obstacles."""
+    st = kin(torch.as_tensor(q, dtype=kin.sphere_radius.dtype))
+    d, _ = sphere_clearance(st.sphere_centers, kin.sphere_radius, obstacles, normals=False)
+    return float(d.min())
+
+
+def cuboids_inside_margin(kin: ArmKinematics, q: np.ndarray, scene: Scene) -> set[int]:
+    """Indices of the scene's cuboids closer than its d_safe to a movable collision sphere of the arm at q."""
+    if not scene.cuboids:
+        return set()
+    st = kin(torch.as_tensor(q, dtype=kin.sphere_radius.dtype))
+    obst = Scene(scene.name, scene.cuboids).obstacles(kin.sphere_radius.dtype)
+    dist, _ = sphere_obstacle_distance(st.sphere_centers, kin.sphere_radius, obst, normals=False)  # (N, O)
+    close = (dist[kin.sphere_movable] < scene.safety_margin).any(0)
+    return {int(i) for i in torch.nonzero(close).flatten()}
