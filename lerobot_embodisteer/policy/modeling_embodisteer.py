@@ -337,7 +337,7 @@ class EmbodiSteerPolicy(DiffusionPolicy):
         return ArmProblem(kin, q, base_pos, base_rot, obstacles, lower, upper, d_safe)
 
     def _with_points(self, points: Tensor, obstacles: Obstacles, kin, q: Tensor) -> Obstacles:
-        """Add a perceived cloud (B, P, 3 | 4) to the obstacles, minus the points on the arm itself."""
+        """Add a perceived cloud (B, P, 3 | 4) to the obstacles (minus the points on the arm, with point_self_inflate)."""
         steering = self.config.steering
         check_points(points, steering.points_key)
         if points.shape[0] != q.shape[0]:
@@ -347,10 +347,11 @@ class EmbodiSteerPolicy(DiffusionPolicy):
         points = points.to(device=q.device, dtype=q.dtype)
         if points.shape[-1] == 3:
             points = torch.cat([points, torch.ones_like(points[..., :1])], -1)
-        own = robot_point_mask(
-            points[..., :3], kin(q).sphere_centers, kin.sphere_radius, steering.point_self_inflate
-        )
-        points = torch.cat([points[..., :3], points[..., 3:] * (~own).unsqueeze(-1)], -1)
+        if steering.point_self_inflate is not None:
+            own = robot_point_mask(
+                points[..., :3], kin(q).sphere_centers, kin.sphere_radius, steering.point_self_inflate
+            )
+            points = torch.cat([points[..., :3], points[..., 3:] * (~own).unsqueeze(-1)], -1)
         if obstacles.box_center.dim() == 2 and obstacles.box_center.shape[0] == 0:
             return points_to_obstacles(points, steering.point_radius)
         return add_points(obstacles, points, steering.point_radius)

@@ -2,10 +2,15 @@
 
 Each control step renders metric depth from the scene and rear cameras, back-projects it with each camera's
 intrinsics (vertical field of view) and extrinsics (its world pose), and runs the pipeline a real cell would
-(`lerobot_embodisteer.scene.point_cloud`): crop to the workspace above the table, drop the points on the robot
-(its collision spheres at the measured joints, inflated), voxel downsampling, and the fixed-size padded layout.
-The task's own objects (the part to pick, the fixture it goes to) are masked out with the segmentation render, as
-a manipulation system segments what it is told to touch; nothing else is taken from the simulator's ground truth.
+(`lerobot_embodisteer.scene.point_cloud`): crop to the workspace above the table, voxel downsampling, and the
+fixed-size padded layout (beyond max_points, the points nearest the arm's spheres are kept).
+Two masks come from the segmentation render: the robot's own pixels (its model at the measured joints, what a
+robot self-filter renders; the collision spheres are no substitute, measured: spheres grown by 3 cm still left the
+closed fingertips in the cloud, since the gripper's spheres model the fingers fully open, and deleted every
+obstacle point within 3 cm of the arm, exactly where guidance needs them), and the task's own objects (the part to
+pick, the fixture it goes to), as a manipulation system segments what it is told to touch. Nothing else is taken
+from the simulator's ground truth: the obstacles are what the cameras see of them (no hidden faces, no occluded
+parts).
 """
 
 from __future__ import annotations
@@ -16,13 +21,7 @@ import mujoco
 import numpy as np
 import torch
 
-from lerobot_embodisteer.scene.point_cloud import (
-    backproject_depth,
-    crop_points,
-    pad_points,
-    remove_robot_points,
-    voxel_downsample,
-)
+from lerobot_embodisteer.scene.point_cloud import backproject_depth, crop_points, pad_points, voxel_downsample
 from lerobot_embodisteer.sim.world import REAR_CAM, SCENE_CAM, TABLE_TOP_Z
 
 __all__ = ["OBSTACLE_SOURCES", "DepthSettings", "DepthSensor"]
@@ -36,25 +35,31 @@ _MAX_DEPTH = 4.0  # m: farther pixels are background
 
 @dataclass(frozen=True)
 class DepthSettings:
-    """How the simulated depth cameras see: resolution, voxel size, the point budget and the self-filter margin."""
+    """How the simulated depth cameras see: resolution, voxel size and the point budget."""
 
     size: int = 96  # depth image H = W per camera
     voxel: float = 0.02  # m
     max_points: int = 512
-    self_inflate: float = 0.03  # m added to every collision sphere of the robot when removing its own points
     cameras: tuple[str, ...] = (SCENE_CAM, REAR_CAM)
 
 
 class DepthSensor:
     """Renders the depth cameras of one env and turns them into the `obstacle_points` observation (P, 4)."""
 
-    def __init__(self, model: mujoco.MjModel, settings: DepthSettings) -> None:
+    def __init__(self, model: mujoco.MjModel, settings: DepthSettings, robot_geom: np.ndarray) -> None:
         self.model, self.settings = model, settings
-        self.renderer = mujoco.Renderer(model, settings.size, settings.size)
+        try:
+            self.renderer = mujoco.Renderer(model, settings.size, settings.size)
+        except mujoco.FatalError as err:
+            raise RuntimeError(
+                "obstacle_source='depth' renders depth images and needs an OpenGL context: set MUJOCO_GL=egl (or "
+                f"osmesa) before mujoco is first imported ({err})"
+            ) from None
         self.cam_ids = [model.camera(c).id for c in settings.cameras]
         body_names = [model.body(i).name for i in range(model.nbody)]
-        # Geoms of the task's objects (bodies named "task/..."): segmented out, never obstacles.
-        self.task_geom = np.array([body_names[b].startswith("task/") for b in model.geom_bodyid], dtype=bool)
+        # Geoms of the robot and of the task's objects (bodies named "task/..."): segmented out, never obstacles.
+        task = np.array([body_names[b].startswith("task/") for b in model.geom_bodyid], dtype=bool)
+        self.masked_geom = task | robot_geom
 
     def _camera_points(self, data: mujoco.MjData, cam: int) -> torch.Tensor:
         r = self.renderer
@@ -66,8 +71,8 @@ class DepthSensor:
         seg = r.render()
         r.disable_segmentation_rendering()
         geom = seg[..., 0]
-        is_task = (seg[..., 1] == int(mujoco.mjtObj.mjOBJ_GEOM)) & self.task_geom[np.clip(geom, 0, None)]
-        depth[is_task] = 0.0  # 0 = no return
+        masked = (seg[..., 1] == int(mujoco.mjtObj.mjOBJ_GEOM)) & self.masked_geom[np.clip(geom, 0, None)]
+        depth[masked] = 0.0  # 0 = no return
         return backproject_depth(
             torch.from_numpy(depth).double(),
             float(self.model.cam_fovy[cam]),
@@ -76,15 +81,12 @@ class DepthSensor:
             _MAX_DEPTH,
         )
 
-    def cloud(self, data: mujoco.MjData, spheres: tuple[torch.Tensor, torch.Tensor] | None) -> np.ndarray:
-        """The padded (max_points, 4) float32 cloud; spheres = the robot's (centres (Ns, 3), radii (Ns,)) or None."""
+    def cloud(self, data: mujoco.MjData, anchor: torch.Tensor | None) -> np.ndarray:
+        """The padded (max_points, 4) float32 cloud; anchor = the robot's sphere centres (Ns, 3) (or None): beyond
+        max_points the points nearest to them are kept."""
         s = self.settings
         pts = torch.cat([self._camera_points(data, c) for c in self.cam_ids])
-        pts = crop_points(pts, WORKSPACE_LOWER, WORKSPACE_UPPER)
-        if spheres is not None:
-            pts = remove_robot_points(pts, spheres[0], spheres[1], s.self_inflate)
-        pts = voxel_downsample(pts, s.voxel)
-        anchor = spheres[0] if spheres is not None else None
+        pts = voxel_downsample(crop_points(pts, WORKSPACE_LOWER, WORKSPACE_UPPER), s.voxel)
         return pad_points(pts, s.max_points, anchor).numpy().astype(np.float32)
 
     def close(self) -> None:

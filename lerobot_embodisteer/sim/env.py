@@ -146,7 +146,9 @@ class EmbodiSteerEnv(gym.Env):
         self._build()
         self._renderers: dict = {}
         self._depth = (
-            DepthSensor(self.model, depth or DepthSettings()) if obstacle_source == "depth" else None
+            DepthSensor(self.model, depth or DepthSettings(), self._robot_geom)
+            if obstacle_source == "depth"
+            else None
         )
         self.scene: Scene = Scene("none")
         self._episode_collision = False
@@ -422,7 +424,8 @@ class EmbodiSteerEnv(gym.Env):
         if self.embodiment is not None and self.control_mode == "joint":
             obs["joint_pos"] = self.joint_pos().astype(np.float32)
         if self._depth is not None:
-            obs["obstacle_points"] = self._depth.cloud(self.data, self._robot_spheres())
+            spheres = self._robot_spheres()
+            obs["obstacle_points"] = self._depth.cloud(self.data, None if spheres is None else spheres[0])
         pixels = {}
         if self.scene_image_size > 0:
             pixels["scene"] = self._render_camera(SCENE_CAM, self.scene_image_size, self.scene_image_size)

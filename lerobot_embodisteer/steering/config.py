@@ -49,10 +49,11 @@ class SteeringConfig:
     d_safe_key: str = "observation.d_safe"
     # Perceived obstacles: a point cloud (B, P, 3) or (B, P, 4) rows [x, y, z, valid] in the obstacles' frame (a
     # calibrated depth camera; the simulator's --env.obstacle_source=depth), added to any cuboids. Each point is a
-    # ball of point_radius (m); points inside the arm's own spheres grown by point_self_inflate (m) are dropped.
+    # ball of point_radius (m). point_self_inflate (m): drop the points inside the arm's own spheres grown by this
+    # much, for clouds that still hold the robot (None = the cloud is already self-filtered, as the simulator's).
     points_key: str = "observation.obstacle_points"
     point_radius: float = 0.01
-    point_self_inflate: float = 0.03
+    point_self_inflate: float | None = None
     # A scene name (configs/scenes) or YAML path, used when the batch carries no obstacles.
     scene: str | None = None
     # Current arm joint positions (rad), shape (B, D).
@@ -139,7 +140,7 @@ class SteeringConfig:
             raise ValueError("steering.d_safe, steering.gamma and steering.rho must be >= 0")
         if self.swept_max_samples < 1:
             raise ValueError(f"steering.swept_max_samples must be >= 1, got {self.swept_max_samples}")
-        if self.point_radius < 0 or self.point_self_inflate < 0:
+        if self.point_radius < 0 or (self.point_self_inflate is not None and self.point_self_inflate < 0):
             raise ValueError("steering.point_radius and steering.point_self_inflate must be >= 0")
         if self.ik_tol < 0:
             raise ValueError(f"steering.ik_tol must be >= 0 (0 = always ik_iters), got {self.ik_tol}")

@@ -52,7 +52,8 @@ def test_cloud_has_no_robot_table_or_task_object_points(depth_env):
     assert pts[:, 2].min() > 0.01  # the table top is z = 0
     centers, radii = env._robot_spheres()
     gap = torch.cdist(torch.tensor(pts, dtype=torch.float64), centers) - radii
-    assert gap.min() > 0.03 - 1e-9  # outside every robot sphere grown by the self-filter margin
+    # Reset drops cuboids inside the margin of the start pose, so no point of the cloud is near the arm there.
+    assert gap.min() > 0.05
     obj = obs["environment_state"][:3]
     assert np.linalg.norm(pts - obj, axis=-1).min() > 0.03
 
