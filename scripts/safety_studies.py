@@ -66,9 +66,8 @@ def _contact_probe(contacts: list[dict]) -> None:
             d, _ = sphere_clearance(
                 kin(q).sphere_centers, kin.sphere_radius, self.scene.obstacles(torch.float64), normals=False
             )
-            contacts.append(
-                {"robot": self.robot, "seed": self.episode_seed, "sphere_clearance_m": float(d.min())}
-            )
+            contacts.append({"robot": self.robot, "method": _CURRENT["method"], "seed": self.episode_seed,
+                             "sphere_clearance_m": float(d.min())})  # fmt: skip
         return hit
 
     def reset_probe(self, **kw):
