@@ -46,7 +46,7 @@ def perception_tables(dirs: list[Path]) -> str:
                f"{100 * red_d / red_k:.0f} % of the reduction survives perception.")  # fmt: skip
     calls = [c for d in dirs for c in json.loads((d / "calls.json").read_text()) if c["points"] is not None]
     pts = [p for c in calls for p in c["points"]]
-    out.append(f"Points per observation after voxel downsampling and the self-filter: median {np.median(pts):.0f}, "
+    out.append(f"Points per observation after the masks and voxel downsampling: median {np.median(pts):.0f}, "
                f"p90 {np.percentile(pts, 90):.0f}, max {max(pts)} (cap 512), over {len(pts)} observations.")  # fmt: skip
     return "\n".join(out)
 
