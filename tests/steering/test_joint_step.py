@@ -248,14 +248,7 @@ def _reference_chunk(cfg, prob, codec, denoise, noise, n_steps):
 
 @pytest.mark.parametrize("method", ["joint", "embodisteer", "joint_cg"])
 def test_full_chunk_matches_reference(method):
-    prob = _panda_problem(2, True, seed=1)
-    codec = _codec()
-    w = 0.3 * torch.randn(10, 10, generator=torch.Generator().manual_seed(5), dtype=F64)
-
-    def denoise(x, k):  # a fixed nonlinear contraction: deterministic, exercises every channel
-        return 0.85 * x + 0.1 * torch.tanh(x @ w) + 0.01 * k
-
-    noise = torch.randn(2, H, 10, generator=torch.Generator().manual_seed(6), dtype=F64)
+    prob, codec, denoise, noise = chunk_case(2, seed=1)
     cfg = SteeringConfig(method=method, robot="panda", diagnostics=False)
     res = steer_chunk(cfg, denoise, 16, codec, noise, prob)
     q_ref, st_ref, x_ref = _reference_chunk(cfg, prob, codec, denoise, noise, 16)
@@ -363,16 +356,22 @@ def test_ik_matches_reference_and_stops_when_converged():
     assert float(err[..., 3:].norm(dim=-1).max()) < 1e-4
 
 
-@pytest.mark.slow  # torch.compile's first call takes ~1 min on this CPU: `pytest -m slow`
-def test_compiled_step_matches_eager():
-    prob = _panda_problem(1, True, seed=2)
-    codec = _codec()
+def chunk_case(b: int, seed: int):
+    """A Panda problem with cuboids, a fixed nonlinear contraction as the denoiser (deterministic, every channel),
+    and the initial noise: (problem, codec, denoise, noise)."""
+    prob = _panda_problem(b, True, seed=seed)
     w = 0.3 * torch.randn(10, 10, generator=torch.Generator().manual_seed(5), dtype=F64)
 
     def denoise(x, k):
         return 0.85 * x + 0.1 * torch.tanh(x @ w) + 0.01 * k
 
-    noise = torch.randn(1, H, 10, generator=torch.Generator().manual_seed(6), dtype=F64)
+    noise = torch.randn(b, H, 10, generator=torch.Generator().manual_seed(6), dtype=F64)
+    return prob, _codec(), denoise, noise
+
+
+@pytest.mark.slow  # torch.compile's first call takes ~1 min on this CPU: `pytest -m slow`
+def test_compiled_step_matches_eager():
+    prob, codec, denoise, noise = chunk_case(1, seed=2)
     cfg = SteeringConfig(method="embodisteer", robot="panda", diagnostics=False)
     eager = steer_chunk(cfg, denoise, 16, codec, noise, prob)
     compiled = steer_chunk(dataclasses.replace(cfg, compile=True), denoise, 16, codec, noise, prob)

@@ -6,7 +6,7 @@ import dataclasses
 
 import pytest
 import torch
-from test_joint_step import H, _codec, _panda_problem
+from test_joint_step import chunk_case
 
 from lerobot_embodisteer.embodiment.robot import load_embodiment
 from lerobot_embodisteer.geometry.clearance import clearance
@@ -88,14 +88,7 @@ def test_sample_count_keeps_every_sphere_step_under_the_gap():
 
 def test_one_sample_is_waypoint_guidance_and_more_samples_change_the_chunk():
     """steering.swept with one sample per move is the paper's waypoint constraint (the general path's numbers)."""
-    prob = _panda_problem(2, True, seed=1)
-    codec = _codec()
-    w = 0.3 * torch.randn(10, 10, generator=torch.Generator().manual_seed(5), dtype=F64)
-
-    def denoise(x, k):
-        return 0.85 * x + 0.1 * torch.tanh(x @ w) + 0.01 * k
-
-    noise = torch.randn(2, H, 10, generator=torch.Generator().manual_seed(6), dtype=F64)
+    prob, codec, denoise, noise = chunk_case(2, seed=1)
     base = SteeringConfig(method="embodisteer", robot="panda", diagnostics=False)
     plain = steer_chunk(base, denoise, 16, codec, noise, prob)
     one = steer_chunk(
