@@ -48,7 +48,6 @@ def _nearest_ball(
 ) -> tuple[torch.Tensor, torch.Tensor | None]:
     """Distance (..., N) and unit normal (..., N, 3) of each sphere to its nearest valid ball obstacle."""
     balls, ball_r = obstacles.sphere_center, obstacles.sphere_radius
-    valid = obstacles.sphere_valid.unsqueeze(-2)
     if bool(ball_r.amax() == ball_r.amin()):
         # Equal radii (a point cloud): the nearest ball is the nearest centre, argmin over |p|^2 - 2 c.p (|c|^2 is
         # the same for every p): two full-size ops instead of a distance matrix. Padding reads +inf.
@@ -58,7 +57,9 @@ def _nearest_ball(
         # |c - p|^2 = |c|^2 + |p|^2 - 2 c.p: one (N, P) product; float rounding only affects which ball is chosen.
         d2 = centers.pow(2).sum(-1, keepdim=True) + balls.pow(2).sum(-1).unsqueeze(-2)
         d2 = d2 - 2.0 * (centers @ balls.transpose(-1, -2))
-        approx = torch.where(valid, d2.clamp_min(0.0).sqrt() - ball_r.unsqueeze(-2), math.inf)
+        approx = torch.where(
+            obstacles.sphere_valid.unsqueeze(-2), d2.clamp_min(0.0).sqrt() - ball_r.unsqueeze(-2), math.inf
+        )
         best, idx = approx.min(-1)  # (..., N)
     shape = idx.shape
     near = (

@@ -37,7 +37,6 @@ from lerobot_embodisteer.scene.obstacles import (
 from lerobot_embodisteer.scene.point_cloud import (
     add_points,
     check_points,
-    points_to_obstacles,
     robot_point_mask,
 )
 from lerobot_embodisteer.steering.codec import ACTION_DIM, RelativeActionCodec
@@ -352,8 +351,6 @@ class EmbodiSteerPolicy(DiffusionPolicy):
                 points[..., :3], kin(q).sphere_centers, kin.sphere_radius, steering.point_self_inflate
             )
             points = torch.cat([points[..., :3], points[..., 3:] * (~own).unsqueeze(-1)], -1)
-        if obstacles.box_center.dim() == 2 and obstacles.box_center.shape[0] == 0:
-            return points_to_obstacles(points, steering.point_radius)
         return add_points(obstacles, points, steering.point_radius)
 
     def sample_chunk(

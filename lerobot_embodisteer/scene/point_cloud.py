@@ -118,36 +118,20 @@ def check_points(points: torch.Tensor, key: str = "observation.obstacle_points")
 
 def points_to_obstacles(points: torch.Tensor, radius: float) -> Obstacles:
     """(..., P, 3 | 4) points -> Obstacles holding them as balls of `radius` (invalid rows masked out)."""
+    return add_points(Obstacles.create(dtype=points.dtype, device=points.device), points, radius)
+
+
+def add_points(obstacles: Obstacles, points: torch.Tensor, radius: float) -> Obstacles:
+    """Known obstacles (cuboids, batched (B, O, ...) or not) plus a perceived cloud (B, P, 3 | 4) as balls."""
     check_points(points)
+    if obstacles.sphere_center.shape[-2]:
+        raise ValueError("obstacles already hold spheres; the point cloud is added to cuboid obstacles only")
     valid = (
         torch.ones(points.shape[:-1], dtype=torch.bool, device=points.device)
         if points.shape[-1] == 3
         else points[..., 3] > 0.5
     )
-    empty = Obstacles.create(dtype=points.dtype, device=points.device)
     lead = points.shape[:-2]
-    return replace(
-        empty,
-        box_center=empty.box_center.expand(*lead, 0, 3),
-        box_rot=empty.box_rot.expand(*lead, 0, 3, 3),
-        box_half=empty.box_half.expand(*lead, 0, 3),
-        box_valid=empty.box_valid.expand(*lead, 0),
-        sphere_center=points[..., :3],
-        sphere_radius=torch.full(points.shape[:-1], float(radius), dtype=points.dtype, device=points.device),
-        sphere_valid=valid,
-        capsule_a=empty.capsule_a.expand(*lead, 0, 3),
-        capsule_b=empty.capsule_b.expand(*lead, 0, 3),
-        capsule_radius=empty.capsule_radius.expand(*lead, 0),
-        capsule_valid=empty.capsule_valid.expand(*lead, 0),
-    )
-
-
-def add_points(obstacles: Obstacles, points: torch.Tensor, radius: float) -> Obstacles:
-    """Known obstacles (cuboids, batched (B, O, ...) or not) plus a perceived cloud (B, P, 3 | 4) as balls."""
-    pts = points_to_obstacles(points, radius)
-    if obstacles.sphere_center.shape[-2]:
-        raise ValueError("obstacles already hold spheres; the point cloud is added to cuboid obstacles only")
-    lead = pts.sphere_center.shape[:-2]
 
     def batch(x: torch.Tensor, tail: int) -> torch.Tensor:
         # Unbatched cuboids (O, ...) broadcast to the cloud's batch (B, O, ...).
@@ -159,9 +143,9 @@ def add_points(obstacles: Obstacles, points: torch.Tensor, radius: float) -> Obs
         box_rot=batch(obstacles.box_rot, 2),
         box_half=batch(obstacles.box_half, 1),
         box_valid=batch(obstacles.box_valid, 0),
-        sphere_center=pts.sphere_center,
-        sphere_radius=pts.sphere_radius,
-        sphere_valid=pts.sphere_valid,
+        sphere_center=points[..., :3],
+        sphere_radius=torch.full(points.shape[:-1], float(radius), dtype=points.dtype, device=points.device),
+        sphere_valid=valid,
         capsule_a=batch(obstacles.capsule_a, 1),
         capsule_b=batch(obstacles.capsule_b, 1),
         capsule_radius=batch(obstacles.capsule_radius, 0),

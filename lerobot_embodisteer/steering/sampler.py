@@ -159,6 +159,8 @@ class _JointStep:
         m = prob.margin()  # (B, 1) per row, or one value for all
         self.margin = m.expand(-1, horizon).reshape(n) if m.dim() else m
         self.sphere_margin = self.margin.unsqueeze(-1) if self.margin.dim() else self.margin  # vs (N, Nall)
+        # Swept constraints: consecutive samples of a move at most the smallest margin apart (steering.swept).
+        self.swept_gap = float(m.min()) if cfg.swept else 0.0
         self.eager = not cfg.compile
         self.fn = self.step if self.eager else _compiled(self.step)
 
@@ -178,8 +180,7 @@ class _JointStep:
         cfg, prob = self.cfg, self.prob
         qb = q.view(prob.q_start.shape[0], -1, q.shape[-1])
         if self.eager:
-            gap = float(torch.as_tensor(self.margin).min())
-            n = segment_samples(prob.kin, prob.q_start, qb, gap, cfg.swept_max_samples)
+            n = segment_samples(prob.kin, prob.q_start, qb, self.swept_gap, cfg.swept_max_samples)
         else:
             n = cfg.swept_max_samples  # one graph: a data-dependent count would recompile
         h, grad = swept_clearance_and_grad(

@@ -37,10 +37,10 @@ def segment_samples(
     kin: ArmKinematics, q_start: torch.Tensor, q: torch.Tensor, gap: float, max_samples: int
 ) -> int:
     """The S that keeps every sphere's step between consecutive samples under `gap` (m), in [1, max_samples]."""
-    centers = kin(torch.cat([q_start.unsqueeze(1), q], 1)).sphere_centers  # (B, H + 1, Ns, 3)
-    disp = float((centers[:, 1:] - centers[:, :-1]).norm(dim=-1).amax()) if q.shape[1] else 0.0
     if gap <= 0:
         return max_samples
+    centers = kin(torch.cat([q_start.unsqueeze(1), q], 1)).sphere_centers  # (B, H + 1, Ns, 3)
+    disp = float((centers[:, 1:] - centers[:, :-1]).norm(dim=-1).amax()) if q.shape[1] else 0.0
     return max(1, min(max_samples, math.ceil(disp / gap)))
 
 
