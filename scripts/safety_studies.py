@@ -160,7 +160,7 @@ def timing(args: argparse.Namespace, out: Path) -> None:
                     torch.manual_seed(i)
                     runner.policy.reset()  # a fresh chunk on every call
                     t0 = time.perf_counter()
-                    runner.act(o)
+                    runner.act_one(o)
                     ms.append(1e3 * (time.perf_counter() - t0))
                 points = int((obs["obstacle_points"][:, 3] > 0).sum()) if name == "cloud" else 0
                 result.append({"robot": robot, "obstacles": name, "swept": swept_on, "points": points,

@@ -16,9 +16,10 @@ from lerobot.datasets.lerobot_dataset import LeRobotDataset
 from tqdm import tqdm
 
 from lerobot_embodisteer.embodiment.registry import FLOATING
+from lerobot_embodisteer.sim.episode import EpisodeHook, EpisodeRecord, ExpertActor, Transition, run_episodes
 from lerobot_embodisteer.sim.tasks import ENV_STATE_NAMES
 
-__all__ = ["collect_demos", "demo_features"]
+__all__ = ["DemoWriter", "collect_demos", "demo_features"]
 
 _POSE_NAMES = ["x", "y", "z", "rx", "ry", "rz", "gripper"]
 
@@ -43,6 +44,44 @@ def demo_features(env_state_dim: int, image_size: int) -> dict:
     return feats
 
 
+class DemoWriter(EpisodeHook):
+    """Episode hook: buffers each step's (observation, action) frame and saves the episode to the dataset when
+    it succeeded (or always, with keep_failures)."""
+
+    def __init__(self, ds: LeRobotDataset, images: bool, keep_failures: bool = False) -> None:
+        self.ds, self.images, self.keep_failures = ds, images, keep_failures
+        self.task = ""
+        self.frames: list[dict] = []
+        self.n_ok = self.n_saved = 0
+
+    def on_reset(self, i: int, env, obs: dict, info: dict) -> None:
+        """A new episode: an empty buffer, and its language instruction."""
+        self.frames = []
+        self.task = env.unwrapped.task_description
+
+    def on_step(self, i: int, env, tr: Transition) -> None:
+        """The frame of the observation the action was chosen from."""
+        frame = {
+            "observation.state": tr.obs["agent_pos"],
+            "observation.environment_state": tr.obs["environment_state"],
+            "action": np.asarray(tr.action, dtype=np.float32),
+            "task": self.task,
+        }
+        if self.images:
+            frame["observation.images.wrist"] = tr.obs["pixels"]["wrist"]
+        self.frames.append(frame)
+
+    def on_end(self, i: int, env, record: EpisodeRecord) -> None:
+        """Save the buffered episode if it counts."""
+        self.n_ok += record.success
+        if record.success or self.keep_failures:
+            for f in self.frames:
+                self.ds.add_frame(f)
+            self.ds.save_episode()
+            self.n_saved += 1
+        self.frames = []
+
+
 def collect_demos(
     task: str,
     n_episodes: int,
@@ -63,33 +102,12 @@ def collect_demos(
     ds = LeRobotDataset.create(
         repo_id, 10, feats, root=Path(root), robot_type="floating_gripper", use_videos=bool(image_size)
     )
-    n_ok = n_saved = 0
+    writer = DemoWriter(ds, bool(image_size), keep_failures)
     bar = tqdm(range(n_episodes), desc=f"collect {task}", disable=not progress)
+    labels = {"task": task, "robot": FLOATING, "method": "expert", "obstacles": "none"}
     for i in bar:
-        obs, info = env.reset(seed=seed + i)
-        frames, success = [], False
-        for action in env.unwrapped.expert_actions():
-            a = np.asarray(action, dtype=np.float32)
-            frame = {
-                "observation.state": obs["agent_pos"],
-                "observation.environment_state": obs["environment_state"],
-                "action": a,
-                "task": env.unwrapped.task_description,
-            }
-            if image_size:
-                frame["observation.images.wrist"] = obs["pixels"]["wrist"]
-            frames.append(frame)
-            obs, _, terminated, truncated, info = env.step(a)
-            success |= bool(info["is_success"])
-            if terminated or truncated:
-                break
-        n_ok += success
-        if success or keep_failures:
-            for f in frames:
-                ds.add_frame(f)
-            ds.save_episode()
-            n_saved += 1
-        bar.set_postfix(success=f"{n_ok}/{i + 1}")
+        run_episodes([env], ExpertActor(dtype=np.float32), [seed + i], labels, [writer])
+        bar.set_postfix(success=f"{writer.n_ok}/{i + 1}")
     ds.finalize()
     env.close()
     # LeRobot's image writer leaves its (now empty) temporary frame folders behind once frames are in videos.
@@ -99,8 +117,8 @@ def collect_demos(
     return {
         "task": task,
         "episodes": n_episodes,
-        "successes": n_ok,
-        "saved": n_saved,
+        "successes": writer.n_ok,
+        "saved": writer.n_saved,
         "root": str(root),
         "repo_id": repo_id,
     }

@@ -6,38 +6,12 @@ protective stop (%), which the simulator triggers on hard contact (a stopped epi
 from __future__ import annotations
 
 from collections.abc import Iterable
-from dataclasses import asdict, dataclass, field
 
-__all__ = ["EpisodeRecord", "summarize", "SUMMARY_KEYS"]
+from lerobot_embodisteer.sim.episode import EpisodeRecord
+
+__all__ = ["summarize", "SUMMARY_KEYS"]
 
 SUMMARY_KEYS = ("task", "robot", "method", "obstacles")
-
-
-@dataclass
-class EpisodeRecord:
-    """One evaluated episode."""
-
-    task: str
-    robot: str
-    method: str
-    obstacles: str
-    seed: int
-    success: bool
-    max_reward: float
-    collision: bool
-    steps: int
-    wall_s: float
-    # Lowest hard sphere-to-cuboid distance (m) over the episode's steps; None without an arm or obstacles.
-    min_clearance: float | None = None
-    # Cuboids in the episode, and those dropped at reset because they touched the arm's start pose.
-    n_obstacles: int | None = None
-    dropped_obstacles: list[str] = field(default_factory=list)
-    # The arm's protective stop ended the episode (contact force or tracking error past the threshold).
-    protective_stop: bool = False
-
-    def to_dict(self) -> dict:
-        """JSON-able form (one line of episodes.jsonl)."""
-        return asdict(self)
 
 
 def summarize(records: Iterable[EpisodeRecord | dict], keys: tuple[str, ...] = SUMMARY_KEYS) -> list[dict]:

@@ -3,7 +3,6 @@ pre/post-processors), while also recording the robot-obstacle collisions that le
 
 from __future__ import annotations
 
-import time
 from pathlib import Path
 
 import numpy as np
@@ -13,11 +12,13 @@ from lerobot.envs.utils import preprocess_observation
 from lerobot.policies.factory import make_pre_post_processors
 
 from lerobot_embodisteer.embodiment.registry import FLOATING
-from lerobot_embodisteer.eval.metrics import EpisodeRecord
 from lerobot_embodisteer.policy import EmbodiSteerPolicy
+from lerobot_embodisteer.sim.episode import EpisodeHook, EpisodeRecord, Transition, run_episodes
 
 __all__ = [
+    "FrameHook",
     "PolicyRunner",
+    "ProgressHook",
     "load_policy",
     "rollout",
     "rollout_batch",
@@ -37,6 +38,7 @@ class PolicyRunner:
             cfg, pretrained_path=str(path), preprocessor_overrides={"device_processor": {"device": device}}
         )
         self._embodiments: dict = {}
+        self.last_batch: dict | None = None
 
     def configure(self, method: str, robot: str | None) -> None:
         """Deploy with `method` on `robot` ('floating' or None = Cartesian output)."""
@@ -52,15 +54,26 @@ class PolicyRunner:
                 self._embodiments[st.robot] = load_embodiment(st.robot)
             self.policy.set_embodiment(self._embodiments[st.robot])
 
+    def start(self, envs, seeds, observations) -> list[int | None]:
+        """New episodes: seed the diffusion noise from the seeds and clear the policy's queues (Actor)."""
+        seed_policy_noise(list(seeds))
+        self.policy.reset()
+        return [None] * len(envs)
+
+    def act(self, observations) -> np.ndarray:
+        """B unbatched observations (one per env, in lockstep) -> (B, action_dim) actions (Actor)."""
+        return self.act_batch(list(observations))
+
     @torch.no_grad()
     def act_batch(self, observations: list[dict]) -> np.ndarray:
         """B unbatched observations (one per env, in lockstep) -> (B, action_dim) actions."""
         batch = self.pre(preprocess_observation(stack_observations(observations)))
+        self.last_batch = batch  # what the policy saw (the recorder replays it unsteered)
         with torch.inference_mode():
             action = self.policy.select_action(batch)
         return self.post(action).cpu().numpy()
 
-    def act(self, obs: dict) -> np.ndarray:
+    def act_one(self, obs: dict) -> np.ndarray:
         """One environment observation (unbatched numpy dict) -> one action (numpy)."""
         return self.act_batch([obs])[0]
 
@@ -93,65 +106,39 @@ def rollout(env, runner: PolicyRunner, seed: int, task: str, robot: str, method:
                          None if frames is None else [frames])[0]  # fmt: skip
 
 
+class FrameHook(EpisodeHook):
+    """Renders the first len(frames) envs after their reset and after every step (the frames of a video)."""
+
+    def __init__(self, frames: list[list]) -> None:
+        self.frames = frames
+
+    def on_reset(self, i: int, env, obs: dict, info: dict) -> None:
+        """The first frame."""
+        if i < len(self.frames):
+            self.frames[i].append(env.render())
+
+    def on_step(self, i: int, env, tr: Transition) -> None:
+        """One frame per step."""
+        self.on_reset(i, env, tr.next_obs, tr.info)
+
+
+class ProgressHook(EpisodeHook):
+    """Calls on_step(t, limit) after every lockstep step (a progress bar)."""
+
+    def __init__(self, on_step) -> None:
+        self.callback = on_step
+
+    def on_lockstep(self, t: int, limit: int) -> None:
+        """Forward the step count."""
+        self.callback(t, limit)
+
+
 def rollout_batch(envs: list, runner: PolicyRunner, seeds: list[int], task: str, robot: str, method: str,
                   obstacles: str, frames: list[list] | None = None, on_step=None) -> list[EpisodeRecord]:  # fmt: skip
-    """len(envs) episodes in lockstep with one batched policy call per step; an env stops being stepped once it
-    terminates (the others keep the batch shape). on_step(t, limit), when given, is called after every step."""
-    if len(envs) != len(seeds):
-        raise ValueError(f"{len(envs)} envs but {len(seeds)} seeds")
-    t0 = time.perf_counter()
-    seed_policy_noise(seeds)
-    runner.policy.reset()
-    obs, infos = zip(*[env.reset(seed=int(s)) for env, s in zip(envs, seeds, strict=True)], strict=True)
-    obs = list(obs)
-    b = len(envs)
-    success = [bool(i["is_success"]) for i in infos]
-    max_reward = [float(i.get("reward", 0.0)) for i in infos]
-    collision, done, steps, stopped = [False] * b, [False] * b, [0] * b, [False] * b
-    clearance = [i.get("min_clearance") for i in infos]
-    limit = getattr(envs[0], "_max_episode_steps", None) or envs[0].spec.max_episode_steps
-    record = frames is not None
-    if record:
-        for i, f in enumerate(frames):
-            f.append(envs[i].render())
-    for _ in range(limit):
-        actions = runner.act_batch(obs)
-        for i, env in enumerate(envs):
-            if done[i]:
-                continue
-            obs[i], reward, terminated, truncated, info = env.step(actions[i])
-            steps[i] += 1
-            success[i] |= bool(info["is_success"])
-            collision[i] |= bool(info["collision"])
-            stopped[i] |= bool(info.get("protective_stop"))
-            max_reward[i] = max(max_reward[i], float(reward))
-            c = info.get("min_clearance")
-            if c is not None:
-                clearance[i] = c if clearance[i] is None else min(clearance[i], c)
-            done[i] = bool(terminated or truncated)
-            if record and i < len(frames):
-                frames[i].append(env.render())
-        if on_step is not None:
-            on_step(max(steps), limit)
-        if all(done):
-            break
-    wall = (time.perf_counter() - t0) / b
-    return [
-        EpisodeRecord(
-            task,
-            robot,
-            method,
-            obstacles,
-            int(s),
-            success[i],
-            max_reward[i],
-            collision[i],
-            steps[i],
-            wall,
-            clearance[i],
-            infos[i].get("n_obstacles"),
-            list(infos[i].get("dropped_obstacles", [])),
-            stopped[i],
-        )
-        for i, s in enumerate(seeds)
-    ]
+    """len(envs) episodes in lockstep with one batched policy call per step (`run_episodes` with the policy as
+    actor). frames: one list per recorded env, filled with renders; on_step(t, limit) after every step."""
+    hooks = [FrameHook(frames)] if frames is not None else []
+    if on_step is not None:
+        hooks.append(ProgressHook(on_step))
+    labels = {"task": task, "robot": robot, "method": method, "obstacles": obstacles}
+    return run_episodes(envs, runner, seeds, labels, hooks)

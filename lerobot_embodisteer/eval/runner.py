@@ -13,9 +13,10 @@ from tqdm import tqdm
 
 from lerobot_embodisteer.embodiment.registry import FLOATING, robot_name
 from lerobot_embodisteer.eval.atomic_files import write_json_atomic, write_text_atomic
-from lerobot_embodisteer.eval.metrics import EpisodeRecord, summarize
+from lerobot_embodisteer.eval.metrics import summarize
 from lerobot_embodisteer.eval.rollout import PolicyRunner, rollout_batch
 from lerobot_embodisteer.sim.control import control_mode_for, wrist_image_size
+from lerobot_embodisteer.sim.episode import EpisodeRecord
 from lerobot_embodisteer.steering.config import METHODS
 
 __all__ = ["check_eval_args", "evaluate", "format_table"]

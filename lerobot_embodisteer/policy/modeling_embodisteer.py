@@ -100,6 +100,7 @@ class EmbodiSteerPolicy(DiffusionPolicy):
         # Diagnostics of the latest sampled chunk (steering.diagnostics): clearances, active / degenerate constraints.
         self.last_info: dict = {}
         self._warned: set[str] = set()
+        self.last_noise: Tensor | None = None
         self.record_trace = False  # keep every reverse step's EE positions in last_result (visualisation)
         self.reset()
 
@@ -376,6 +377,7 @@ class EmbodiSteerPolicy(DiffusionPolicy):
             raise ValueError(
                 f"noise has shape {tuple(noise.shape)}, expected {(n_rows, self.config.horizon, ACTION_DIM)}"
             )
+        self.last_noise = noise  # the initial noise of this chunk (a recorder replays it unsteered)
         if n_rows != b:
             cond = cond.repeat_interleave(n_rows // b, dim=0)
         dm.noise_scheduler.set_timesteps(dm.num_inference_steps)

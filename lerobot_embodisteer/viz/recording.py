@@ -18,7 +18,9 @@ from pathlib import Path
 import numpy as np
 import torch
 
-__all__ = ["record_episode", "clearance_colors"]
+from lerobot_embodisteer.sim.episode import EpisodeHook, Transition, run_episodes
+
+__all__ = ["RerunRecorder", "clearance_colors", "record_episode"]
 
 _RED, _ORANGE, _GREEN = np.array([230, 40, 40]), np.array([255, 165, 0]), np.array([60, 180, 75])
 
@@ -49,6 +51,95 @@ def _log_obstacles(rec, flat: np.ndarray) -> None:
     )  # fmt: skip
 
 
+class RerunRecorder(EpisodeHook):
+    """Episode hook: logs env `index`'s states, the policy's chunks and the step metrics to a rerun stream."""
+
+    def __init__(self, rec, runner, frames: list | None = None, index: int = 0) -> None:
+        self.rec, self.runner, self.frames, self.index = rec, runner, frames, index
+        policy = runner.policy
+        st = policy.config.steering
+        emb = policy.embodiment() if st.uses_arm else None
+        self.kin = emb.kinematics(torch.float32, torch.device("cpu")) if emb is not None else None
+        self.d_safe = st.d_safe
+        self.trail: list[np.ndarray] = []
+        self.obstacles = None
+        self.chunk = None  # the policy's last chunk already logged
+        self.n_chunks = 0
+
+    def on_reset(self, i: int, env, obs: dict, info: dict) -> None:
+        """The episode's cuboids and its first state."""
+        if i != self.index:
+            return
+        from lerobot_embodisteer.scene.obstacles import obstacles_from_flat
+
+        _log_obstacles(self.rec, obs["obstacles"])
+        if self.kin is not None:
+            self.obstacles = obstacles_from_flat(torch.as_tensor(obs["obstacles"]).unsqueeze(0))
+        self._log_state(0, env)
+
+    def on_step(self, i: int, env, tr: Transition) -> None:
+        """A new chunk (if the policy planned one for this step), then the state and metrics after the step."""
+        import rerun as rr
+
+        if i != self.index:
+            return
+        result = self.runner.policy.last_result
+        if result is not None and result is not self.chunk:
+            self.rec.set_time("step", sequence=tr.t)
+            self._log_chunk(result)
+            self.chunk = result
+        self._log_state(tr.t + 1, env)
+        self.rec.log("metrics/reward", rr.Scalars(tr.reward))
+        self.rec.log("metrics/collision", rr.Scalars(float(tr.info["collision"])))
+
+    def _log_state(self, t: int, env) -> None:
+        import rerun as rr
+
+        from lerobot_embodisteer.geometry.clearance import sphere_clearance
+
+        rec, sim = self.rec, env.unwrapped
+        rec.set_time("step", sequence=t)
+        frame = env.render()
+        if self.frames is not None:
+            self.frames.append(frame)
+        rec.log("camera/scene", rr.Image(frame).compress(jpeg_quality=80))
+        self.trail.append(sim.tcp_pos().copy())
+        rec.log(
+            "world/tcp_trail", rr.LineStrips3D([np.array(self.trail)], colors=[[30, 120, 255]], radii=0.003)
+        )
+        if self.kin is None:
+            return
+        ks = self.kin(torch.as_tensor(sim.joint_pos(), dtype=torch.float32).unsqueeze(0))
+        d, _ = sphere_clearance(ks.sphere_centers, self.kin.sphere_radius, self.obstacles, normals=False)
+        d = d[0].numpy()
+        d_safe = sim.scene.safety_margin if self.d_safe is None else self.d_safe
+        rec.log(
+            "world/arm/spheres",
+            rr.Points3D(ks.sphere_centers[0].numpy(), radii=self.kin.sphere_radius.numpy(), colors=clearance_colors(d, d_safe)),
+        )  # fmt: skip
+        links = torch.cat([ks.joint_origin[0], ks.tcp_pos[0][None]]).numpy()
+        rec.log("world/arm/links", rr.LineStrips3D([links], colors=[[90, 90, 90]], radii=0.01))
+        rec.log("metrics/min_clearance_m", rr.Scalars(float(d.min())))
+
+    def _log_chunk(self, steered) -> None:
+        import rerun as rr
+
+        rec, policy = self.rec, self.runner.policy
+        info = policy.last_info
+        # The policy's own diagnostics of the chunk it returned (policy.last_info).
+        for name in ("active_constraints", "qp_degenerate", "min_clearance_m", "ik_residual_pos_m"):
+            if name in info:
+                rec.log(f"diagnostics/{name}", rr.Scalars(float(info[name][0])))
+        base = _base_chunk(policy, self.runner.last_batch, policy.last_noise[:1])
+        for name, chunk, color in (("steered", steered, [0, 200, 0]), ("base", base, [220, 0, 220])):
+            pts = chunk.ee_pos[0].numpy()
+            rec.log(f"world/chunk/{name}", rr.LineStrips3D([pts], colors=[color], radii=0.004))
+            rec.log(f"world/chunk/{name}_points", rr.Points3D(pts, colors=[color], radii=0.007))
+        if self.n_chunks == 0 and steered.trace_ee_pos is not None:
+            _log_denoising(rec, steered.trace_ee_pos[:, 0].numpy())
+        self.n_chunks += 1
+
+
 def record_episode(
     runner,
     task: str,
@@ -61,26 +152,23 @@ def record_episode(
     frames: list | None = None,
     progress: bool = False,
 ) -> dict:
-    """Roll out one episode with `runner` (a PolicyRunner) and log it to `path`; returns the episode record."""
+    """Roll out one episode with `runner` (a PolicyRunner) and log it to `path`; returns the episode record.
+
+    The episode is the one `embodisteer eval --batch_size 1` runs for this seed (the same loop and noise)."""
     import gymnasium as gym
     import rerun as rr
-    from lerobot.envs.utils import preprocess_observation
+    from tqdm import tqdm
 
-    from lerobot_embodisteer.geometry.clearance import sphere_clearance
-    from lerobot_embodisteer.scene.obstacles import obstacles_from_flat
     from lerobot_embodisteer.sim.control import control_mode_for, wrist_image_size
     from lerobot_embodisteer.sim.registration import gym_id
 
-    policy = runner.policy
     runner.configure(method, robot)
-    st_cfg = policy.config.steering
+    policy = runner.policy
     env = gym.make(
         gym_id(task), robot=robot, obstacles=obstacles, control_mode=control_mode_for(method, robot),
-        image_size=wrist_image_size(runner.policy.config.image_features), render_size=render_size, min_obstacles=1 if obstacles == "random" else 0,
+        image_size=wrist_image_size(policy.config.image_features), render_size=render_size,
+        min_obstacles=1 if obstacles == "random" else 0,
     )  # fmt: skip
-    emb = policy.embodiment() if st_cfg.uses_arm else None
-    kin = emb.kinematics(torch.float32, torch.device("cpu")) if emb is not None else None
-
     rec = rr.RecordingStream("embodisteer", recording_id=f"{task}-{robot}-{method}-{obstacles}-{seed}")
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -88,117 +176,46 @@ def record_episode(
     rec.log("world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
     rec.log("world/table", rr.Boxes3D(centers=[[0.5, 0.0, -0.01]], half_sizes=[[0.6, 0.8, 0.01]],
                                       colors=[[200, 190, 170]], fill_mode="solid"), static=True)  # fmt: skip
-
-    gen = torch.Generator().manual_seed(seed)
-    n_rows = st_cfg.n_candidates if method == "ee_sampling" else 1
-    noise_shape = (n_rows, policy.config.horizon, 10)
-    policy.reset()
+    recorder = RerunRecorder(rec, runner, frames)
+    bar = tqdm(
+        total=env.spec.max_episode_steps,
+        desc=f"record {task}/{robot}/{method}",
+        unit="step",
+        disable=not progress,
+    )
+    progress_hook = _Progress(bar)
+    labels = {"task": task, "robot": robot, "method": method, "obstacles": obstacles}
     policy.record_trace = True
-    obs, info = env.reset(seed=seed)
-    _log_obstacles(rec, obs["obstacles"])
-    obst_t = obstacles_from_flat(torch.as_tensor(obs["obstacles"]).unsqueeze(0)) if kin is not None else None
-    trail: list[np.ndarray] = []
-    success = collision = False
-    max_reward, n_chunks, steps = 0.0, 0, 0
-    limit = env.spec.max_episode_steps
-    from tqdm import tqdm
-
-    bar = tqdm(total=limit, desc=f"record {task}/{robot}/{method}", unit="step", disable=not progress)
     try:
-        for steps in range(1, limit + 1):
-            bar.update()
-            rec.set_time("step", sequence=steps - 1)
-            frame = env.render()
-            if frames is not None:
-                frames.append(frame)
-            rec.log("camera/scene", rr.Image(frame).compress(jpeg_quality=80))
-            tcp = env.unwrapped.tcp_pos()
-            trail.append(tcp.copy())
-            rec.log(
-                "world/tcp_trail", rr.LineStrips3D([np.array(trail)], colors=[[30, 120, 255]], radii=0.003)
-            )
-            if kin is not None:
-                q = torch.as_tensor(env.unwrapped.joint_pos(), dtype=torch.float32).unsqueeze(0)
-                ks = kin(q)
-                d, _ = sphere_clearance(ks.sphere_centers, kin.sphere_radius, obst_t, normals=False)
-                d = d[0].numpy()
-                rec.log(
-                    "world/arm/spheres",
-                    rr.Points3D(ks.sphere_centers[0].numpy(), radii=kin.sphere_radius.numpy(),
-                                colors=clearance_colors(d, env.unwrapped.scene.safety_margin if st_cfg.d_safe is None else st_cfg.d_safe)),
-                )  # fmt: skip
-                links = torch.cat([ks.joint_origin[0], ks.tcp_pos[0][None]]).numpy()
-                rec.log("world/arm/links", rr.LineStrips3D([links], colors=[[90, 90, 90]], radii=0.01))
-                rec.log("metrics/min_clearance_m", rr.Scalars(float(d.min())))
-
-            batch = policy_batch(runner, obs, preprocess_observation)
-            new_chunk = len(policy._queues["action"]) == 0
-            noise = torch.randn(noise_shape, generator=gen)
-            with torch.inference_mode():
-                action = policy.select_action(batch, noise=noise)
-                if new_chunk:
-                    steered, info = policy.last_result, policy.last_info
-                    base = _base_chunk(policy, batch, noise[:1])
-                    policy.last_result, policy.last_info = steered, info
-            if new_chunk:
-                # The policy's own diagnostics of the chunk it returned (policy.last_info).
-                for name in ("active_constraints", "qp_degenerate", "min_clearance_m", "ik_residual_pos_m"):
-                    if name in info:
-                        rec.log(f"diagnostics/{name}", rr.Scalars(float(info[name][0])))
-                rec.log(
-                    "world/chunk/steered",
-                    rr.LineStrips3D([steered.ee_pos[0].numpy()], colors=[[0, 200, 0]], radii=0.004),
-                )
-                rec.log(
-                    "world/chunk/steered_points",
-                    rr.Points3D(steered.ee_pos[0].numpy(), colors=[[0, 200, 0]], radii=0.007),
-                )
-                rec.log(
-                    "world/chunk/base",
-                    rr.LineStrips3D([base.ee_pos[0].numpy()], colors=[[220, 0, 220]], radii=0.004),
-                )
-                rec.log("world/chunk/base_points", rr.Points3D(base.ee_pos[0].numpy(), colors=[[220, 0, 220]], radii=0.007))  # fmt: skip
-                if n_chunks == 0 and steered.trace_ee_pos is not None:
-                    _log_denoising(rec, steered.trace_ee_pos[:, 0].numpy())
-                    rec.set_time("step", sequence=steps - 1)
-                n_chunks += 1
-            act = runner.post(action).squeeze(0).cpu().numpy()
-            obs, reward, terminated, truncated, info = env.step(act)
-            success |= bool(info["is_success"])
-            collision |= bool(info["collision"])
-            max_reward = max(max_reward, float(reward))
-            rec.log("metrics/reward", rr.Scalars(float(reward)))
-            rec.log("metrics/collision", rr.Scalars(float(info["collision"])))
-            if terminated or truncated:
-                break
+        record = run_episodes([env], runner, [seed], labels, [recorder, progress_hook])[0]
     finally:
         bar.close()
         policy.record_trace = False
         env.close()
         rec.flush()
         rec.disconnect()
-    return {
-        "task": task, "robot": robot, "method": method, "obstacles": obstacles, "seed": seed,
-        "success": success, "collision": collision, "max_reward": max_reward, "steps": steps,
-        "chunks": n_chunks, "rrd": str(path), "n_obstacles": len(env.unwrapped.scene.cuboids),
-    }  # fmt: skip
+    return {**record.to_dict(), "chunks": recorder.n_chunks, "rrd": str(path)}
 
 
-def policy_batch(runner, obs: dict, preprocess) -> dict:
-    """One env observation -> the preprocessed policy batch (as PolicyRunner.act does)."""
-    return runner.pre(preprocess(obs))
+class _Progress(EpisodeHook):
+    def __init__(self, bar) -> None:
+        self.bar = bar
+
+    def on_lockstep(self, t: int, limit: int) -> None:
+        self.bar.update()
 
 
 def _base_chunk(policy, batch: dict, noise: torch.Tensor):
     # The unsteered Cartesian chunk for the same noise and observation history.
     st = policy.config.steering
-    method = st.method
+    method, kept = st.method, (policy.last_result, policy.last_info, policy.last_noise)
     st.method = "none"
     try:
         policy.predict_action_chunk(batch, noise=noise)
         return policy.last_result
     finally:
         st.method = method
+        policy.last_result, policy.last_info, policy.last_noise = kept
 
 
 def _log_denoising(rec, trace: np.ndarray) -> None:

@@ -2,7 +2,8 @@
 
 from __future__ import annotations
 
-from lerobot_embodisteer.eval.metrics import EpisodeRecord, summarize
+from lerobot_embodisteer.eval.metrics import summarize
+from lerobot_embodisteer.sim.episode import EpisodeRecord
 
 
 def test_summarize_groups_and_percentages():

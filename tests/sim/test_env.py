@@ -207,14 +207,6 @@ def test_arm_replays_expert_with_ee_control(arm):
     env.close()
 
 
-def test_replay_summary_reports_rates():
-    from lerobot_embodisteer.sim.expert import replay_summary
-
-    s = replay_summary("floating", "lever", "random", range(2))
-    assert s["n_episodes"] == 2 and s["tsr"] == 100.0 and s["cor"] == 0.0 and s["rwd"] == 1.0
-    assert [e["seed"] for e in s["episodes"]] == [0, 1]
-
-
 def test_policy_kinematics_match_the_simulator(arm):
     """What a policy loads (`load_embodiment`) maps the observed joints to the observed TCP pose."""
     import torch

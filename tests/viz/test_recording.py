@@ -35,7 +35,7 @@ def test_record_episode_writes_a_loadable_rrd(sim_checkpoint, tmp_path):
     res = record_episode(runner, "place", "ur5", "embodisteer", "random", 0, tmp_path / "ep.rrd",
                          render_size=(48, 64), frames=frames)  # fmt: skip
     path = tmp_path / "ep.rrd"
-    assert path.stat().st_size > 10_000 and res["steps"] == len(frames) and res["chunks"] >= 1
+    assert path.stat().st_size > 10_000 and res["steps"] + 1 == len(frames) and res["chunks"] >= 1
     assert frames[0].shape == (48, 64, 3)
     # the rerun-sdk wheel installs its CLI next to the interpreter
     sibling = Path(sys.executable).parent / "rerun"
