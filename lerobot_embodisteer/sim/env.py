@@ -23,23 +23,15 @@ from __future__ import annotations
 
 import dataclasses
 import logging
-import math
 
 import gymnasium as gym
 import mujoco
 import numpy as np
 import torch
-from gymnasium import spaces
 
-from lerobot_embodisteer.geometry.poses import pose_twist
 from lerobot_embodisteer.scene.obstacles import CUBOID_DIM, Scene
-from lerobot_embodisteer.scene.point_cloud import POINT_DIM
 from lerobot_embodisteer.sim import layouts
-from lerobot_embodisteer.sim._math import (
-    axis_angle_to_mat,
-    mat_to_axis_angle,
-    slerp,
-)
+from lerobot_embodisteer.sim._math import mat_to_axis_angle
 from lerobot_embodisteer.sim.arm import (
     FLOATING,
     HOME_TCP,
@@ -52,10 +44,12 @@ from lerobot_embodisteer.sim.contacts import (
     sphere_min_clearance,
 )
 from lerobot_embodisteer.sim.depth import OBSTACLE_SOURCES, DepthSensor, DepthSettings
+from lerobot_embodisteer.sim.drivers import ArmDriver, FloatingDriver
 from lerobot_embodisteer.sim.gripper import (
     WRIST_CAM,
 )
-from lerobot_embodisteer.sim.tasks import ENV_STATE_DIM, OPEN, R_HOME, make_task
+from lerobot_embodisteer.sim.spaces import action_space, observation_space
+from lerobot_embodisteer.sim.tasks import R_HOME, make_task
 from lerobot_embodisteer.sim.world import (
     CONTROL_HZ,
     PHYSICS_DT,
@@ -63,24 +57,14 @@ from lerobot_embodisteer.sim.world import (
     apply_cuboids,
     build_world,
     cuboids_near_robot,
-    gripper_base_from_tcp,
 )
-from lerobot_embodisteer.steering.ik import solve_ik
 
 __all__ = ["EmbodiSteerEnv", "CONTROL_HZ", "PHYSICS_DT"]
 
-N_SUBSTEPS = round(1.0 / CONTROL_HZ / PHYSICS_DT)
-# Action bounds for the EE mode (world frame), and for the gripper width.
-EE_LOW = np.array([-0.3, -0.8, -0.1, -math.pi, -math.pi, -math.pi, 0.0], dtype=np.float32)
-EE_HIGH = np.array([1.1, 0.8, 1.0, math.pi, math.pi, math.pi, 0.085], dtype=np.float32)
 _IK_ITERS = 30
 # Draws of a random layout before giving up on min_obstacles (each draw continues the seed's stream).
 _MAX_REDRAWS = 50
 logger = logging.getLogger(__name__)
-_RESET_IK_ITERS = 300
-_IK_CHUNK = 2
-_IK_POS_TOL = 2e-4
-_IK_ROT_TOL = 2e-3
 # Protective stop, as UR and Franka controllers have: the arm stops (the episode ends as a failure) when the contact
 # force on obstacles, averaged over a control step, passes STOP_FORCE_N (UR's default normal-mode force limit is 150 N), or when a joint lags its
 # target by more than STOP_TRACKING_RAD while touching an obstacle (a jam the servo cannot push through).
@@ -146,7 +130,7 @@ class EmbodiSteerEnv(gym.Env):
         self._build()
         self._renderers: dict = {}
         self._depth = (
-            DepthSensor(self.model, depth or DepthSettings(), self._robot_geom)
+            DepthSensor(self.model, depth or DepthSettings(), self.world.robot_geom)
             if obstacle_source == "depth"
             else None
         )
@@ -155,39 +139,16 @@ class EmbodiSteerEnv(gym.Env):
         self._max_reward = 0.0
         self._seed_counter = None
 
-        obs = {
-            "agent_pos": spaces.Box(-np.inf, np.inf, (7,), np.float32),
-            "environment_state": spaces.Box(-np.inf, np.inf, (ENV_STATE_DIM,), np.float32),
-            "obstacles": spaces.Box(-np.inf, np.inf, (self.max_cuboids * CUBOID_DIM,), np.float32),
-            # The scene's safety margin (m): guidance keeps the arm this far from the obstacles.
-            "d_safe": spaces.Box(0.0, np.inf, (1,), np.float32),
-        }
-        if self._depth is not None:
-            # Perceived obstacles replace the known cuboids (whose slots then stay all-zero padding).
-            obs["obstacle_points"] = spaces.Box(
-                -np.inf, np.inf, (self._depth.settings.max_points, POINT_DIM), np.float32
-            )
-        # Joint positions only where the action is joint targets: a policy that outputs joint targets fails on
-        # an EE-controlled env with an error naming --env.control_mode, instead of being executed as a pose.
-        if self.embodiment is not None and control_mode == "joint":
-            obs["joint_pos"] = spaces.Box(-np.inf, np.inf, (self.dof,), np.float32)
-        pixels = {}
-        # The scene camera first: LeRobot's eval videos are taken from the first RGB observation.
-        if self.scene_image_size > 0:
-            pixels["scene"] = spaces.Box(0, 255, (self.scene_image_size, self.scene_image_size, 3), np.uint8)
-        if self.image_size > 0:
-            pixels["wrist"] = spaces.Box(0, 255, (self.image_size, self.image_size, 3), np.uint8)
-        if pixels:
-            obs["pixels"] = spaces.Dict(pixels)
-        self.observation_space = spaces.Dict(obs)
-        if control_mode == "ee":
-            self.action_space = spaces.Box(EE_LOW, EE_HIGH, dtype=np.float32)
-        else:
-            lo = np.where(np.isfinite(self._q_lower), self._q_lower, -2 * math.pi)
-            hi = np.where(np.isfinite(self._q_upper), self._q_upper, 2 * math.pi)
-            self.action_space = spaces.Box(
-                np.append(lo, 0.0).astype(np.float32), np.append(hi, EE_HIGH[-1]).astype(np.float32)
-            )
+        self.observation_space = observation_space(
+            self.max_cuboids,
+            self.dof if control_mode == "joint" else 0,
+            self._depth.settings.max_points if self._depth is not None else 0,
+            self.scene_image_size,
+            self.image_size,
+        )
+        self.action_space = (
+            action_space() if control_mode == "ee" else action_space(self._q_lower, self._q_upper)
+        )
 
     # ----- model --------------------------------------------------------------------------------------------
     def _build(self) -> None:
@@ -197,57 +158,41 @@ class EmbodiSteerEnv(gym.Env):
                         self.max_cuboids, offscreen)  # fmt: skip
         self.world = w
         self.model, self.data = w.model, w.data
-        self._gripper_desc, self._base_in_tcp, self._gprefix = w.gripper_desc, w.base_in_tcp, w.gripper_prefix
-        self._tcp_site, self._finger_act = w.tcp_site, w.finger_act
-        self._finger_qadr, self._finger_qadr_r, self._finger_geoms = (
-            w.finger_qadr,
-            w.finger_qadr_r,
-            w.finger_geoms,
-        )
-        self._robot_geom, self._obst_geom = w.robot_geom, w.obst_geom
-        self._obst_geom_ids, self._obst_mocap = w.obst_geom_ids, w.obst_mocap
         if self.embodiment is None:
-            self._mocap, self._free_qadr, self._free_dadr = w.mocap, w.free_qadr, w.free_dadr
+            self.driver = FloatingDriver(w)
             self.dof = 0
-            self._rated_step = None
         else:
             emb = self.embodiment
+            self.driver = ArmDriver(w, emb, self.ik_iters)
             self.dof = emb.dof
-            self._arm_build, self._arm_qadr, self._arm_dadr, self._arm_act = (
-                w.arm_build,
-                w.arm_qadr,
-                w.arm_dadr,
-                w.arm_act,
+            self._arm_qadr = w.arm_qadr
+            # The arm's kinematics and limits, for clearance and for scripts that solve IK on the env's arm.
+            self._kin, self._lower_t, self._upper_t = (
+                self.driver.kin,
+                self.driver.lower_t,
+                self.driver.upper_t,
             )
-            vel = emb.descriptor.rated_velocity
-            self._rated_step = None if vel is None else np.asarray(vel, dtype=np.float64) / CONTROL_HZ
-            self._kin = emb.kinematics(torch.float64)
             self._q_lower = emb.lower.copy()
             self._q_upper = emb.upper.copy()
-            self._lower_t = torch.as_tensor(np.where(np.isfinite(emb.lower), emb.lower, -1e6))
-            self._upper_t = torch.as_tensor(np.where(np.isfinite(emb.upper), emb.upper, 1e6))
-
-    def _gripper_base_from_tcp(self, pos: np.ndarray, rot: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        return gripper_base_from_tcp(self._base_in_tcp, pos, rot)
 
     # ----- state --------------------------------------------------------------------------------------------
     def tcp_pos(self) -> np.ndarray:
         """World TCP position (m)."""
-        return self.data.site_xpos[self._tcp_site].copy()
+        return self.data.site_xpos[self.world.tcp_site].copy()
 
     def tcp_rot(self) -> np.ndarray:
         """World TCP orientation (3x3)."""
-        return self.data.site_xmat[self._tcp_site].reshape(3, 3).copy()
+        return self.data.site_xmat[self.world.tcp_site].reshape(3, 3).copy()
 
     def gripper_width(self) -> float:
         """Measured opening width (m): twice the finger travel."""
-        return float(self.data.qpos[self._finger_qadr] + self.data.qpos[self._finger_qadr_r])
+        return float(self.data.qpos[self.world.finger_qadr] + self.data.qpos[self.world.finger_qadr_r])
 
     def joint_pos(self) -> np.ndarray:
         """Arm joint positions (D,) in descriptor order (empty for the floating gripper)."""
         if self.embodiment is None:
             return np.zeros(0)
-        return self.data.qpos[self._arm_qadr].copy()
+        return self.driver.joint_pos()
 
     def min_clearance(self) -> float | None:
         """Hard minimum signed distance (m) of the arm's collision spheres to the episode's cuboids; None
@@ -261,11 +206,13 @@ class EmbodiSteerEnv(gym.Env):
 
     def finger_contacts(self, *geom_ids: int) -> tuple[bool, bool]:
         """Whether the left / right finger touches any of the given geoms."""
-        return finger_contacts(self.data, self._finger_geoms, geom_ids)
+        return finger_contacts(self.data, self.world.finger_geoms, geom_ids)
 
     def _robot_obstacle_contact(self) -> bool:
         """Whether a robot geom touches an obstacle now; also tracks this step's largest force and penetration."""
-        hit, force, depth = robot_obstacle_contacts(self.model, self.data, self._robot_geom, self._obst_geom)
+        hit, force, depth = robot_obstacle_contacts(
+            self.model, self.data, self.world.robot_geom, self.world.obst_geom
+        )
         if hit:
             self._step_impulse += force * PHYSICS_DT
             self._step_penetration = max(self._step_penetration, depth)
@@ -293,39 +240,8 @@ class EmbodiSteerEnv(gym.Env):
 
     # ----- reset / step -------------------------------------------------------------------------------------
     def _set_robot_home(self) -> None:
-        m, d = self.model, self.data
-        pos, rot = np.asarray(HOME_TCP, dtype=np.float64), R_HOME
-        half_open = OPEN / 2
-        d.qpos[self._finger_qadr] = d.qpos[self._finger_qadr_r] = half_open
-        d.ctrl[self._finger_act] = OPEN
-        if self.embodiment is None:
-            gpos, gquat = self._gripper_base_from_tcp(pos, rot)
-            d.qpos[self._free_qadr : self._free_qadr + 3] = gpos
-            d.qpos[self._free_qadr + 3 : self._free_qadr + 7] = gquat
-            d.mocap_pos[self._mocap], d.mocap_quat[self._mocap] = gpos, gquat
-            self._target = (gpos, gquat)
-        else:
-            q0 = self._solve(pos, rot, np.asarray(self.embodiment.q_start), iters=_RESET_IK_ITERS)
-            d.qpos[self._arm_qadr] = q0
-            d.ctrl[self._arm_act] = q0
-            self._target = q0
-        mujoco.mj_forward(m, d)
-
-    def _solve(self, pos: np.ndarray, rot: np.ndarray, seed: np.ndarray, iters: int) -> np.ndarray:
-        """`solve_ik` from the seed, run in chunks of a few iterations until converged (at most `iters`)."""
-        p_t = torch.as_tensor(pos, dtype=torch.float64)
-        r_t = torch.as_tensor(rot, dtype=torch.float64)
-        q = torch.as_tensor(seed, dtype=torch.float64)
-        done = 0
-        while done < iters:
-            k = min(_IK_CHUNK, iters - done)
-            q = solve_ik(self._kin, p_t, r_t, q, self._lower_t, self._upper_t, iters=k)
-            done += k
-            st = self._kin(q)
-            err = pose_twist(st.tcp_pos, st.tcp_rot, p_t, r_t)
-            if float(err[:3].norm()) < _IK_POS_TOL and float(err[3:].norm()) < _IK_ROT_TOL:
-                break
-        return q.numpy()
+        self.driver.home(np.asarray(HOME_TCP, dtype=np.float64), R_HOME)
+        mujoco.mj_forward(self.model, self.data)
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
@@ -381,7 +297,7 @@ class EmbodiSteerEnv(gym.Env):
         mujoco.mj_kinematics(m, d)
         self._episode_collision = False
         self._max_reward = 0.0
-        self._last_ik_error = 0.0
+        self.driver.ik_error = 0.0
         self._stop_reason = None
         self._step_impulse = self._step_penetration = 0.0
         reward, success = self.task_obj.evaluate(self)
@@ -396,7 +312,7 @@ class EmbodiSteerEnv(gym.Env):
             "episode_collision": bool(self._episode_collision),
             "reward": float(reward),
             "max_reward": float(self._max_reward),
-            "ik_error": float(self._last_ik_error),
+            "ik_error": float(self.driver.ik_error),
             "min_clearance": self.min_clearance(),
             "n_obstacles": len(self.scene.cuboids),
             "dropped_obstacles": list(self.dropped_obstacles),
@@ -430,7 +346,9 @@ class EmbodiSteerEnv(gym.Env):
         if self.scene_image_size > 0:
             pixels["scene"] = self._render_camera(SCENE_CAM, self.scene_image_size, self.scene_image_size)
         if self.image_size > 0:
-            pixels["wrist"] = self._render_camera(self._gprefix + WRIST_CAM, self.image_size, self.image_size)
+            pixels["wrist"] = self._render_camera(
+                self.world.gripper_prefix + WRIST_CAM, self.image_size, self.image_size
+            )
         if pixels:
             obs["pixels"] = pixels
         return obs
@@ -444,43 +362,19 @@ class EmbodiSteerEnv(gym.Env):
         a = np.clip(a, self.action_space.low, self.action_space.high)
         m, d = self.model, self.data
         self._step_impulse = self._step_penetration = 0.0
-        d.ctrl[self._finger_act] = a[-1]
-        collision = False
+        d.ctrl[self.world.finger_act] = a[-1]
         if self.embodiment is None:
-            p0, q0 = self._target
-            p1, q1 = self._gripper_base_from_tcp(a[:3], axis_angle_to_mat(a[3:6]))
-            for k in range(1, N_SUBSTEPS + 1):
-                t = k / N_SUBSTEPS
-                d.mocap_pos[self._mocap] = p0 + t * (p1 - p0)
-                d.mocap_quat[self._mocap] = slerp(q0, q1, t)
-                mujoco.mj_step(m, d)
-                if d.ncon and self._robot_obstacle_contact():
-                    collision = True
-            self._target = (p1, q1)
+            collision = self.driver.move(a, self._robot_obstacle_contact)
         else:
-            if self.control_mode == "ee":
-                rot = axis_angle_to_mat(a[3:6])
-                q1 = self._solve(a[:3], rot, self.joint_pos(), iters=self.ik_iters)
-                st = self._kin(torch.as_tensor(q1))
-                self._last_ik_error = float(np.linalg.norm(st.tcp_pos.numpy().reshape(3) - a[:3]))
-            else:
-                q1 = a[: self.dof]
-            q0 = self._target
-            if self._rated_step is not None:  # the servo's target moves at most at the rated joint speed
-                q1 = q0 + np.clip(q1 - q0, -self._rated_step, self._rated_step)
-            for k in range(1, N_SUBSTEPS + 1):
-                d.ctrl[self._arm_act] = q0 + (k / N_SUBSTEPS) * (q1 - q0)
-                mujoco.mj_step(m, d)
-                if d.ncon and self._robot_obstacle_contact():
-                    collision = True
-            self._target = q1
+            collision = self.driver.move(
+                a, self._robot_obstacle_contact, joint_targets=self.control_mode == "joint"
+            )
             if self.protective_stop and self._stop_reason is None:
-                lag = float(np.abs(q1 - self.joint_pos()).max())
-                force = self._step_impulse * CONTROL_HZ
-                if force > STOP_FORCE_N:
-                    self._stop_reason = f"contact force {force:.0f} N > {STOP_FORCE_N:.0f} N"
-                elif collision and lag > STOP_TRACKING_RAD:
-                    self._stop_reason = f"tracking error {lag:.2f} rad > {STOP_TRACKING_RAD} rad in contact"
+                self._stop_reason = _protective_stop(
+                    self._step_impulse * CONTROL_HZ,
+                    collision,
+                    float(np.abs(self.driver.target - self.joint_pos()).max()),
+                )
         self._episode_collision |= collision
         mujoco.mj_kinematics(m, d)  # poses of the integrated state (mj_step leaves them one substep behind)
         reward, success = self.task_obj.evaluate(self)
@@ -532,3 +426,12 @@ class EmbodiSteerEnv(gym.Env):
         if self._depth is not None:
             self._depth.close()
             self._depth = None
+
+
+def _protective_stop(force: float, collision: bool, lag: float) -> str | None:
+    """Why the arm's protective stop triggers after a step (None: it does not)."""
+    if force > STOP_FORCE_N:
+        return f"contact force {force:.0f} N > {STOP_FORCE_N:.0f} N"
+    if collision and lag > STOP_TRACKING_RAD:
+        return f"tracking error {lag:.2f} rad > {STOP_TRACKING_RAD} rad in contact"
+    return None
