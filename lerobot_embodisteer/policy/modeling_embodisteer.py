@@ -171,10 +171,7 @@ class EmbodiSteerPolicy(DiffusionPolicy):
     # ----- training -----------------------------------------------------------------------------------------
     def _check_ready(self) -> None:
         self.action_codec.check_ready()
-        if not self.state_codec.is_ready():
-            raise RuntimeError(
-                "observation statistics are missing (state_codec.* buffers): train or load a checkpoint"
-            )
+        self.state_codec.check_ready()
 
     def _inner_obs(self, batch: dict[str, Tensor], n_obs: int) -> dict[str, Tensor]:
         absolute = self.config.resolved_state_conditioning == "relative_absolute"

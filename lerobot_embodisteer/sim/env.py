@@ -37,6 +37,7 @@ from lerobot_embodisteer.sim.arm import (
     HOME_TCP,
     sim_embodiment,
 )
+from lerobot_embodisteer.sim.cameras import Cameras
 from lerobot_embodisteer.sim.contacts import (
     cuboids_inside_margin,
     finger_contacts,
@@ -128,7 +129,7 @@ class EmbodiSteerEnv(gym.Env):
         self.task_description = self.task_obj.description
         self.embodiment = None if robot == FLOATING else sim_embodiment(robot, base_rule)
         self._build()
-        self._renderers: dict = {}
+        self._cameras = Cameras(self.model)
         self._depth = (
             DepthSensor(self.model, depth or DepthSettings(), self.world.robot_geom)
             if obstacle_source == "depth"
@@ -344,10 +345,12 @@ class EmbodiSteerEnv(gym.Env):
             obs["obstacle_points"] = self._depth.cloud(self.data, None if spheres is None else spheres[0])
         pixels = {}
         if self.scene_image_size > 0:
-            pixels["scene"] = self._render_camera(SCENE_CAM, self.scene_image_size, self.scene_image_size)
+            pixels["scene"] = self._cameras.image(
+                self.data, SCENE_CAM, self.scene_image_size, self.scene_image_size
+            )
         if self.image_size > 0:
-            pixels["wrist"] = self._render_camera(
-                self.world.gripper_prefix + WRIST_CAM, self.image_size, self.image_size
+            pixels["wrist"] = self._cameras.image(
+                self.data, self.world.gripper_prefix + WRIST_CAM, self.image_size, self.image_size
             )
         if pixels:
             obs["pixels"] = pixels
@@ -392,25 +395,11 @@ class EmbodiSteerEnv(gym.Env):
         return expert_actions(self.task_obj.keyframes(self._params), HOME_TCP, 0.0)
 
     # ----- rendering ----------------------------------------------------------------------------------------
-    def _renderer(self, h: int, w: int) -> mujoco.Renderer:
-        key = (h, w)
-        if key not in self._renderers:
-            r = mujoco.Renderer(self.model, h, w)
-            r.scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = False
-            r.scene.flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = False
-            self._renderers[key] = r
-        return self._renderers[key]
-
-    def _render_camera(self, camera: str, h: int, w: int) -> np.ndarray:
-        r = self._renderer(h, w)
-        r.update_scene(self.data, camera=camera)
-        return r.render().copy()
-
     def render(self):
         """HxWx3 uint8 frame from the fixed scene camera."""
         if self.render_mode is None:
             return None
-        return self._render_camera(SCENE_CAM, *self.render_size)
+        return self._cameras.image(self.data, SCENE_CAM, *self.render_size)
 
     def _robot_spheres(self) -> tuple[torch.Tensor, torch.Tensor] | None:
         """The arm's collision spheres at the measured joints (world frame), for the depth self-filter."""
@@ -420,9 +409,7 @@ class EmbodiSteerEnv(gym.Env):
         return st.sphere_centers, self._kin.sphere_radius
 
     def close(self) -> None:
-        for r in self._renderers.values():
-            r.close()
-        self._renderers = {}
+        self._cameras.close()
         if self._depth is not None:
             self._depth.close()
             self._depth = None

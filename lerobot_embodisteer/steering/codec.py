@@ -11,76 +11,83 @@ from torch import nn
 
 from lerobot_embodisteer.geometry.poses import relative_decode, relative_encode
 
-__all__ = ["RelativeActionCodec", "ACTION_DIM", "POS", "ROT6D", "GRIP"]
+__all__ = ["MinMaxCodec", "RelativeActionCodec", "ACTION_DIM", "POS", "ROT6D", "GRIP"]
 
 ACTION_DIM = 10
 # The channels of a 10-D action: relative position, rot6d (two rotation columns), gripper.
 POS, ROT6D, GRIP = slice(0, 3), slice(3, 9), slice(9, 10)
 
 
-class RelativeActionCodec(nn.Module):
-    """Encode absolute tool poses + gripper relative to a base pose, and back (buffers travel with checkpoints)."""
+class MinMaxCodec(nn.Module):
+    """Named min-max ranges kept as buffers `<name>_min` / `<name>_max` (travel with checkpoints), NaN until
+    fitted from a dataset or loaded; maps values to and from [-1, 1] per range."""
 
-    def __init__(self) -> None:
+    def __init__(self, ranges: dict[str, int], missing: str) -> None:
         super().__init__()
-        # NaN until fitted from a dataset or loaded from a checkpoint; `check_ready` refuses to run on NaN.
-        self.register_buffer("pos_min", torch.full((3,), float("nan")))
-        self.register_buffer("pos_max", torch.full((3,), float("nan")))
-        self.register_buffer("grip_min", torch.full((1,), float("nan")))
-        self.register_buffer("grip_max", torch.full((1,), float("nan")))
+        self.missing = missing  # what to tell the user when the ranges were never fitted nor loaded
+        for name, dim in ranges.items():
+            self.register_buffer(f"{name}_min", torch.full((dim,), float("nan")))
+            self.register_buffer(f"{name}_max", torch.full((dim,), float("nan")))
 
-    def set_stats(self, pos_min, pos_max, grip_min, grip_max, margin: float = 0.05) -> None:
-        """Fit the ranges (a small margin keeps extreme demos inside the sampler's [-1, 1] clip)."""
-        for name, lo, hi in (("pos", pos_min, pos_max), ("grip", grip_min, grip_max)):
-            lo = torch.as_tensor(lo, dtype=torch.float32).reshape(-1)
-            hi = torch.as_tensor(hi, dtype=torch.float32).reshape(-1)
-            span = (hi - lo).clamp_min(1e-3)  # a constant channel would divide by zero
-            getattr(self, f"{name}_min").copy_(lo - margin * span)
-            getattr(self, f"{name}_max").copy_(hi + margin * span)
+    def fit_range(self, name: str, lo, hi, margin: float = 0.05) -> None:
+        """Set range `name` from data (a small margin keeps extreme demos inside the sampler's [-1, 1] clip)."""
+        lo = torch.as_tensor(lo, dtype=torch.float32).reshape(-1)
+        hi = torch.as_tensor(hi, dtype=torch.float32).reshape(-1)
+        span = (hi - lo).clamp_min(1e-3)  # a constant channel would divide by zero
+        getattr(self, f"{name}_min").copy_(lo - margin * span)
+        getattr(self, f"{name}_max").copy_(hi + margin * span)
 
-    def check_ready(self) -> None:
-        """Raise when the ranges were never fitted nor loaded."""
-        if not torch.isfinite(torch.cat([self.pos_min, self.pos_max, self.grip_min, self.grip_max])).all():
-            raise RuntimeError(
-                "relative-action statistics are missing: train the policy on a dataset (they are computed at "
-                "start-up) or load a checkpoint that contains action_codec.* buffers"
-            )
-
-    @staticmethod
-    def _to_unit(x, lo, hi):
+    def to_unit(self, name: str, x: torch.Tensor) -> torch.Tensor:
+        """Values in range `name` -> [-1, 1]."""
+        lo, hi = getattr(self, f"{name}_min"), getattr(self, f"{name}_max")
         return 2.0 * (x - lo) / (hi - lo) - 1.0
 
-    @staticmethod
-    def _from_unit(x, lo, hi):
+    def from_unit(self, name: str, x: torch.Tensor) -> torch.Tensor:
+        """[-1, 1] -> values in range `name`."""
+        lo, hi = getattr(self, f"{name}_min"), getattr(self, f"{name}_max")
         return (x + 1.0) * 0.5 * (hi - lo) + lo
+
+    def is_ready(self) -> bool:
+        """Whether every range is fitted or loaded."""
+        return bool(torch.isfinite(torch.cat([b for _, b in self.named_buffers()])).all())
+
+    def check_ready(self) -> None:
+        """Raise (naming the missing buffers) when the ranges were never fitted nor loaded."""
+        if not self.is_ready():
+            raise RuntimeError(self.missing)
+
+
+class RelativeActionCodec(MinMaxCodec):
+    """Encode absolute tool poses + gripper relative to a base pose, and back."""
+
+    def __init__(self) -> None:
+        super().__init__(
+            {"pos": 3, "grip": 1},
+            "relative-action statistics are missing: train the policy on a dataset (they are computed at "
+            "start-up) or load a checkpoint that contains action_codec.* buffers",
+        )
+
+    def set_stats(self, pos_min, pos_max, grip_min, grip_max, margin: float = 0.05) -> None:
+        """Fit the position and gripper ranges."""
+        self.fit_range("pos", pos_min, pos_max, margin)
+        self.fit_range("grip", grip_min, grip_max, margin)
 
     def normalize(self, dp: torch.Tensor, r6: torch.Tensor, grip: torch.Tensor) -> torch.Tensor:
         """(dp (..., 3), r6 (..., 6), grip (..., 1)) -> x (..., 10)."""
-        return torch.cat(
-            [
-                self._to_unit(dp, self.pos_min, self.pos_max),
-                r6,
-                self._to_unit(grip, self.grip_min, self.grip_max),
-            ],
-            -1,
-        )
+        return torch.cat([self.to_unit("pos", dp), r6, self.to_unit("grip", grip)], -1)
 
     def unnormalize(self, x: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
         """x (..., 10) -> dp (..., 3), r6 (..., 6), grip (..., 1)."""
-        return (
-            self._from_unit(x[..., POS], self.pos_min, self.pos_max),
-            x[..., ROT6D],
-            self._from_unit(x[..., GRIP], self.grip_min, self.grip_max),
-        )
+        return self.from_unit("pos", x[..., POS]), x[..., ROT6D], self.from_unit("grip", x[..., GRIP])
 
     def encode_pose(self, p0, rot0, pos, rot) -> torch.Tensor:
         """Pose channels only: absolute poses wrt base -> normalised (..., H, 9)."""
         dp, r6 = relative_encode(p0, rot0, pos, rot)
-        return torch.cat([self._to_unit(dp, self.pos_min, self.pos_max), r6], -1)
+        return torch.cat([self.to_unit("pos", dp), r6], -1)
 
     def grip_unnormalize(self, g: torch.Tensor) -> torch.Tensor:
         """Normalised gripper channel (..., 1) -> gripper command."""
-        return self._from_unit(g, self.grip_min, self.grip_max)
+        return self.from_unit("grip", g)
 
     def encode(self, p0, rot0, pos, rot, grip) -> torch.Tensor:
         """Absolute poses (..., H, 3)/(..., H, 3, 3) and gripper (..., H, 1) wrt base (..., 1, 3) -> x (..., H, 10)."""

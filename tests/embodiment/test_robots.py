@@ -86,6 +86,7 @@ def test_descriptor_errors_name_the_field(tmp_path):
         load_embodiment(_yaml(tmp_path, q_start=[0.0, 0.0, 4.0, 0.0, 0.0, 0.0]))
 
 
+@pytest.mark.slow  # four CLI processes (~15 s)
 def test_cli_robots_and_check_robot_json():
     exe = [sys.executable, "-m", "lerobot_embodisteer.cli"]
     out = subprocess.run([*exe, "robots"], capture_output=True, text=True, check=True).stdout

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 import torch
 import yaml
 from toy_arm import TOY_JOINTS
@@ -14,6 +15,7 @@ from lerobot_embodisteer.geometry.clearance import clearance_and_grad
 from lerobot_embodisteer.scene.obstacles import load_scene
 
 
+@pytest.mark.slow  # CLI processes: check-robot, fit-spheres, eval (~8 s)
 def test_user_yaml_arm_end_to_end(toy_urdf, tmp_path):
     desc = {
         "name": "toy_arm",

@@ -23,6 +23,7 @@ def test_embedded_checkpoint_is_a_lerobot_checkpoint():
         embedded_checkpoint("toast")
 
 
+@pytest.mark.slow
 def test_demo_runs_and_reports(sim_checkpoint, tmp_path):
     res = run_demo(tmp_path / "demo", ["ur5"], DEFAULT_TASK, "random", 1, checkpoint=sim_checkpoint,
                    progress=False)  # fmt: skip

@@ -55,6 +55,7 @@ def test_the_console_command_exits_2_with_one_line(tmp_path):
     )
 
 
+@pytest.mark.slow  # CLI processes
 def test_yaml_errors_name_the_file_and_line_and_paths_are_paths(tmp_path):
     bad = tmp_path / "bad.yaml"
     bad.write_text("name: arm\njoints: [a, b\nbase_link: : x\n")

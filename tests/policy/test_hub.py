@@ -164,6 +164,7 @@ def pushed(tmp_path_factory):
         yield SimpleNamespace(hub=hub, source=source, src_dir=src_dir, result=result, tmp=tmp)
 
 
+@pytest.mark.slow  # client processes against a local Hub server (~30 s with the pull)
 def test_push_to_hub_uploads_config_weights_and_model_card(pushed):
     hub, log = pushed.hub, pushed.hub.log_text()
     repo = hub.repo_dir(REPO_ID)
@@ -202,6 +203,7 @@ def test_push_to_hub_uploads_config_weights_and_model_card(pushed):
     assert len(hub.requests("POST", rf"^/api/models/{REPO_ID}/commit/")) == 1, log
 
 
+@pytest.mark.slow
 def test_from_pretrained_pulls_the_pushed_policy(pushed):
     hub, tmp = pushed.hub, pushed.tmp
     out = tmp / "pulled"

@@ -96,7 +96,7 @@ def calls(draw, robot: str):
     return batch, fault
 
 
-@pytest.mark.parametrize("robot", ["ur5", "panda"])
+@pytest.mark.parametrize("robot", [pytest.param("ur5", marks=pytest.mark.slow), "panda"])
 def test_random_calls_give_safe_actions_or_the_documented_error(robot):
     policy = _policy(robot)
     policy.reset()

@@ -63,6 +63,7 @@ def test_bad_obstacle_source_names_the_choices():
         EmbodiSteerEnv("place", robot="panda", control_mode="joint", obstacle_source="lidar")
 
 
+@pytest.mark.slow
 def test_policy_steers_around_the_perceived_cloud(tmp_path):
     rows = evaluate(
         embedded_checkpoint("place"), tmp_path, ["place"], ["panda"], ["embodisteer"], ["mixed"], 1,

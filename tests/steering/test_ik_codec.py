@@ -61,3 +61,35 @@ def test_codec_round_trip_and_normalised_range():
     pos2, rot2, grip2 = codec.decode(p0, r0, x)
     assert torch.allclose(pos2, pos, atol=1e-5) and torch.allclose(rot2, rot, atol=1e-5)
     assert torch.allclose(grip2, grip, atol=1e-6)
+
+
+def test_min_max_ranges_map_the_fitted_range_onto_the_unit_interval():
+    from lerobot_embodisteer.policy.representation import StateCodec
+    from lerobot_embodisteer.steering.codec import MinMaxCodec
+
+    codec = MinMaxCodec({"a": 2, "b": 1}, "fit me")
+    assert not codec.is_ready()
+    with pytest.raises(RuntimeError, match="fit me"):
+        codec.check_ready()
+    codec.fit_range("a", [0.0, -2.0], [1.0, 2.0], margin=0.0)
+    assert not codec.is_ready()  # range b is still missing
+    codec.fit_range("b", [5.0], [5.0])  # a constant channel: the margin of a minimum span, no division by 0
+    assert codec.is_ready()
+    lo_hi = torch.tensor([[0.0, -2.0], [1.0, 2.0], [0.5, 0.0]])
+    assert torch.allclose(codec.to_unit("a", lo_hi), torch.tensor([[-1.0, -1.0], [1.0, 1.0], [0.0, 0.0]]))
+    assert torch.allclose(codec.from_unit("a", codec.to_unit("a", lo_hi)), lo_hi)
+    assert torch.isfinite(codec.to_unit("b", torch.tensor([5.0]))).all()
+    codec.fit_range("a", [0.0, 0.0], [1.0, 1.0], margin=0.1)  # the margin widens by 10 % of the span per side
+    assert torch.allclose(codec.a_min, torch.tensor([-0.1, -0.1])) and torch.allclose(
+        codec.a_max, torch.tensor([1.1, 1.1])
+    )
+    # Both of the policy's codecs keep their checkpoint buffer names.
+    assert [n for n, _ in StateCodec().named_buffers()] == [
+        "obs_pos_min", "obs_pos_max", "abs_pos_min", "abs_pos_max", "grip_min", "grip_max",
+    ]  # fmt: skip
+    assert [n for n, _ in RelativeActionCodec().named_buffers()] == [
+        "pos_min",
+        "pos_max",
+        "grip_min",
+        "grip_max",
+    ]
