@@ -10,35 +10,24 @@ computed here from our primitives (uniform density per link).
 import math
 import os
 import sys
+import warnings
 
 import numpy as np
+from scipy.spatial.transform import Rotation
 
 
 def rot_z_to(d):
-    """rpy (URDF fixed-axis, R = Rz Ry Rx) of a rotation taking +z onto unit vector d."""
+    """The smallest rotation taking +z onto the direction d."""
     d = np.asarray(d, float)
-    d = d / np.linalg.norm(d)
-    z = np.array([0, 0, 1.0])
-    v = np.cross(z, d)
-    c = float(z @ d)
-    if np.linalg.norm(v) < 1e-12:
-        R = np.eye(3) if c > 0 else np.diag([1.0, -1.0, -1.0])
-    else:
-        vx = np.array([[0, -v[2], v[1]], [v[2], 0, -v[0]], [-v[1], v[0], 0]])
-        R = np.eye(3) + vx + vx @ vx * (1 / (1 + c))
-    return R
+    rot, _ = Rotation.align_vectors([d / np.linalg.norm(d)], [[0.0, 0.0, 1.0]])
+    return rot.as_matrix()
 
 
 def rpy_from_R(R):
-    # R = Rz(y) Ry(p) Rx(r)
-    p = math.asin(max(-1.0, min(1.0, -R[2, 0])))
-    if abs(math.cos(p)) > 1e-9:
-        r = math.atan2(R[2, 1], R[2, 2])
-        y = math.atan2(R[1, 0], R[0, 0])
-    else:
-        r = math.atan2(-R[1, 2], R[1, 1])
-        y = 0.0
-    return r, p, y
+    """URDF roll-pitch-yaw (fixed axes, R = Rz(y) Ry(p) Rx(r)) of a rotation matrix."""
+    with warnings.catch_warnings():  # at gimbal lock scipy sets yaw to 0: one of the equivalent URDF answers
+        warnings.simplefilter("ignore", UserWarning)
+        return Rotation.from_matrix(R).as_euler("xyz")
 
 
 def fmt(v):
