@@ -101,6 +101,8 @@ LAYERS = [
     {"policy"},
     {"viz"},
     {"eval"},
+    {"cli_args"},  # the shared pieces of the subcommands
+    {"cli_robots"},  # the arm and scene subcommands
     {"cli", "__main__", "(root)"},
 ]
 LAYER = {name: i for i, names in enumerate(LAYERS) for name in names}
