@@ -25,47 +25,24 @@ from lerobot_embodisteer.embodiment.robot import Embodiment, load_embodiment
 from lerobot_embodisteer.geometry.distance import Obstacles
 from lerobot_embodisteer.geometry.poses import matrix_to_axis_angle
 from lerobot_embodisteer.policy.configuration_embodisteer import STATE_DIM, EmbodiSteerConfig
+from lerobot_embodisteer.policy.inputs import joint_positions, validate_observation, with_points
 from lerobot_embodisteer.policy.relative_stats import relative_ranges
 from lerobot_embodisteer.policy.representation import StateCodec, cond_state_dim, state_pose
 from lerobot_embodisteer.scene.obstacles import (
-    CUBOID_DIM,
     DEFAULT_D_SAFE,
     Scene,
     load_scene,
     obstacles_from_flat,
 )
-from lerobot_embodisteer.scene.point_cloud import (
-    add_points,
-    check_points,
-    robot_point_mask,
-)
 from lerobot_embodisteer.steering.codec import ACTION_DIM, RelativeActionCodec
 from lerobot_embodisteer.steering.config import GUIDED_METHODS
 from lerobot_embodisteer.steering.sampler import ArmProblem, SteeringResult, steer_chunk
 
-__all__ = ["EmbodiSteerPolicy", "check_obstacles"]
+__all__ = ["EmbodiSteerPolicy"]
 
 logger = logging.getLogger(__name__)
 
-# Largest observed-TCP vs FK gap (m) accepted as the same arm (float32 observations agree to ~1e-5 m).
-_SAME_ARM_TOL_M = 0.01
 _GUIDED = GUIDED_METHODS  # methods whose result depends on the obstacles
-
-
-def check_obstacles(flat: Tensor, batch_size: int, key: str = "observation.obstacles") -> None:
-    """The one obstacle layout: (B, K * 10), K cuboids [centre xyz, quaternion wxyz, half extents], zero rows padding."""
-    if flat.ndim != 2 or flat.shape[0] != batch_size or flat.shape[1] == 0 or flat.shape[1] % CUBOID_DIM:
-        raise ValueError(
-            f"{key} must be (B, K * {CUBOID_DIM}) = ({batch_size}, K * {CUBOID_DIM}): K cuboids flattened as [centre "
-            f"xyz, quaternion wxyz, half extents], zero rows as padding; got shape {tuple(flat.shape)}"
-            + (
-                " (reshape (B, K, 10) to (B, K * 10))"
-                if flat.ndim == 3 and flat.shape[-1] == CUBOID_DIM
-                else ""
-            )
-        )
-    if not torch.isfinite(flat).all():
-        raise ValueError(f"{key} contains NaN or inf")
 
 
 def _inner_config(config: EmbodiSteerConfig) -> EmbodiSteerConfig:
@@ -205,53 +182,12 @@ class EmbodiSteerPolicy(DiffusionPolicy):
         return self.diffusion.compute_loss(inner), None
 
     # ----- inference ----------------------------------------------------------------------------------------
-    def _validate_obs(self, batch: dict[str, Tensor]) -> None:
-        """The input contract, checked on every call (also those that only pop a queued action)."""
-        for key in [
-            OBS_STATE,
-            *self.config.image_features,
-            *([OBS_ENV_STATE] if self.config.env_state_feature else []),
-        ]:
-            if key not in batch:
-                raise KeyError(f"observation is missing {key!r}; it has {sorted(batch)}")
-            if not torch.isfinite(batch[key]).all():
-                raise ValueError(f"observation {key!r} contains NaN or inf")
-        state = batch[OBS_STATE]
-        if state.ndim != 2 or state.shape[-1] != STATE_DIM:
-            raise ValueError(
-                f"{OBS_STATE} must be (B, 7) (UMI layout: xyz, axis-angle, gripper), got shape {tuple(state.shape)}"
-            )
-        steering = self.config.steering
-        if not steering.uses_arm:
-            return
-        b = state.shape[0]
-        q = self._joint_positions(batch)
-        key = steering.joint_state_key
-        dof = self.embodiment().dof
-        if q.ndim != 2 or q.shape != (b, dof):
-            raise ValueError(
-                f"{key} must be (B, D) = ({b}, {dof}) for robot {self.embodiment().name!r} "
-                f"({list(self.embodiment().descriptor.joints)}), got shape {tuple(q.shape)}"
-            )
-        if not torch.isfinite(q).all():
-            raise ValueError(f"{key} contains NaN or inf")
-        self._check_same_arm(self.embodiment(), q.to(state.dtype), state[:, :3])
-        if steering.obstacles_key in batch:
-            check_obstacles(batch[steering.obstacles_key], b, steering.obstacles_key)
-        if steering.d_safe_key in batch:
-            margin = batch[steering.d_safe_key]
-            if margin.shape not in ((b, 1), (b,)) or not torch.isfinite(margin).all() or (margin < 0).any():
-                raise ValueError(
-                    f"{steering.d_safe_key} (steering.d_safe_key) must be (B, 1) = ({b}, 1) finite metres >= 0, "
-                    f"got shape {tuple(margin.shape)}"
-                )
-
     @torch.no_grad()
     def select_action(self, batch: dict[str, Tensor], *, noise: Tensor | None = None) -> Tensor:
         """Next action (B, 7 EE or D + 1 joint), sampling a new chunk when the queue runs out."""
         batch = dict(batch)
         batch.pop(ACTION, None)
-        self._validate_obs(batch)
+        validate_observation(self.config, batch, self.embodiment)
         if self.config.image_features:
             batch[OBS_IMAGES] = torch.stack([batch[k] for k in self.config.image_features], dim=-4)
         self._queues = populate_queues(self._queues, batch)
@@ -278,34 +214,12 @@ class EmbodiSteerPolicy(DiffusionPolicy):
                 "guidance cannot move it away (policy.last_info)"
             )
 
-    def _check_same_arm(self, emb: Embodiment, q: Tensor, tcp_pos: Tensor) -> None:
-        # The observed TCP must be where this arm's FK puts it: otherwise the joints belong to another arm
-        # (same DOF, --env.robot != --policy.steering.robot) or another base pose, and the targets would be wrong.
-        gap = (emb.kinematics(q.dtype, q.device).tcp_pose(q)[0] - tcp_pos).norm(dim=-1)
-        worst = float(gap.max())
-        if worst > _SAME_ARM_TOL_M:
-            raise ValueError(
-                f"observation.state's TCP is {worst * 100:.1f} cm from the forward kinematics of "
-                f"observation.joint_pos on steering.robot={emb.name!r}: the observation comes from another arm "
-                "or base pose. Use the same arm in the env and the policy (--env.robot and "
-                "--policy.steering.robot)"
-            )
-
-    def _joint_positions(self, batch: dict[str, Tensor]) -> Tensor:
-        key = self.config.steering.joint_state_key
-        if key not in batch:
-            raise KeyError(
-                f"steering needs the arm's joint positions under {key!r} (steering.joint_state_key); "
-                f"the observation has {sorted(batch)}. The policy outputs joint targets: in the embodisteer env "
-                "set --env.control_mode=joint (an EE-controlled env has no joint positions)"
-            )
-        return batch[key]
-
     def _arm_problem(self, batch: dict[str, Tensor], base_pos: Tensor, base_rot: Tensor) -> ArmProblem:
         steering = self.config.steering
         emb = self.embodiment()
         device, dtype = base_pos.device, base_pos.dtype
-        q = self._joint_positions(batch).to(device=device, dtype=dtype)  # (B, D), checked by _validate_obs
+        # (B, D), checked by validate_observation
+        q = joint_positions(batch, steering.joint_state_key).to(device=device, dtype=dtype)
         scene_d_safe: float | Tensor = DEFAULT_D_SAFE
         if steering.obstacles_key in batch:
             obstacles = obstacles_from_flat(batch[steering.obstacles_key].to(device=device, dtype=dtype))
@@ -325,31 +239,13 @@ class EmbodiSteerPolicy(DiffusionPolicy):
             obstacles = Obstacles.create(dtype=dtype, device=device)
         kin = emb.kinematics(dtype, device)
         if steering.points_key in batch:
-            obstacles = self._with_points(batch[steering.points_key], obstacles, kin, q)
+            obstacles = with_points(steering, batch[steering.points_key], obstacles, kin, q)
         lower, upper = emb.limit_tensors(dtype, device)
         # The user's steering.d_safe wins over the scene's.
         d_safe = torch.as_tensor(
             scene_d_safe if steering.d_safe is None else steering.d_safe, dtype=dtype, device=device
         ).expand(q.shape[0])
         return ArmProblem(kin, q, base_pos, base_rot, obstacles, lower, upper, d_safe)
-
-    def _with_points(self, points: Tensor, obstacles: Obstacles, kin, q: Tensor) -> Obstacles:
-        """Add a perceived cloud (B, P, 3 | 4) to the obstacles (minus the points on the arm, with point_self_inflate)."""
-        steering = self.config.steering
-        check_points(points, steering.points_key)
-        if points.shape[0] != q.shape[0]:
-            raise ValueError(
-                f"{steering.points_key} has {points.shape[0]} rows for a batch of {q.shape[0]} observations"
-            )
-        points = points.to(device=q.device, dtype=q.dtype)
-        if points.shape[-1] == 3:
-            points = torch.cat([points, torch.ones_like(points[..., :1])], -1)
-        if steering.point_self_inflate is not None:
-            own = robot_point_mask(
-                points[..., :3], kin(q).sphere_centers, kin.sphere_radius, steering.point_self_inflate
-            )
-            points = torch.cat([points[..., :3], points[..., 3:] * (~own).unsqueeze(-1)], -1)
-        return add_points(obstacles, points, steering.point_radius)
 
     def sample_chunk(
         self,
