@@ -21,7 +21,6 @@ info: `is_success`, `collision` (robot touched an obstacle during this step), `e
 
 from __future__ import annotations
 
-import dataclasses
 import logging
 
 import gymnasium as gym
@@ -46,6 +45,7 @@ from lerobot_embodisteer.sim.contacts import (
 )
 from lerobot_embodisteer.sim.depth import OBSTACLE_SOURCES, DepthSensor, DepthSettings
 from lerobot_embodisteer.sim.drivers import ArmDriver, FloatingDriver
+from lerobot_embodisteer.sim.episode_obstacles import draw_obstacles
 from lerobot_embodisteer.sim.gripper import (
     WRIST_CAM,
 )
@@ -63,8 +63,6 @@ from lerobot_embodisteer.sim.world import (
 __all__ = ["EmbodiSteerEnv", "CONTROL_HZ", "PHYSICS_DT"]
 
 _IK_ITERS = 30
-# Draws of a random layout before giving up on min_obstacles (each draw continues the seed's stream).
-_MAX_REDRAWS = 50
 logger = logging.getLogger(__name__)
 # Protective stop, as UR and Franka controllers have: the arm stops (the episode ends as a failure) when the contact
 # force on obstacles, averaged over a control step, passes STOP_FORCE_N (UR's default normal-mode force limit is 150 N), or when a joint lags its
@@ -257,33 +255,24 @@ class EmbodiSteerEnv(gym.Env):
         self._set_robot_home()
         layout_rng = np.random.default_rng([self.episode_seed, 1])
         override = (options or {}).get("obstacles")
-        name = (
-            None
+        layout = (
+            override
             if isinstance(override, Scene)
             else self.obstacles_option
             if override is None
             else str(override)
         )
-        if name is not None:
-            layouts.check_layout_name(name)
-        # A random layout is drawn again (same seed stream) until min_obstacles cuboids survive the start-pose check.
-        for _ in range(_MAX_REDRAWS):
-            scene = (
-                override
-                if name is None
-                else layouts.make_layout(name, self.task_obj, self._params, layout_rng)
-            )
-            self._apply_scene(scene)
-            self.dropped_obstacles: list[str] = []
-            if scene.cuboids:
-                # Touching the start pose, or inside the margin guidance keeps: the episode would start unsafe.
-                near = self._obstacles_near_robot(layouts.START_MARGIN) | self._obstacles_inside_margin(scene)
-                if near:
-                    self.dropped_obstacles = [c.name for i, c in enumerate(scene.cuboids) if i in near]
-                    kept = tuple(c for i, c in enumerate(scene.cuboids) if i not in near)
-                    self._apply_scene(dataclasses.replace(scene, cuboids=kept))
-            if name != "random" or len(self.scene.cuboids) >= self.min_obstacles:
-                break
+        kin = self._kin if self.embodiment is not None else None
+        self.scene, self.dropped_obstacles = draw_obstacles(
+            self.world,
+            kin,
+            self.joint_pos(),
+            layout,
+            self.task_obj,
+            self._params,
+            layout_rng,
+            self.min_obstacles,
+        )
         if self.dropped_obstacles:
             logger.info(
                 "seed %d: dropped cuboid(s) %s touching the %s start pose",
