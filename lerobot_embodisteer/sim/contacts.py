@@ -12,7 +12,16 @@ from lerobot_embodisteer.geometry.distance import Obstacles, sphere_obstacle_dis
 from lerobot_embodisteer.geometry.kinematics import ArmKinematics
 from lerobot_embodisteer.scene.obstacles import Scene
 
-__all__ = ["robot_obstacle_contacts", "finger_contacts", "sphere_min_clearance", "cuboids_inside_margin"]
+__all__ = [
+    "STOP_FORCE_N", "STOP_TRACKING_RAD", "cuboids_inside_margin", "finger_contacts", "protective_stop_reason",
+    "robot_obstacle_contacts", "sphere_min_clearance",
+]  # fmt: skip
+
+# Protective stop, as UR and Franka controllers have: the arm stops (the episode ends as a failure) when the contact
+# force on obstacles, averaged over a control step, passes STOP_FORCE_N (UR's default normal-mode force limit is 150 N), or when a joint lags its
+# target by more than STOP_TRACKING_RAD while touching an obstacle (a jam the servo cannot push through).
+STOP_FORCE_N = 150.0
+STOP_TRACKING_RAD = 0.25
 
 
 def robot_obstacle_contacts(
@@ -67,3 +76,12 @@ def cuboids_inside_margin(kin: ArmKinematics, q: np.ndarray, scene: Scene) -> se
     dist, _ = sphere_obstacle_distance(st.sphere_centers, kin.sphere_radius, obst, normals=False)  # (N, O)
     close = (dist[kin.sphere_movable] < scene.safety_margin).any(0)
     return {int(i) for i in torch.nonzero(close).flatten()}
+
+
+def protective_stop_reason(force: float, collision: bool, lag: float) -> str | None:
+    """Why the arm's protective stop triggers after a step (None: it does not)."""
+    if force > STOP_FORCE_N:
+        return f"contact force {force:.0f} N > {STOP_FORCE_N:.0f} N"
+    if collision and lag > STOP_TRACKING_RAD:
+        return f"tracking error {lag:.2f} rad > {STOP_TRACKING_RAD} rad in contact"
+    return None

@@ -40,6 +40,7 @@ from lerobot_embodisteer.sim.cameras import Cameras
 from lerobot_embodisteer.sim.contacts import (
     cuboids_inside_margin,
     finger_contacts,
+    protective_stop_reason,
     robot_obstacle_contacts,
     sphere_min_clearance,
 )
@@ -64,11 +65,6 @@ __all__ = ["EmbodiSteerEnv", "CONTROL_HZ", "PHYSICS_DT"]
 
 _IK_ITERS = 30
 logger = logging.getLogger(__name__)
-# Protective stop, as UR and Franka controllers have: the arm stops (the episode ends as a failure) when the contact
-# force on obstacles, averaged over a control step, passes STOP_FORCE_N (UR's default normal-mode force limit is 150 N), or when a joint lags its
-# target by more than STOP_TRACKING_RAD while touching an obstacle (a jam the servo cannot push through).
-STOP_FORCE_N = 150.0
-STOP_TRACKING_RAD = 0.25
 
 
 class EmbodiSteerEnv(gym.Env):
@@ -362,7 +358,7 @@ class EmbodiSteerEnv(gym.Env):
                 a, self._robot_obstacle_contact, joint_targets=self.control_mode == "joint"
             )
             if self.protective_stop and self._stop_reason is None:
-                self._stop_reason = _protective_stop(
+                self._stop_reason = protective_stop_reason(
                     self._step_impulse * CONTROL_HZ,
                     collision,
                     float(np.abs(self.driver.target - self.joint_pos()).max()),
@@ -402,12 +398,3 @@ class EmbodiSteerEnv(gym.Env):
         if self._depth is not None:
             self._depth.close()
             self._depth = None
-
-
-def _protective_stop(force: float, collision: bool, lag: float) -> str | None:
-    """Why the arm's protective stop triggers after a step (None: it does not)."""
-    if force > STOP_FORCE_N:
-        return f"contact force {force:.0f} N > {STOP_FORCE_N:.0f} N"
-    if collision and lag > STOP_TRACKING_RAD:
-        return f"tracking error {lag:.2f} rad > {STOP_TRACKING_RAD} rad in contact"
-    return None

@@ -9,7 +9,8 @@ import numpy as np
 
 from lerobot_embodisteer.cli import main
 from lerobot_embodisteer.embodiment.registry import load_descriptor
-from lerobot_embodisteer.sim.env import STOP_FORCE_N, EmbodiSteerEnv
+from lerobot_embodisteer.sim.contacts import STOP_FORCE_N
+from lerobot_embodisteer.sim.env import EmbodiSteerEnv
 from lerobot_embodisteer.sim.physics_check import MAX_PENETRATION_MM, push_test
 
 
