@@ -14,7 +14,15 @@ from collections.abc import Sequence
 import draccus
 
 from lerobot_embodisteer import cli_configs as C
-from lerobot_embodisteer.cli_args import UsageError, check, check_eval, check_policy_path, one, split_list
+from lerobot_embodisteer.cli_args import (
+    UsageError,
+    check,
+    check_eval,
+    check_policy_path,
+    one,
+    one_each,
+    split_list,
+)
 from lerobot_embodisteer.cli_robots import (
     cmd_check_physics,
     cmd_check_robot,
@@ -147,12 +155,7 @@ def cmd_record(args) -> int:
     from lerobot_embodisteer.eval.rollout import PolicyRunner
     from lerobot_embodisteer.viz.recording import record_episode
 
-    task, robot, method = (
-        one(args.tasks, "tasks"),
-        one(args.robots, "robots"),
-        one(args.methods, "methods"),
-    )
-    obstacles = one(args.obstacles, "obstacles")
+    task, robot, method, obstacles = one_each(args, "tasks", "robots", "methods", "obstacles")
     if args.policy.path is None:
         raise UsageError("--policy.path is required (a checkpoint folder or Hub repo id)")
     check(check_eval, [task], [robot], [method], [obstacles], 1, args.seed, args.policy.path)

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-__all__ = ["UsageError", "check", "check_eval", "check_policy_path", "one", "split_list", "table"]
+__all__ = ["UsageError", "check", "check_eval", "check_policy_path", "one", "one_each", "split_list", "table"]
 
 
 def table(rows: list[list[str]], header: list[str]) -> str:
@@ -65,3 +65,8 @@ def check_eval(tasks, robots, methods, obstacles, episodes, seed, policy) -> Non
 
     check_eval_args(tasks, robots, methods, obstacles, episodes, seed)
     check_policy_path(policy)
+
+
+def one_each(args, *flags: str) -> list[str]:
+    """The single value of each named list flag of a command's config (`one` for every flag)."""
+    return [one(getattr(args, flag), flag) for flag in flags]

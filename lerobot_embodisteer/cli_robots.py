@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
-from lerobot_embodisteer.cli_args import UsageError, check, check_eval, one, split_list, table
+from lerobot_embodisteer.cli_args import UsageError, check, check_eval, one_each, split_list, table
 from lerobot_embodisteer.embodiment.descriptor import DescriptorError
 
 __all__ = [
@@ -147,11 +147,7 @@ def cmd_export_scene(args) -> int:
 
     from lerobot_embodisteer.sim.env import EmbodiSteerEnv
 
-    task, robot, obstacles = (
-        one(args.tasks, "tasks"),
-        one(args.robots, "robots"),
-        one(args.obstacles, "obstacles"),
-    )
+    task, robot, obstacles = one_each(args, "tasks", "robots", "obstacles")
     check(check_eval, [task], [robot], ["ee"], [obstacles], 1, args.seed, None)
     env = EmbodiSteerEnv(task, robot=robot, obstacles=obstacles)
     env.reset(seed=args.seed)
