@@ -35,7 +35,7 @@ _DROP_TAGS = ("transmission", "gazebo", "ros2_control")
 _PACKAGE_URI = re.compile(r"package://([^/\"'\s]+)/([^\"'\s<]+)")
 
 # pytorch-kinematics 0.10 keys its MJCF joint map by mjtJoint enums, which stopped comparing equal to
-# the ints MuJoCo >= 3.12 returns; a plain int map restores it (ROBOTS.md, pitfall 1).
+# the ints MuJoCo >= 3.12 returns; a plain int map restores it.
 pk.mjcf.JOINT_TYPE_MAP = {3: "revolute", 2: "prismatic"}
 
 

@@ -1,4 +1,4 @@
-"""Benchmark metrics (SPEC "Metrics"): TSR = success at any step (%), RWD = max normalised reward in [0, 1],
+"""Benchmark metrics: TSR = success at any step (%), RWD = max normalised reward in [0, 1],
 COR = episodes with any robot-obstacle contact (%); SSR = collision-free success (%), ours: TSR alone does not
 say whether an episode was solved cleanly or after touching an obstacle; stops = episodes ended by the arm's
 protective stop (%), which the simulator triggers on hard contact (a stopped episode is a failure)."""

@@ -4,7 +4,8 @@
   obstacle setting;
 - `per_arm_table`: its Table 3 (full per-robot results), one block per task and obstacle setting;
 - `ablation_table`: one row per swept value, averaged over arms and tasks;
-- `check_targets`: the issue's acceptance targets, measured on the rows.
+- `check_targets`: the reproduction's targets (EmbodiSteer vs EE: TSR gain and relative COR reduction; the best
+  TSR of the six methods; Joint vs EE without obstacles), measured on the rows.
 """
 
 from __future__ import annotations

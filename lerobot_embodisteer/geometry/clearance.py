@@ -1,4 +1,4 @@
-"""Whole-body clearance h(q) (SPEC "Whole-body clearance") and its joint-space gradient, in closed form.
+"""Whole-body clearance h(q) and its joint-space gradient, in closed form.
 
 Three soft minima over the k smallest sphere clearances K (m = min d_j), selected by name (`SOFT_MINS`):
 - `topk` (the paper): h = m - (1/tau) log((1/k) sum_K exp(-tau (d_j - m))), in [m, m + log(k)/tau]. It over-reads

@@ -1,4 +1,4 @@
-"""Pose utilities: 6D rotations, SO(3) Log/Exp, UMI relative encode/decode, twists (SPEC "Action representation").
+"""Pose utilities: 6D rotations, SO(3) Log/Exp, UMI relative encode/decode, twists.
 
 Conventions (shared with UMI and pytorch-kinematics):
 - rot6d = the first two *rows* of R, flattened; Gram-Schmidt maps it back.

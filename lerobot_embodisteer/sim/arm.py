@@ -215,7 +215,7 @@ def attach_arm(scene: mujoco.MjSpec, build: ArmBuild, placement: Pose) -> None:
 
 
 def attach_floating_gripper(scene: mujoco.MjSpec, gripper_spec: mujoco.MjSpec, pos, quat) -> None:
-    """The floating gripper (SIM.md 5 (ii)): a free-joint gripper welded to a mocap body, gravity-compensated.
+    """The floating gripper (the embodiment-agnostic training embodiment): a free-joint gripper welded to a mocap body, gravity-compensated.
 
     Names: bodies `gripper/...`, mocap body `gripper_target` (pose = the gripper frame's target).
     """

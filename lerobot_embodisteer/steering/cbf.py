@@ -1,4 +1,4 @@
-"""The closed-form single-constraint CBF-QP (SPEC "CBF-QP guidance").
+"""The closed-form single-constraint CBF-QP.
 
 min 1/2 dq^T H dq  s.t.  a^T dq >= b,  with a = grad h, b = gamma_t (d_safe - h), H = J^T W J + lambda I:
 dq* = 0 if b <= 0, else b / (a^T H^-1 a + eps) H^-1 a. H penalises end-effector motion, so the correction

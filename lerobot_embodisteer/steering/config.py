@@ -1,4 +1,4 @@
-"""Steering settings with the paper's defaults (SPEC "Defaults"); a plain dataclass, usable from the CLI via draccus."""
+"""Steering settings with the paper's defaults; a plain dataclass, usable from the CLI via draccus."""
 
 from __future__ import annotations
 
@@ -37,7 +37,7 @@ CgForm = Literal[CG_FORMS]
 
 @dataclass
 class SteeringConfig:
-    """How to deploy a Cartesian policy on an arm; every field has SPEC's default."""
+    """How to deploy a Cartesian policy on an arm; every field defaults to the paper's value."""
 
     # Which sampler: none | ee | joint | ee_sampling | ee_cbf | joint_cg | embodisteer.
     method: Method = "none"

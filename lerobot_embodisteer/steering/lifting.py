@@ -1,4 +1,4 @@
-"""Jacobian lifting of Cartesian denoising into joint space (SPEC "Algorithm", steps 1-2)."""
+"""Jacobian lifting of Cartesian denoising into joint space (the first two steps of every guided reverse step)."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Guidance strength over the reverse steps (SPEC "Schedule")."""
+"""Guidance strength over the reverse steps."""
 
 from __future__ import annotations
 
