@@ -15,9 +15,7 @@ Shapes: B chunks (environments), H horizon steps, D arm joints; the loop is over
 
 from __future__ import annotations
 
-import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
 
 import torch
 
@@ -26,78 +24,16 @@ from lerobot_embodisteer.geometry.clearance import (
     hinge_cost_and_grad,
     topk_hinge_cost_and_grad,
 )
-from lerobot_embodisteer.geometry.distance import Obstacles
-from lerobot_embodisteer.geometry.kinematics import ArmKinematics
 from lerobot_embodisteer.steering.codec import GRIP, RelativeActionCodec
 from lerobot_embodisteer.steering.config import SteeringConfig
 from lerobot_embodisteer.steering.diagnostics import chunk_diagnostics
 from lerobot_embodisteer.steering.ik import solve_ik
 from lerobot_embodisteer.steering.joint_step import ChunkFrameKinematics, FrameState
+from lerobot_embodisteer.steering.problem import ArmProblem, DenoiseFn, SteeringResult, Timer
 from lerobot_embodisteer.steering.schedule import gamma_schedule
 from lerobot_embodisteer.steering.swept import segment_samples, swept_clearance_and_grad
 
 __all__ = ["ArmProblem", "SteeringResult", "DenoiseFn", "steer_chunk"]
-
-# denoise(x_norm (B', H, 10), k) -> x_norm after reverse step k (U-Net + scheduler, conditioning baked in).
-DenoiseFn = Callable[[torch.Tensor, int], torch.Tensor]
-
-
-@dataclass
-class ArmProblem:
-    """What one inference call knows about the arm and the world."""
-
-    kin: ArmKinematics
-    q_start: torch.Tensor  # (B, D) current joints
-    base_pos: torch.Tensor  # (B, 3) chunk-start EE pose the actions are relative to
-    base_rot: torch.Tensor  # (B, 3, 3)
-    obstacles: Obstacles  # unbatched (O, ...) or batched (B, O, ...)
-    lower: torch.Tensor  # (D,) joint limits (-inf/inf for continuous joints)
-    upper: torch.Tensor
-    # Safety margin (m): one for all rows or (B,) per row (each episode's scene states its own).
-    d_safe: torch.Tensor | float = 0.05
-
-    def margin(self, extra_dims: int = 1) -> torch.Tensor:
-        """d_safe shaped to broadcast against (B, H) (extra_dims=1) or (B, H, N) (extra_dims=2) quantities."""
-        m = torch.as_tensor(self.d_safe, dtype=self.q_start.dtype, device=self.q_start.device)
-        return m.reshape(-1, *([1] * extra_dims)) if m.dim() == 1 else m
-
-
-@dataclass
-class SteeringResult:
-    """A realised chunk: joint targets (None for `none`), EE targets, gripper, and timings/diagnostics."""
-
-    q: torch.Tensor | None  # (B, H, D)
-    ee_pos: torch.Tensor  # (B, H, 3)
-    ee_rot: torch.Tensor  # (B, H, 3, 3)
-    grip: torch.Tensor  # (B, H, 1), unnormalised
-    timings_ms: dict[str, float] = field(default_factory=dict)
-    # (S + 1, B', H, 3): the chunk's EE positions from the initial noise through every reverse step (trace=True).
-    trace_ee_pos: torch.Tensor | None = None
-    # steering.diagnostics: clearances, active / degenerate constraints, IK residual (steering.diagnostics module).
-    info: dict = field(default_factory=dict)
-
-
-class _Timer:
-    """Accumulates wall time per named phase (only when enabled: syncing costs time)."""
-
-    def __init__(self, enabled: bool, device: torch.device) -> None:
-        self.enabled, self.cuda = enabled, device.type == "cuda"
-        self.ms: dict[str, float] = {}
-        self._t = 0.0
-
-    def start(self) -> None:
-        if self.enabled:
-            if self.cuda:
-                torch.cuda.synchronize()
-            self._t = time.perf_counter()
-
-    def lap(self, name: str) -> None:
-        if self.enabled:
-            if self.cuda:
-                torch.cuda.synchronize()
-            now = time.perf_counter()
-            self.ms[name] = self.ms.get(name, 0.0) + 1e3 * (now - self._t)
-            self._t = now
 
 
 def _bh(x: torch.Tensor) -> torch.Tensor:
@@ -106,7 +42,7 @@ def _bh(x: torch.Tensor) -> torch.Tensor:
 
 
 def _cartesian_sample(
-    denoise: DenoiseFn, noise: torch.Tensor, n_steps: int, timer: _Timer, trace: list | None = None
+    denoise: DenoiseFn, noise: torch.Tensor, n_steps: int, timer: Timer, trace: list | None = None
 ) -> torch.Tensor:
     x = noise
     for k in range(n_steps):
@@ -149,7 +85,7 @@ class _JointStep:
     """
 
     def __init__(
-        self, cfg: SteeringConfig, prob: ArmProblem, codec: RelativeActionCodec, timer: _Timer, horizon: int
+        self, cfg: SteeringConfig, prob: ArmProblem, codec: RelativeActionCodec, timer: Timer, horizon: int
     ) -> None:
         self.cfg, self.prob, self.timer = cfg, prob, timer
         self.ck = ChunkFrameKinematics(
@@ -257,7 +193,7 @@ def _joint_space(
     codec: RelativeActionCodec,
     prob: ArmProblem,
     noise: torch.Tensor,
-    timer: _Timer,
+    timer: Timer,
     trace: list | None = None,
 ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor]:
     """-> final joints (B, H, D), normalised gripper (B, H, 1), world TCP positions and rotations of the chunk."""
@@ -313,7 +249,7 @@ def steer_chunk(
     prob describes the arm and the world (every method but `none`); `none` needs base_pos / base_rot instead (the
     chunk-start EE pose the actions are relative to). trace=True also returns the EE positions of the chunk after every reverse step (for visualisation).
     """
-    timer = _Timer(timings, noise.device)
+    timer = Timer(timings, noise.device)
     steps: list | None = [] if trace else None
 
     def cartesian_trace(p0: torch.Tensor, r0: torch.Tensor) -> torch.Tensor | None:

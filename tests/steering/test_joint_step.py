@@ -30,7 +30,8 @@ from lerobot_embodisteer.steering.cbf import cbf_correction, task_metric
 from lerobot_embodisteer.steering.codec import RelativeActionCodec
 from lerobot_embodisteer.steering.config import SteeringConfig
 from lerobot_embodisteer.steering.lifting import lift_update
-from lerobot_embodisteer.steering.sampler import ArmProblem, _JointStep, _Timer, steer_chunk
+from lerobot_embodisteer.steering.problem import Timer
+from lerobot_embodisteer.steering.sampler import ArmProblem, _JointStep, steer_chunk
 
 F64 = torch.float64
 H = 16
@@ -157,7 +158,7 @@ def _compare_step(cfg: SteeringConfig, prob: ArmProblem, seed: int, gamma: float
     q_ref, st_ref, x_ref = _reference_step(
         cfg, prob, codec, q, st.tcp_pos, st.tcp_rot, st.jacobian, x_prev, gamma_t
     )
-    stepper = _JointStep(cfg, prob, codec, _Timer(False, torch.device("cpu")), H)
+    stepper = _JointStep(cfg, prob, codec, Timer(False, torch.device("cpu")), H)
     b, d = prob.q_start.shape
     fs = stepper.ck.fk(q.reshape(b * H, d))
     out = stepper.step(
@@ -218,7 +219,7 @@ def test_step_with_sphere_obstacles_takes_the_general_path():
         )  # fmt: skip
     )
     cfg = SteeringConfig(method="embodisteer", robot="panda")
-    assert not _JointStep(cfg, prob, _codec(), _Timer(False, torch.device("cpu")), H).ck.boxes_only
+    assert not _JointStep(cfg, prob, _codec(), Timer(False, torch.device("cpu")), H).ck.boxes_only
     assert _compare_step(cfg, prob, 0)["corrected"] > 1e-3
 
 
@@ -283,7 +284,7 @@ def test_eager_step_op_budget(case):
     codec = RelativeActionCodec()
     codec.set_stats([-0.15] * 3, [0.15] * 3, [0.0], [0.08])
     cfg = SteeringConfig(method=case.split("_")[0], robot="panda")
-    stepper = _JointStep(cfg, prob, codec, _Timer(False, torch.device("cpu")), H)
+    stepper = _JointStep(cfg, prob, codec, Timer(False, torch.device("cpu")), H)
     q = q0.expand(H, 7) + 0.01 * torch.randn(H, 7)
     fs = stepper.ck.fk(q)
     # A late reverse step: the denoiser's output is near the current chunk (no rotation near pi, the common case).
@@ -303,7 +304,7 @@ def test_eager_step_op_budget(case):
 def test_twist_matches_pose_twist_near_pi():
     prob = _panda_problem(1, True)
     stepper = _JointStep(
-        SteeringConfig(method="joint", robot="panda"), prob, _codec(), _Timer(False, torch.device("cpu")), H
+        SteeringConfig(method="joint", robot="panda"), prob, _codec(), Timer(False, torch.device("cpu")), H
     )
     g = torch.Generator().manual_seed(9)
     rot_a = so3_exp(torch.randn(64, 3, generator=g, dtype=F64))
@@ -389,7 +390,7 @@ def test_ee_cbf_correction_matches_reference(batched):
     b = cfg.gamma * (prob.margin() - h)
     dq = cbf_correction(grad, b, task_metric(st.jacobian, cfg.w_pos, cfg.w_rot, cfg.lambda_cbf), cfg.cbf_eps)
     want = torch.maximum(torch.minimum(q + dq.clamp(-cfg.dq_cbf_max, cfg.dq_cbf_max), prob.upper), prob.lower)
-    stepper = _JointStep(cfg, prob, _codec(), _Timer(False, torch.device("cpu")), H)
+    stepper = _JointStep(cfg, prob, _codec(), Timer(False, torch.device("cpu")), H)
     got = stepper.guide(q.reshape(-1, 7), torch.tensor(cfg.gamma, dtype=F64))[0].view(q.shape)
     assert float((want - q).abs().max()) > 1e-3  # the correction acted
     torch.testing.assert_close(got, want, atol=1e-9, rtol=0)
