@@ -7,9 +7,9 @@ import numpy as np
 import torch
 import trimesh
 
+from lerobot_embodisteer.embodiment.hull_coverage import coverage_report
 from lerobot_embodisteer.embodiment.link_geometry import compile_arm, gripper_mesh, link_meshes
 from lerobot_embodisteer.embodiment.robot import GRIPPER_LINK, Embodiment
-from lerobot_embodisteer.embodiment.sphere_fit import coverage_report
 from lerobot_embodisteer.geometry.poses import pose_twist, so3_log
 
 __all__ = [

@@ -5,9 +5,10 @@ from __future__ import annotations
 import numpy as np
 
 from lerobot_embodisteer.embodiment.checks import posed_coverage
+from lerobot_embodisteer.embodiment.hull_coverage import coverage_report
 from lerobot_embodisteer.embodiment.link_geometry import gripper_mesh, link_meshes
 from lerobot_embodisteer.embodiment.robot import GRIPPER_LINK, Embodiment, load_gripper
-from lerobot_embodisteer.embodiment.sphere_fit import coverage_report, fit_spheres
+from lerobot_embodisteer.embodiment.sphere_fit import fit_spheres
 from lerobot_embodisteer.embodiment.spheres import LinkSpheres, read_spheres, write_spheres
 
 __all__ = ["fit_robot_spheres", "fit_gripper_spheres"]

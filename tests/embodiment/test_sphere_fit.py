@@ -8,14 +8,14 @@ import numpy as np
 import pytest
 import trimesh
 
-from lerobot_embodisteer.embodiment.sphere_fit import (
+from lerobot_embodisteer.embodiment.hull_coverage import (
     coverage_report,
-    fit_spheres,
     hull_planes,
     sphere_directions,
     sphere_protrusion,
     surface_gap,
 )
+from lerobot_embodisteer.embodiment.sphere_fit import fit_spheres
 
 # Targets from the brief: at 6-10 spheres per link, p95 surface gap <= 15 mm and p95 protrusion <= 10 mm.
 GAP_P95_MAX = 0.015
