@@ -1,0 +1,94 @@
+"""Where a task policy fails, measured: the floating gripper (no obstacles) per seed, with the final object pose.
+
+For every episode it prints the outcome, the stage reached (from the staged reward: never grasped < 0.4, grasped
+and carried 0.4-0.8, placed >= 0.8), and at the end of the episode the object's xy distance to its target, its
+height and its uprightness (z of its z axis); the last line is a JSON summary.
+
+    python scripts/failure_stages.py --task mug --checkpoint CKPT --episodes 50 --seed 1000
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+import numpy as np
+
+import lerobot_embodisteer  # noqa: F401  (sets MUJOCO_GL before MuJoCo loads)
+from lerobot_embodisteer.sim.episode import EpisodeHook, run_episodes
+
+
+def _up(quat_wxyz: np.ndarray) -> float:
+    """z component of the body's z axis (1 = upright)."""
+    w, x, y, z = quat_wxyz
+    return float(1.0 - 2.0 * (x * x + y * y))
+
+
+class FinalState(EpisodeHook):
+    """Episode hook keeping each env's last environment_state."""
+
+    def __init__(self) -> None:
+        self.last: dict[int, np.ndarray] = {}
+
+    def on_reset(self, i, env, obs, info) -> None:
+        self.last[i] = obs["environment_state"]
+
+    def on_step(self, i, env, tr) -> None:
+        self.last[i] = tr.next_obs["environment_state"]
+
+
+def _stage(rec) -> str:
+    if rec.success:
+        return "success"
+    r = rec.max_reward
+    return "never grasped" if r < 0.4 else "grasped, not placed" if r < 0.8 else "placed, not released"
+
+
+def main() -> None:
+    import gymnasium as gym
+
+    from lerobot_embodisteer.eval.rollout import PolicyRunner
+    from lerobot_embodisteer.sim.registration import gym_id
+
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--task", required=True)
+    p.add_argument("--checkpoint", required=True, type=Path)
+    p.add_argument("--episodes", type=int, default=50)
+    p.add_argument("--seed", type=int, default=1000)
+    p.add_argument("--batch", type=int, default=10)
+    p.add_argument("--n-action-steps", type=int, default=4)
+    args = p.parse_args()
+    runner = PolicyRunner(args.checkpoint, overrides=[f"--n_action_steps={args.n_action_steps}"])
+    runner.configure("none", "floating")
+    envs = [gym.make(gym_id(args.task), robot="floating", obstacles="none") for _ in range(args.batch)]
+    labels = {"task": args.task, "robot": "floating", "method": "none", "obstacles": "none"}
+    rows = []
+    for start in range(0, args.episodes, args.batch):
+        seeds = list(range(args.seed + start, args.seed + min(start + args.batch, args.episodes)))
+        hook = FinalState()
+        recs = run_episodes(envs[: len(seeds)], runner, seeds, labels, [hook])
+        for i, rec in enumerate(recs):
+            s = hook.last[i]
+            row = {
+                "seed": rec.seed, "stage": _stage(rec), "max_reward": round(rec.max_reward, 3), "steps": rec.steps,
+                "object_target_xy_m": round(float(np.linalg.norm(s[:2] - s[7:9])), 4),
+                "object_z_m": round(float(s[2]), 4), "object_up": round(_up(s[3:7]), 3),
+            }  # fmt: skip
+            rows.append(row)
+            print(json.dumps(row), flush=True)
+    for env in envs:
+        env.close()
+    fails = [r for r in rows if r["stage"] != "success"]
+    stages = {k: sum(r["stage"] == k for r in rows) for k in dict.fromkeys(r["stage"] for r in rows)}
+    dist = np.array([r["object_target_xy_m"] for r in fails]) if fails else np.zeros(0)
+    print(json.dumps({
+        "task": args.task, "checkpoint": str(args.checkpoint), "episodes": len(rows), "stages": stages,
+        "failed_final_xy_m_median": float(np.median(dist)) if len(dist) else None,
+        "failed_final_xy_m_p10_p90": [float(np.percentile(dist, 10)), float(np.percentile(dist, 90))] if len(dist) else None,
+        "failed_upright_fraction": float(np.mean([r["object_up"] > 0.95 for r in fails])) if fails else None,
+    }))  # fmt: skip
+
+
+if __name__ == "__main__":
+    main()
