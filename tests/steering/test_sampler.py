@@ -80,28 +80,15 @@ def test_cartesian_sampler_reaches_target(setup):
 def test_lifting_is_faithful_without_guidance(setup):
     """Joint-space sampling with guidance off ends within 5 mm / 0.02 rad of the Cartesian result (same noise)."""
     _, kin, q0, _, codec, _, denoise, _, _ = setup
-    res = steer_chunk(
-        SteeringConfig(method="joint", robot="panda"),
-        denoise,
-        T,
-        codec,
-        _noise(),
-        _problem(setup, Obstacles.create(dtype=torch.float64)),
-    )
-    pos_err, rot_err = _ee_error(setup, res)
-    assert pos_err < 5e-3 and rot_err < 2e-2, (pos_err, rot_err)
-    assert res.q.shape == (1, H, 7) and torch.allclose(res.grip, torch.full_like(res.grip, 0.02), atol=1e-6)
-    # EE baseline: IK realises the same Cartesian chunk.
-    res_ee = steer_chunk(
-        SteeringConfig(method="ee", robot="panda"),
-        denoise,
-        T,
-        codec,
-        _noise(),
-        _problem(setup, Obstacles.create(dtype=torch.float64)),
-    )
-    pos_err, rot_err = _ee_error(setup, res_ee)
-    assert pos_err < 2e-3 and rot_err < 1e-2, (pos_err, rot_err)
+    # joint: the lifted sample; ee: IK realises the same Cartesian chunk (tighter: no lifting drift).
+    for method, pos_tol, rot_tol in (("joint", 5e-3, 2e-2), ("ee", 2e-3, 1e-2)):
+        prob = _problem(setup, Obstacles.create(dtype=torch.float64))
+        res = steer_chunk(SteeringConfig(method=method, robot="panda"), denoise, T, codec, _noise(), prob)
+        pos_err, rot_err = _ee_error(setup, res)
+        assert pos_err < pos_tol and rot_err < rot_tol, (method, pos_err, rot_err)
+        assert res.q.shape == (1, H, 7) and torch.allclose(
+            res.grip, torch.full_like(res.grip, 0.02), atol=1e-6
+        )
 
 
 def _min_distance(kin, q, obs) -> float:
