@@ -22,29 +22,37 @@ def main() -> None:
     p.add_argument("runs", nargs="+", type=Path)
     p.add_argument("--out", type=Path, default=Path("results"))
     args = p.parse_args()
-    fig, ax = plt.subplots(figsize=(10, 4.5))
-    ax.set_prop_cycle(color=plt.cm.tab20.colors)  # one colour per curve for up to 20 curves
+    curves = [
+        (run, c, json.loads(c.read_text())) for run in args.runs for c in sorted(run.glob("curve_nas*.json"))
+    ]
+    tasks = list(dict.fromkeys(data["task"] for _, _, data in curves))
+    # One panel per task: the runs of one task share axes, so the legends stay short.
+    fig, axes = plt.subplots(1, len(tasks), figsize=(5.2 * len(tasks), 4.5), squeeze=False)
+    panel = dict(zip(tasks, axes[0], strict=True))
+    for ax in axes[0]:
+        ax.set_prop_cycle(color=plt.cm.tab10.colors)
     lines = ["| run, n_action_steps | step | weights | floating TSR [95 % CI] | n |", "|---|---|---|---|---|"]
-    for run in args.runs:
-        for curve in sorted(run.glob("curve_nas*.json")):
-            data = json.loads(curve.read_text())
-            label = f"{run.name} {curve.stem.split('_')[-1]}"  # n_action_steps at evaluation (nas4 / nas8)
-            for weights, style in (("raw", "--"), ("ema", "-")):
-                rows = sorted((r for r in data["rows"] if r["weights"] == weights), key=lambda r: r["step"])
-                if not rows:
-                    continue
-                x = [r["step"] for r in rows]
-                y = [r["tsr"] for r in rows]
-                lo = [r["tsr"] - r["ci95"][0] for r in rows]
-                hi = [r["ci95"][1] - r["tsr"] for r in rows]
-                ax.errorbar(x, y, yerr=[lo, hi], fmt="o" + style, capsize=3, label=f"{label} {weights}")
-                lines += [f"| {label} | {r['step']} | {weights} | {r['tsr']:.0f} [{r['ci95'][0]:.0f}, "
-                          f"{r['ci95'][1]:.0f}] | {r['n']} |" for r in rows]  # fmt: skip
-    ax.set_xlabel("lerobot-train steps")
-    ax.set_ylabel("floating-gripper TSR (%), no obstacles")
-    ax.set_ylim(0, 100)
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=7, bbox_to_anchor=(1.02, 1.0), loc="upper left")
+    for run, curve, data in curves:
+        ax = panel[data["task"]]
+        label = f"{run.name} {curve.stem.split('_')[-1]}"  # n_action_steps at evaluation (nas4 / nas8)
+        for weights, style in (("raw", "--"), ("ema", "-")):
+            rows = sorted((r for r in data["rows"] if r["weights"] == weights), key=lambda r: r["step"])
+            if not rows:
+                continue
+            x = [r["step"] for r in rows]
+            y = [r["tsr"] for r in rows]
+            lo = [r["tsr"] - r["ci95"][0] for r in rows]
+            hi = [r["ci95"][1] - r["tsr"] for r in rows]
+            ax.errorbar(x, y, yerr=[lo, hi], fmt="o" + style, capsize=3, label=f"{label} {weights}")
+            lines += [f"| {label} | {r['step']} | {weights} | {r['tsr']:.0f} [{r['ci95'][0]:.0f}, "
+                      f"{r['ci95'][1]:.0f}] | {r['n']} |" for r in rows]  # fmt: skip
+    for task, ax in panel.items():
+        ax.set_title(task)
+        ax.set_xlabel("lerobot-train steps")
+        ax.set_ylabel("floating-gripper TSR (%), no obstacles")
+        ax.set_ylim(0, 100)
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=6.5, loc="best")
     fig.tight_layout()
     (args.out / "plots").mkdir(parents=True, exist_ok=True)
     fig.savefig(args.out / "plots" / "learning_curve.png", dpi=110)
