@@ -13,12 +13,11 @@ from lerobot.policies.factory import make_pre_post_processors
 
 from lerobot_embodisteer.embodiment.registry import FLOATING
 from lerobot_embodisteer.policy import EmbodiSteerPolicy
-from lerobot_embodisteer.sim.episode import EpisodeHook, EpisodeRecord, Transition, run_episodes
+from lerobot_embodisteer.sim.episode import EpisodeHook, EpisodeRecord, ProgressHook, Transition, run_episodes
 
 __all__ = [
     "FrameHook",
     "PolicyRunner",
-    "ProgressHook",
     "load_policy",
     "rollout",
     "rollout_batch",
@@ -120,17 +119,6 @@ class FrameHook(EpisodeHook):
     def on_step(self, i: int, env, tr: Transition) -> None:
         """One frame per step."""
         self.on_reset(i, env, tr.next_obs, tr.info)
-
-
-class ProgressHook(EpisodeHook):
-    """Calls on_step(t, limit) after every lockstep step (a progress bar)."""
-
-    def __init__(self, on_step) -> None:
-        self.callback = on_step
-
-    def on_lockstep(self, t: int, limit: int) -> None:
-        """Forward the step count."""
-        self.callback(t, limit)
 
 
 def rollout_batch(envs: list, runner: PolicyRunner, seeds: list[int], task: str, robot: str, method: str,

@@ -15,7 +15,15 @@ from typing import Protocol
 
 import numpy as np
 
-__all__ = ["Actor", "EpisodeHook", "EpisodeRecord", "ExpertActor", "Transition", "run_episodes"]
+__all__ = [
+    "Actor",
+    "EpisodeHook",
+    "EpisodeRecord",
+    "ExpertActor",
+    "ProgressHook",
+    "Transition",
+    "run_episodes",
+]
 
 
 @dataclass
@@ -103,6 +111,17 @@ class EpisodeHook:
 
     def on_end(self, i: int, env, record: EpisodeRecord) -> None:
         """Env i's episode is over (called for every env once the whole batch is)."""
+
+
+class ProgressHook(EpisodeHook):
+    """Calls on_step(t, limit) after every lockstep step (a progress bar)."""
+
+    def __init__(self, on_step) -> None:
+        self.callback = on_step
+
+    def on_lockstep(self, t: int, limit: int) -> None:
+        """Forward the step count."""
+        self.callback(t, limit)
 
 
 def run_episodes(

@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from lerobot_embodisteer.sim.episode import EpisodeHook, Transition, run_episodes
+from lerobot_embodisteer.sim.episode import EpisodeHook, ProgressHook, Transition, run_episodes
 
 __all__ = ["RerunRecorder", "clearance_colors", "record_episode"]
 
@@ -183,7 +183,7 @@ def record_episode(
         unit="step",
         disable=not progress,
     )
-    progress_hook = _Progress(bar)
+    progress_hook = ProgressHook(lambda t, limit: bar.update())
     labels = {"task": task, "robot": robot, "method": method, "obstacles": obstacles}
     policy.record_trace = True
     try:
@@ -195,14 +195,6 @@ def record_episode(
         rec.flush()
         rec.disconnect()
     return {**record.to_dict(), "chunks": recorder.n_chunks, "rrd": str(path)}
-
-
-class _Progress(EpisodeHook):
-    def __init__(self, bar) -> None:
-        self.bar = bar
-
-    def on_lockstep(self, t: int, limit: int) -> None:
-        self.bar.update()
 
 
 def _base_chunk(policy, batch: dict, noise: torch.Tensor):
