@@ -30,7 +30,7 @@ from lerobot_embodisteer.embodiment.registry import FLOATING
 from lerobot_embodisteer.eval.ablations import Ablation, parse_ablation
 from lerobot_embodisteer.eval.eval_units import EvalUnit, run_units
 from lerobot_embodisteer.eval.report import check_targets
-from lerobot_embodisteer.eval.results_files import checkpoint_recipe, machine_info, write_reports
+from lerobot_embodisteer.eval.results_files import checkpoint_recipe, machine_info, recipe_text, write_reports
 from lerobot_embodisteer.sim.tasks import TASKS
 from lerobot_embodisteer.steering.config import PAPER_METHODS
 
@@ -259,11 +259,19 @@ def embed_stage(cfg: ReproduceConfig, ckpts: dict[str, Path], rows: list[dict]) 
             else f"TSR {a['tsr']:.1f} %, COR {a['cor']:.1f} % ({a['n_episodes']} episodes)"
         )
 
-    provenance = "\n".join(
-        [
+    if (
+        task in cfg.checkpoints
+    ):  # trained elsewhere: say what its own config files record, not this run's settings
+        origin = f"Evaluated by `embodisteer reproduce` ({datetime.now(UTC).date()}); trained on scripted floating-gripper `{task}` demos: {recipe_text(checkpoint_recipe(ckpts[task]))}."
+    else:
+        origin = (
             f"Trained by `embodisteer reproduce` ({datetime.now(UTC).date()}) on {cfg.demos} scripted floating-gripper "
             f"`{task}` demos: `--policy.preset={cfg.preset}`, {cfg.steps} lerobot-train steps, batch {cfg.batch_size}, "
-            f"lr {cfg.lr}, n_action_steps {cfg.n_action_steps}, seed {cfg.seed}{', EMA weights (--ema.type=warmup)' if cfg.ema else ''}. Weight matrices stored in float16.",
+            f"lr {cfg.lr}, n_action_steps {cfg.n_action_steps}, seed {cfg.seed}{', EMA weights (--ema.type=warmup)' if cfg.ema else ''}."
+        )
+    provenance = "\n".join(
+        [
+            f"{origin} Weight matrices stored in float16.",
             "",
             f"- floating gripper, no obstacles: {fmt(base)}",
             f"- `ee` on {', '.join(cfg.robots)}, obstacles `{obst}`: {fmt(ee)}",

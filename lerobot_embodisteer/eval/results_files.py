@@ -15,7 +15,7 @@ from lerobot_embodisteer.eval.report import (
     targets_table,
 )
 
-__all__ = ["checkpoint_recipe", "machine_info", "write_reports"]
+__all__ = ["checkpoint_recipe", "machine_info", "recipe_text", "write_reports"]
 
 
 def machine_info(device: str) -> dict:
@@ -63,6 +63,12 @@ def checkpoint_recipe(path: str | Path) -> dict:
         pol = t.get("policy", {})
         out.update(steps=t.get("steps"), batch_size=t.get("batch_size"), lr=pol.get("optimizer_lr"),
                    preset=pol.get("preset"), ema=bool(t.get("ema")))  # fmt: skip
+    # train_config's `steps` is the run's whole schedule; a checkpoint saved before its end knows its own step.
+    state = path.parent / "training_state" / "training_step.json"
+    if state.is_file():
+        step = json.loads(state.read_text()).get("step")
+        if step is not None and step != out.get("steps"):
+            out.update(schedule_steps=out.get("steps"), steps=step)
     config = path / "config.json"
     if config.is_file():
         c = json.loads(config.read_text())
@@ -82,11 +88,18 @@ def _policy_lines(meta: dict, cfgd: dict) -> list[str]:
             f"{'wrist images + ' if cfgd['images'] else ''}state observations"
         ]
     return [
-        f"- Policy `{task}` ({meta['checkpoints'][task]}): {r.get('preset')} preset, {r.get('steps')} lerobot-train steps "
+        f"- Policy `{task}` ({meta['checkpoints'][task]}): {recipe_text(r)}" for task, r in recipes.items()
+    ]
+
+
+def recipe_text(r: dict) -> str:
+    """One line describing a checkpoint_recipe: preset, steps, batch, lr, EMA, n_action_steps, observations."""
+    of = f" of a {r['schedule_steps']}-step schedule" if r.get("schedule_steps") else ""
+    return (
+        f"{r.get('preset')} preset, {r.get('steps')} lerobot-train steps{of} "
         f"(batch {r.get('batch_size')}, lr {r.get('lr')}{', EMA weights' if r.get('ema') else ''}), "
         f"n_action_steps {r.get('n_action_steps')}, {'wrist images + ' if r.get('images') else ''}state observations"
-        for task, r in recipes.items()
-    ]
+    )
 
 
 def write_reports(results: dict, out: Path) -> None:

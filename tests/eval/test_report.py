@@ -114,3 +114,42 @@ def test_wilson_interval_and_plot_colours(rows, tmp_path):
     assert set(METHOD_ORDER) <= set(METHOD_COLORS) and len(set(METHOD_COLORS.values())) == len(METHOD_COLORS)
     png = plot_per_arm(rows, tmp_path / "p.png")
     assert png.stat().st_size > 5000
+
+
+def _write(path, obj):
+    import json
+
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(obj))
+
+
+def test_checkpoint_recipe_reads_the_checkpoint_step_not_the_schedule(tmp_path):
+    from lerobot_embodisteer.eval.results_files import checkpoint_recipe, recipe_text
+
+    ckpt = tmp_path / "checkpoints" / "008000" / "pretrained_model_ema"
+    train = {
+        "steps": 12000,
+        "batch_size": 64,
+        "ema": {"type": "warmup"},
+        "policy": {"optimizer_lr": 5e-4, "preset": "cpu"},
+    }
+    _write(ckpt / "train_config.json", train)
+    _write(ckpt / "config.json", {"n_action_steps": 4, "input_features": {"observation.state": {}}})
+    # Without the training state (an exported copy) the schedule length is all that is known.
+    assert checkpoint_recipe(ckpt)["steps"] == 12000
+    _write(ckpt.parent / "training_state" / "training_step.json", {"step": 8000})
+    r = checkpoint_recipe(ckpt)
+    assert (r["steps"], r["schedule_steps"], r["lr"], r["ema"], r["images"]) == (
+        8000,
+        12000,
+        5e-4,
+        True,
+        False,
+    )
+    assert (
+        "8000 lerobot-train steps of a 12000-step schedule (batch 64, lr 0.0005, EMA weights)"
+        in recipe_text(r)
+    )
+    # The checkpoint at the end of its run reports one number.
+    _write(ckpt.parent / "training_state" / "training_step.json", {"step": 12000})
+    assert "schedule" not in recipe_text(checkpoint_recipe(ckpt))
