@@ -153,3 +153,34 @@ def test_checkpoint_recipe_reads_the_checkpoint_step_not_the_schedule(tmp_path):
     # The checkpoint at the end of its run reports one number.
     _write(ckpt.parent / "training_state" / "training_step.json", {"step": 12000})
     assert "schedule" not in recipe_text(checkpoint_recipe(ckpt))
+
+
+def _results(rows, tasks, created, **config):
+    machine = {"processor": "x86_64", "cpu_count": 2, "torch": "2", "torch_threads": 1, "device": "cpu",
+               "lerobot": "0.7.1", "mujoco": "4", "platform": "Linux", "python": "3.12"}  # fmt: skip
+    cfg = {"tasks": tasks, "robots": ["ur5", "panda"], "methods": ["ee", "ee_cbf", "embodisteer"],
+           "obstacles": ["none", "random"], "seed": 0, "floating": True, "preset": "cpu", **config}  # fmt: skip
+    meta = {"created": created, "machine": machine, "seeds": [0, 9], "episodes_per_row": 10, "config": cfg,
+            "checkpoints": {t: f"ckpt/{t}" for t in tasks}, "recipes": {t: {"steps": 8000} for t in tasks},
+            "embedded": None, "wall_s": 60.0}  # fmt: skip
+    return {"meta": meta, "rows": [r for r in rows if r["task"] in tasks], "ablations": [], "targets": []}
+
+
+def test_merged_results_keep_every_row_and_name_their_sources(rows, tmp_path):
+    from lerobot_embodisteer.eval.results_files import merge_results, write_reports
+
+    a, b = _results(rows, ["place"], "2026-12-16"), _results(rows, ["lever"], "2026-12-18")
+    merged = merge_results([a, b], ["old/results.json", "new/results.json"])
+    assert merged["rows"] == a["rows"] + b["rows"] and merged["meta"]["config"]["tasks"] == ["place", "lever"]
+    assert merged["targets"] == check_targets(rows)
+    assert merged["meta"]["checkpoints"] == {"place": "ckpt/place", "lever": "ckpt/lever"}
+    write_reports(merged, tmp_path)
+    md = (tmp_path / "results.md").read_text()
+    assert (
+        "- `old/results.json` (2026-12-16): place" in md and "- `new/results.json` (2026-12-18): lever" in md
+    )
+    # Rows that are not comparable, or the same task twice, are refused with the field that differs.
+    with pytest.raises(ValueError, match=r"meta.config.robots"):
+        merge_results([a, _results(rows, ["lever"], "x", robots=["ur5"])], ["a", "b"])
+    with pytest.raises(ValueError, match=r"task 'place' is in both a and b"):
+        merge_results([a, a], ["a", "b"])
