@@ -1,10 +1,13 @@
-"""Where a task policy fails, measured: the floating gripper (no obstacles) per seed, with the final object pose.
+"""Where a task policy fails, measured: per seed (no obstacles), with the final object pose, on the floating gripper
+or on an arm with a deployment method (`--robot panda --method ee`).
 
 For every episode it prints the outcome, the stage reached (from the staged reward: never grasped < 0.4, grasped
 and carried 0.4-0.8, placed >= 0.8), and at the end of the episode the object's xy distance to its target, its
-height and its uprightness (z of its z axis); the last line is a JSON summary.
+height and its uprightness (z of its z axis); in `ee` mode also the mean / max TCP error of the arm's IK solutions
+(m). The last line is a JSON summary.
 
     python scripts/failure_stages.py --task mug --checkpoint CKPT --episodes 50 --seed 1000
+    python scripts/failure_stages.py --task mug --checkpoint CKPT --robot panda --method joint --episodes 20 --seed 0
 """
 
 from __future__ import annotations
@@ -30,12 +33,15 @@ class FinalState(EpisodeHook):
 
     def __init__(self) -> None:
         self.last: dict[int, np.ndarray] = {}
+        self.ik_errors: dict[int, list[float]] = {}
 
     def on_reset(self, i, env, obs, info) -> None:
         self.last[i] = obs["environment_state"]
+        self.ik_errors[i] = []
 
     def on_step(self, i, env, tr) -> None:
         self.last[i] = tr.next_obs["environment_state"]
+        self.ik_errors[i].append(float(tr.info.get("ik_error", 0.0)))
 
 
 def _stage(rec) -> str:
@@ -49,6 +55,7 @@ def main() -> None:
     import gymnasium as gym
 
     from lerobot_embodisteer.eval.rollout import PolicyRunner
+    from lerobot_embodisteer.sim.control import control_mode_for
     from lerobot_embodisteer.sim.registration import gym_id
 
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -58,11 +65,18 @@ def main() -> None:
     p.add_argument("--seed", type=int, default=1000)
     p.add_argument("--batch", type=int, default=10)
     p.add_argument("--n-action-steps", type=int, default=4)
+    p.add_argument("--robot", default="floating", help="floating (default) or a registered arm")
+    p.add_argument("--method", default=None, help="deployment method on an arm (default: none / ee)")
     args = p.parse_args()
+    method = args.method or ("none" if args.robot == "floating" else "ee")
     runner = PolicyRunner(args.checkpoint, overrides=[f"--n_action_steps={args.n_action_steps}"])
-    runner.configure("none", "floating")
-    envs = [gym.make(gym_id(args.task), robot="floating", obstacles="none") for _ in range(args.batch)]
-    labels = {"task": args.task, "robot": "floating", "method": "none", "obstacles": "none"}
+    runner.configure(method, args.robot)
+    mode = control_mode_for(method, args.robot)
+    envs = [
+        gym.make(gym_id(args.task), robot=args.robot, obstacles="none", control_mode=mode)
+        for _ in range(args.batch)
+    ]
+    labels = {"task": args.task, "robot": args.robot, "method": method, "obstacles": "none"}
     rows = []
     for start in range(0, args.episodes, args.batch):
         seeds = list(range(args.seed + start, args.seed + min(start + args.batch, args.episodes)))
@@ -74,6 +88,8 @@ def main() -> None:
                 "seed": rec.seed, "stage": _stage(rec), "max_reward": round(rec.max_reward, 3), "steps": rec.steps,
                 "object_target_xy_m": round(float(np.linalg.norm(s[:2] - s[7:9])), 4),
                 "object_z_m": round(float(s[2]), 4), "object_up": round(_up(s[3:7]), 3),
+                "ik_error_mean_m": round(float(np.mean(hook.ik_errors[i])), 5),
+                "ik_error_max_m": round(float(np.max(hook.ik_errors[i])), 5),
             }  # fmt: skip
             rows.append(row)
             print(json.dumps(row), flush=True)
@@ -83,7 +99,8 @@ def main() -> None:
     stages = {k: sum(r["stage"] == k for r in rows) for k in dict.fromkeys(r["stage"] for r in rows)}
     dist = np.array([r["object_target_xy_m"] for r in fails]) if fails else np.zeros(0)
     print(json.dumps({
-        "task": args.task, "checkpoint": str(args.checkpoint), "episodes": len(rows), "stages": stages,
+        "task": args.task, "robot": args.robot, "method": method, "checkpoint": str(args.checkpoint),
+        "episodes": len(rows), "stages": stages,
         "failed_final_xy_m_median": float(np.median(dist)) if len(dist) else None,
         "failed_final_xy_m_p10_p90": [float(np.percentile(dist, 10)), float(np.percentile(dist, 90))] if len(dist) else None,
         "failed_upright_fraction": float(np.mean([r["object_up"] > 0.95 for r in fails])) if fails else None,
