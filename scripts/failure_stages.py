@@ -3,8 +3,9 @@ or on an arm with a deployment method (`--robot panda --method ee`).
 
 For every episode it prints the outcome, the stage reached (from the staged reward: never grasped < 0.4, grasped
 and carried 0.4-0.8, placed >= 0.8), and at the end of the episode the object's xy distance to its target, its
-height and its uprightness (z of its z axis); in `ee` mode also the mean / max TCP error of the arm's IK solutions
-(m). The last line is a JSON summary.
+height and its uprightness (z of its z axis), the mean / max TCP error of the arm's IK solutions (m, `ee` mode), the
+mean distance between the TCP reached and the one commanded, and how abruptly the commanded TCP moves (95th
+percentile of its second difference per step, m). The last line is a JSON summary.
 
     python scripts/failure_stages.py --task mug --checkpoint CKPT --episodes 50 --seed 1000
     python scripts/failure_stages.py --task mug --checkpoint CKPT --robot panda --method joint --episodes 20 --seed 0
@@ -17,6 +18,7 @@ import json
 from pathlib import Path
 
 import numpy as np
+import torch
 
 import lerobot_embodisteer  # noqa: F401  (sets MUJOCO_GL before MuJoCo loads)
 from lerobot_embodisteer.sim.episode import EpisodeHook, run_episodes
@@ -29,19 +31,34 @@ def _up(quat_wxyz: np.ndarray) -> float:
 
 
 class FinalState(EpisodeHook):
-    """Episode hook keeping each env's last environment_state."""
+    """Episode hook keeping each env's last environment_state, the IK errors and the commanded TCP positions."""
 
     def __init__(self) -> None:
         self.last: dict[int, np.ndarray] = {}
         self.ik_errors: dict[int, list[float]] = {}
+        self.commanded: dict[int, list[np.ndarray]] = {}  # TCP position each step's action asks for
+        self.lag: dict[int, list[float]] = {}  # |reached TCP - commanded TCP| after the step (m)
 
     def on_reset(self, i, env, obs, info) -> None:
         self.last[i] = obs["environment_state"]
-        self.ik_errors[i] = []
+        self.ik_errors[i], self.commanded[i], self.lag[i] = [], [], []
 
     def on_step(self, i, env, tr) -> None:
         self.last[i] = tr.next_obs["environment_state"]
         self.ik_errors[i].append(float(tr.info.get("ik_error", 0.0)))
+        e = env.unwrapped
+        if e.embodiment is not None and e.control_mode == "joint":  # joint targets: the TCP their FK puts
+            q = torch.as_tensor(tr.action[: e.embodiment.dof], dtype=torch.float64)
+            target = e.driver.kin(q).tcp_pos.numpy().reshape(3)
+        else:
+            target = np.asarray(tr.action[:3], dtype=np.float64)
+        self.commanded[i].append(target)
+        self.lag[i].append(float(np.linalg.norm(e.tcp_pos() - target)))
+
+    def jerkiness(self, i: int) -> float:
+        """95th percentile of the commanded TCP's second difference per step (m): how abruptly targets change."""
+        c = np.asarray(self.commanded[i])
+        return float(np.percentile(np.linalg.norm(np.diff(c, 2, axis=0), axis=1), 95)) if len(c) > 2 else 0.0
 
 
 def _stage(rec) -> str:
@@ -90,6 +107,8 @@ def main() -> None:
                 "object_z_m": round(float(s[2]), 4), "object_up": round(_up(s[3:7]), 3),
                 "ik_error_mean_m": round(float(np.mean(hook.ik_errors[i])), 5),
                 "ik_error_max_m": round(float(np.max(hook.ik_errors[i])), 5),
+                "tcp_lag_mean_m": round(float(np.mean(hook.lag[i])), 4),
+                "command_jerk_p95_m": round(hook.jerkiness(i), 4),
             }  # fmt: skip
             rows.append(row)
             print(json.dumps(row), flush=True)
@@ -104,6 +123,10 @@ def main() -> None:
         "failed_final_xy_m_median": float(np.median(dist)) if len(dist) else None,
         "failed_final_xy_m_p10_p90": [float(np.percentile(dist, 10)), float(np.percentile(dist, 90))] if len(dist) else None,
         "failed_upright_fraction": float(np.mean([r["object_up"] > 0.95 for r in fails])) if fails else None,
+        "command_jerk_p95_m_median": {
+            k: float(np.median([r["command_jerk_p95_m"] for r in rows if (r["stage"] == "success") == (k == "success")]))
+            for k in ("success", "failure") if any((r["stage"] == "success") == (k == "success") for r in rows)
+        },
     }))  # fmt: skip
 
 
