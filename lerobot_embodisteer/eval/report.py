@@ -19,6 +19,8 @@ __all__ = [
     "METHOD_COLORS",
     "METHOD_NAMES",
     "wilson_interval",
+    "fisher_p",
+    "significance_table",
     "METHOD_ORDER",
     "average",
     "ordered",
@@ -63,6 +65,14 @@ def wilson_interval(percent: float, n: int, z: float = 1.96) -> tuple[float, flo
     centre = (p + z * z / (2 * n)) / den
     half = z * ((p * (1 - p) / n + z * z / (4 * n * n)) ** 0.5) / den
     return (100.0 * max(0.0, centre - half), 100.0 * min(1.0, centre + half))
+
+
+def fisher_p(percent_a: float, n_a: int, percent_b: float, n_b: int) -> float:
+    """Two-sided Fisher exact p of two rates (in %) over n_a and n_b episodes."""
+    from scipy.stats import fisher_exact
+
+    ka, kb = round(percent_a * n_a / 100.0), round(percent_b * n_b / 100.0)
+    return float(fisher_exact([[ka, n_a - ka], [kb, n_b - kb]])[1])
 
 
 def _interval(percent: float, n: int) -> str:
@@ -182,6 +192,40 @@ def safe_success_table(rows: Sequence[dict]) -> str:
     return _markdown(["Obstacles", "Method", "TSR", "COR", "SSR (success without collision)"], body)
 
 
+def significance_table(rows: Sequence[dict], baseline: str = "ee", alpha: float = 0.05) -> str:
+    """Each method against `baseline` per obstacle setting (all arms and tasks pooled): TSR / COR with 95 %
+    intervals, the difference and its two-sided Fisher exact p; `*` marks p < alpha."""
+    body = []
+    for obst in ordered((r["obstacles"] for r in rows), ("none",)):
+        base = average(rows, obstacles=obst, method=baseline)
+        if base is None:
+            continue
+        for m in ordered((r["method"] for r in rows if r["obstacles"] == obst), METHOD_ORDER):
+            a = average(rows, obstacles=obst, method=m)
+            cells = [obst, METHOD_NAMES.get(m, m), str(a["n_episodes"])]
+            for k in ("tsr", "cor"):
+                cells.append(f"{a[k]:.1f}{_interval(a[k], a['n_episodes'])}")
+                if m == baseline:
+                    cells.append("(baseline)")
+                    continue
+                pv = fisher_p(a[k], a["n_episodes"], base[k], base["n_episodes"])
+                cells.append(f"{a[k] - base[k]:+.1f}, p = {pv:.2g}{' *' if pv < alpha else ''}")
+            body.append(cells)
+    name = METHOD_NAMES.get(baseline, baseline)
+    return _markdown(
+        [
+            "Obstacles",
+            "Method",
+            "episodes",
+            "TSR [95 % CI]",
+            f"TSR vs {name}",
+            "COR [95 % CI]",
+            f"COR vs {name}",
+        ],
+        body,
+    )
+
+
 def ablation_table(rows: Sequence[dict]) -> str:
     """One line per (ablation, value): TSR / RWD / COR averaged over the arms and tasks it ran on."""
     body = []
@@ -191,11 +235,14 @@ def ablation_table(rows: Sequence[dict]) -> str:
             a = average(sub, value=value)
             method = sub[0]["method"]
             ssr = f"{a['ssr']:.1f}" if "ssr" in a else ""
+            n = a["n_episodes"]
             body.append(
-                [name, value, METHOD_NAMES.get(method, method), f"{a['tsr']:.1f}", f"{a['rwd']:.3f}",
-                 f"{a['cor']:.1f}", ssr, str(a["n_episodes"])]
+                [name, value, METHOD_NAMES.get(method, method), f"{a['tsr']:.1f}{_interval(a['tsr'], n)}",
+                 f"{a['rwd']:.3f}", f"{a['cor']:.1f}{_interval(a['cor'], n)}", ssr, str(n)]
             )  # fmt: skip
-    return _markdown(["Ablation", "Value", "Method", "TSR", "RWD", "COR", "SSR", "episodes"], body)
+    return _markdown(
+        ["Ablation", "Value", "Method", "TSR [95 % CI]", "RWD", "COR [95 % CI]", "SSR", "episodes"], body
+    )
 
 
 def check_targets(rows: Sequence[dict]) -> list[dict]:

@@ -12,6 +12,7 @@ from lerobot_embodisteer.eval.report import (
     main_table,
     per_arm_table,
     safe_success_table,
+    significance_table,
     targets_table,
 )
 
@@ -139,6 +140,13 @@ def write_reports(results: dict, out: Path) -> None:
         "## Main table (paper Table 1: averaged over arms)",
         "",
         main_table(rows),
+        "",
+        "## Which differences are significant",
+        "",
+        "Every method against EE, all arms and tasks of an obstacle setting pooled (episodes), with binomial 95 %",
+        "(Wilson) intervals and the two-sided Fisher exact p of the difference; `*`: p < 0.05.",
+        "",
+        significance_table(rows),
         "",
         "## Collision-free success (averaged over arms and tasks)",
         "",

@@ -92,8 +92,31 @@ def test_ablation_table():
     rows = [dict(_row("place", r, "embodisteer", "random", t, c), ablation="gamma", value=v)
             for v, t, c in (("0.0", 40, 50), ("1.0", 60, 10)) for r in ("ur5", "panda")]  # fmt: skip
     lines = ablation_table(rows).splitlines()
-    assert lines[2] == "| gamma | 0.0 | EmbodiSteer | 40.0 | 0.500 | 50.0 |  | 20 |"  # no ssr in these rows
-    assert lines[3] == "| gamma | 1.0 | EmbodiSteer | 60.0 | 0.500 | 10.0 |  | 20 |"
+    # Wilson intervals of 8 / 20 and 10 / 20 (scipy's binomtest(...).proportion_ci(method="wilson") agrees)
+    assert (
+        lines[2] == "| gamma | 0.0 | EmbodiSteer | 40.0 [22-61] | 0.500 | 50.0 [30-70] |  | 20 |"
+    )  # no ssr here
+    assert lines[3] == "| gamma | 1.0 | EmbodiSteer | 60.0 [39-78] | 0.500 | 10.0 [3-30] |  | 20 |"
+
+
+def test_significance_table_pools_arms_and_tests_against_ee(rows):
+    from scipy.stats import fisher_exact
+
+    from lerobot_embodisteer.eval.report import fisher_p, significance_table
+
+    # fisher_p works on the counts behind the rates: 12 / 20 vs 4 / 20.
+    assert fisher_p(60.0, 20, 20.0, 20) == pytest.approx(fisher_exact([[12, 8], [4, 16]])[1])
+    lines = significance_table(rows).splitlines()
+    assert lines[0].startswith("| Obstacles | Method | episodes | TSR [95 % CI] | TSR vs EE |")
+    by = {tuple(c.strip() for c in line.split("|")[1:3]): line for line in lines[2:]}
+    assert "(baseline)" in by[("random", "EE")] and "(baseline)" in by[("none", "EE")]
+    # random, pooled over 2 tasks x 2 arms (40 episodes): EE TSR 35 % / COR 60 %, EmbodiSteer TSR 65 % / COR 15 %
+    es = by[("random", "EmbodiSteer")]
+    p_tsr, p_cor = fisher_p(65.0, 40, 35.0, 40), fisher_p(15.0, 40, 60.0, 40)
+    assert f"+30.0, p = {p_tsr:.2g} *" in es and f"-45.0, p = {p_cor:.2g} *" in es and "| 40 |" in es
+    # Joint vs EE without obstacles differs by 2 points: not significant, no star.
+    joint = by[("none", "Joint")]
+    assert "-2.0, p = 1" in joint and "*" not in joint
 
 
 def test_safe_success_table():
