@@ -11,7 +11,7 @@ import json
 from pathlib import Path
 
 from lerobot_embodisteer.eval.ablations import ABLATIONS
-from lerobot_embodisteer.eval.report import METHOD_NAMES, ablation_table, average, fisher_p
+from lerobot_embodisteer.eval.report import METHOD_NAMES, ablation_table, average, difference_cell
 from lerobot_embodisteer.steering.config import SteeringConfig
 
 
@@ -44,11 +44,9 @@ def main() -> None:
             if v == d:
                 continue
             a = average(sub, value=v)
-            cells = [
-                f"{a[k] - base[k]:+.1f}, p = {fisher_p(a[k], a['n_episodes'], base[k], base['n_episodes']):.2g}"
-                for k in ("tsr", "cor")
-            ]
-            lines.append(f"| {name} | {v} (vs {d}) | {cells[0]} | {cells[1]} |")
+            lines.append(
+                f"| {name} | {v} (vs {d}) | {difference_cell(a, base, 'tsr')} | {difference_cell(a, base, 'cor')} |"
+            )
     print("\n".join(lines) + "\n")
     print("| run | method | TSR | COR | episodes |\n|---|---|---|---|---|")
     for f, run in zip(args.results, runs, strict=True):

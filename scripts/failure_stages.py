@@ -115,6 +115,7 @@ def main() -> None:
     for env in envs:
         env.close()
     fails = [r for r in rows if r["stage"] != "success"]
+    groups = {"success": [r for r in rows if r["stage"] == "success"], "failure": fails}
     stages = {k: sum(r["stage"] == k for r in rows) for k in dict.fromkeys(r["stage"] for r in rows)}
     dist = np.array([r["object_target_xy_m"] for r in fails]) if fails else np.zeros(0)
     print(json.dumps({
@@ -124,8 +125,7 @@ def main() -> None:
         "failed_final_xy_m_p10_p90": [float(np.percentile(dist, 10)), float(np.percentile(dist, 90))] if len(dist) else None,
         "failed_upright_fraction": float(np.mean([r["object_up"] > 0.95 for r in fails])) if fails else None,
         "command_jerk_p95_m_median": {
-            k: float(np.median([r["command_jerk_p95_m"] for r in rows if (r["stage"] == "success") == (k == "success")]))
-            for k in ("success", "failure") if any((r["stage"] == "success") == (k == "success") for r in rows)
+            k: float(np.median([r["command_jerk_p95_m"] for r in group])) for k, group in groups.items() if group
         },
     }))  # fmt: skip
 

@@ -20,6 +20,7 @@ __all__ = [
     "METHOD_NAMES",
     "wilson_interval",
     "fisher_p",
+    "difference_cell",
     "significance_table",
     "METHOD_ORDER",
     "average",
@@ -73,6 +74,13 @@ def fisher_p(percent_a: float, n_a: int, percent_b: float, n_b: int) -> float:
 
     ka, kb = round(percent_a * n_a / 100.0), round(percent_b * n_b / 100.0)
     return float(fisher_exact([[ka, n_a - ka], [kb, n_b - kb]])[1])
+
+
+def difference_cell(a: dict, base: dict, key: str, alpha: float | None = None) -> str:
+    """`+d.d, p = P` for one averaged rate against a baseline's (`average` dicts); ` *` when p < alpha."""
+    pv = fisher_p(a[key], a["n_episodes"], base[key], base["n_episodes"])
+    star = " *" if alpha is not None and pv < alpha else ""
+    return f"{a[key] - base[key]:+.1f}, p = {pv:.2g}{star}"
 
 
 def _interval(percent: float, n: int) -> str:
@@ -208,8 +216,7 @@ def significance_table(rows: Sequence[dict], baseline: str = "ee", alpha: float 
                 if m == baseline:
                     cells.append("(baseline)")
                     continue
-                pv = fisher_p(a[k], a["n_episodes"], base[k], base["n_episodes"])
-                cells.append(f"{a[k] - base[k]:+.1f}, p = {pv:.2g}{' *' if pv < alpha else ''}")
+                cells.append(difference_cell(a, base, k, alpha))
             body.append(cells)
     name = METHOD_NAMES.get(baseline, baseline)
     return _markdown(

@@ -259,10 +259,13 @@ def embed_stage(cfg: ReproduceConfig, ckpts: dict[str, Path], rows: list[dict]) 
             else f"TSR {a['tsr']:.1f} %, COR {a['cor']:.1f} % ({a['n_episodes']} episodes)"
         )
 
-    if (
-        task in cfg.checkpoints
-    ):  # trained elsewhere: say what its own config files record, not this run's settings
-        origin = f"Evaluated by `embodisteer reproduce` ({datetime.now(UTC).date()}); trained on scripted floating-gripper `{task}` demos: {recipe_text(checkpoint_recipe(ckpts[task]))}."
+    # Trained elsewhere: say what its own config files record, not this run's settings.
+    if task in cfg.checkpoints:
+        recipe = recipe_text(checkpoint_recipe(ckpts[task]))
+        origin = (
+            f"Evaluated by `embodisteer reproduce` ({datetime.now(UTC).date()}); trained on scripted "
+            f"floating-gripper `{task}` demos: {recipe}."
+        )
     else:
         origin = (
             f"Trained by `embodisteer reproduce` ({datetime.now(UTC).date()}) on {cfg.demos} scripted floating-gripper "
