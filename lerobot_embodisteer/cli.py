@@ -99,7 +99,7 @@ def cmd_reproduce(args) -> int:
         robots=split_list(args.robots) if args.robots else defaults.robots,
         methods=split_list(args.methods) if args.methods else defaults.methods,
         obstacles=split_list(args.obstacles),
-        episodes=args.episodes, seed=args.seed, demos=args.demos, images=args.images, preset=args.preset,
+        episodes=args.episodes, seed=args.seed, eval_seed=args.eval_seed, demos=args.demos, images=args.images, preset=args.preset,
         steps=args.steps, batch_size=args.batch_size, lr=args.lr, ema=args.ema, n_action_steps=args.n_action_steps,
         device=args.policy.device, jobs=args.jobs, checkpoints=ckpts,
         ablations=[a.strip() for a in args.ablations.split(";") if a.strip()],
@@ -111,7 +111,7 @@ def cmd_reproduce(args) -> int:
     )  # fmt: skip
     from lerobot_embodisteer.eval.runner import check_eval_args
 
-    check(check_eval_args, cfg.tasks, cfg.robots, cfg.methods, cfg.obstacles, cfg.episodes, cfg.seed)
+    check(check_eval_args, cfg.tasks, cfg.robots, cfg.methods, cfg.obstacles, cfg.episodes, cfg.eval_seed)
     for path in ckpts.values():
         check(check_policy_path, path)
     try:

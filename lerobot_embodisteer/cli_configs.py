@@ -11,6 +11,8 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Literal
 
+from lerobot_embodisteer.eval.seeds import EVAL_SEED
+
 __all__ = [
     "COMMANDS",
     "BenchCmd",
@@ -102,7 +104,7 @@ class EvalCmd:
     methods: str = "ee,embodisteer"
     obstacles: str = "random"  # comma-separated: none | random | a layout name | a scene name or YAML path
     episodes: int = 10  # episodes (seeds) per combination
-    seed: int = 0  # first seed
+    seed: int = EVAL_SEED  # first seed (held out: `collect` writes demos from seed 0)
     videos: int = 0  # episodes per combination to record as MP4
     out: str = "outputs/eval"  # output folder (episodes.jsonl, summary.json, videos/)
     protective_stop: bool = True  # arms stop (episode failed) on contact force > 150 N or a jam in contact
@@ -121,7 +123,8 @@ class ReproduceCmd:
     methods: str = ""  # comma-separated methods (empty: the six of the paper)
     obstacles: str = "none,random"  # comma-separated obstacle settings
     episodes: int = 20  # episodes (seeds) per task x arm x method x setting
-    seed: int = 0  # first seed (demos and evaluation)
+    seed: int = 0  # first demo seed (and lerobot-train's seed)
+    eval_seed: int = EVAL_SEED  # first evaluation seed (must not overlap the demo seeds)
     demos: int = 400  # scripted demos per task
     images: bool = False  # record and train on the wrist camera too
     preset: str = "cpu"  # U-Net size: paper | cpu | tiny
@@ -152,7 +155,7 @@ class DemoCmd:
     robots: str = "ur5,panda,xarm6"  # comma-separated arms or descriptor YAML paths
     obstacles: str = "random"  # random | a layout name | a scene name or YAML path
     episodes: int = 10  # episodes (seeds) per arm and method
-    seed: int = 0  # first seed
+    seed: int = EVAL_SEED  # first seed (held out from the embedded policy's demos, seeds 0-399)
     rrd: bool = True  # also write a rerun recording of one episode
     out: str = "embodisteer_demo"  # output folder (videos, .rrd, summary)
 
@@ -166,7 +169,7 @@ class RecordCmd:
     robots: str = "ur5"  # one arm
     methods: str = "embodisteer"  # one method
     obstacles: str = "random"  # random | a layout name | a scene name or YAML path
-    seed: int = 0  # the episode's seed
+    seed: int = EVAL_SEED  # the episode's seed (the demo's first by default)
     out: str = "episode.rrd"  # the .rrd file to write
 
 
@@ -177,7 +180,7 @@ class ExportSceneCmd:
     tasks: str = "place"  # one task
     robots: str = "ur5"  # one arm
     obstacles: str = "random"  # random | a layout name | a scene name or YAML path
-    seed: int = 0  # the episode's seed
+    seed: int = EVAL_SEED  # the episode's seed (the demo's first by default)
     out: str = "scene.yaml"  # the YAML file to write
 
 

@@ -58,12 +58,13 @@ def evaluate_checkpoints(args: argparse.Namespace, out: Path) -> list[dict]:
             ckpt = step_dir / weights
             if not ckpt.is_dir():
                 continue
-            eval_dir = out / "eval" / f"{step_dir.name}_{weights}_nas{args.n_action_steps}"
+            seeds = "" if args.eval_seed == 1000 else f"_seed{args.eval_seed}"  # 1000: every earlier curve's
+            eval_dir = out / "eval" / f"{step_dir.name}_{weights}_nas{args.n_action_steps}{seeds}"
             summary = eval_dir / "summary.json"
             if not summary.is_file():
                 evaluate(
                     ckpt, eval_dir, [args.task], ["floating"], ["none"], ["none"], args.episodes,
-                    seed=1000, batch_size=10, progress=False,
+                    seed=args.eval_seed, batch_size=10, progress=False,
                     overrides=[f"--n_action_steps={args.n_action_steps}"],
                 )  # fmt: skip
             row = json.loads(summary.read_text())[0]
@@ -72,6 +73,16 @@ def evaluate_checkpoints(args: argparse.Namespace, out: Path) -> list[dict]:
                          "tsr": row["tsr"], "ci95": [round(lo, 1), round(hi, 1)], "n": row["n_episodes"]})  # fmt: skip
             print(json.dumps(rows[-1]), flush=True)
     return rows
+
+
+def check_demos_held_out(args: argparse.Namespace) -> None:
+    """Refuse evaluation seeds that are the dataset's demo layouts (datasets without a record: seeds 0..episodes)."""
+    from lerobot_embodisteer.eval.seeds import check_held_out, demo_seeds
+
+    seeds = demo_seeds(args.data)
+    if seeds is None:  # written before `collect` recorded its seeds: collect's default is seed 0 onwards
+        seeds = (0, json.loads((args.data / "meta" / "info.json").read_text())["total_episodes"])  # at least
+    check_held_out(*seeds, args.eval_seed, args.episodes, f"--data {args.data} vs --eval-seed / --episodes")
 
 
 def main() -> None:
@@ -91,11 +102,18 @@ def main() -> None:
     )
     p.add_argument("--episodes", type=int, default=50)
     p.add_argument("--seed", type=int, default=0)
+    p.add_argument(
+        "--eval-seed", type=int, default=1000, help="first evaluation seed (held out from the demos)"
+    )
     p.add_argument("--eval-only", action="store_true", help="evaluate the checkpoints already saved")
     p.add_argument(
         "--train-arg", action="append", default=[], help="extra lerobot-train argument (repeatable)"
     )
     args = p.parse_args()
+    try:
+        check_demos_held_out(args)
+    except ValueError as err:
+        p.error(str(err))
     args.out.mkdir(parents=True, exist_ok=True)
     seconds = None if args.eval_only else train(args, args.out)
     rows = evaluate_checkpoints(args, args.out)

@@ -16,6 +16,7 @@ from lerobot.datasets.lerobot_dataset import LeRobotDataset
 from tqdm import tqdm
 
 from lerobot_embodisteer.embodiment.registry import FLOATING
+from lerobot_embodisteer.eval.seeds import write_demo_seeds
 from lerobot_embodisteer.sim.episode import EpisodeHook, EpisodeRecord, ExpertActor, Transition, run_episodes
 from lerobot_embodisteer.sim.tasks import ENV_STATE_NAMES
 
@@ -114,6 +115,8 @@ def collect_demos(
     images = Path(root) / "images"
     if images.is_dir() and not any(p.is_file() for p in images.rglob("*")):
         shutil.rmtree(images)
+    # The layouts the demos came from, so an evaluation can check that its seeds are held out (eval.seeds).
+    write_demo_seeds(root, seed, n_episodes)
     return {
         "task": task,
         "episodes": n_episodes,

@@ -13,6 +13,8 @@ from collections.abc import Sequence
 from importlib import resources
 from pathlib import Path
 
+from lerobot_embodisteer.eval.seeds import EVAL_SEED
+
 __all__ = ["DEFAULT_ROBOTS", "DEFAULT_TASK", "embedded_checkpoint", "run_demo"]
 
 DEFAULT_TASK = "place"
@@ -39,7 +41,7 @@ def run_demo(
     task: str = DEFAULT_TASK,
     obstacles: str = "random",
     episodes: int = 5,
-    seed: int = 0,
+    seed: int = EVAL_SEED,
     checkpoint: str | Path | None = None,
     device: str = "cpu",
     record: bool = True,

@@ -31,6 +31,7 @@ from lerobot_embodisteer.eval.ablations import Ablation, parse_ablation
 from lerobot_embodisteer.eval.eval_units import EvalUnit, run_units
 from lerobot_embodisteer.eval.report import check_targets
 from lerobot_embodisteer.eval.results_files import checkpoint_recipe, machine_info, recipe_text, write_reports
+from lerobot_embodisteer.eval.seeds import EVAL_SEED, check_held_out
 from lerobot_embodisteer.sim.tasks import TASKS
 from lerobot_embodisteer.steering.config import PAPER_METHODS
 
@@ -56,7 +57,8 @@ class ReproduceConfig:
     methods: list[str] = field(default_factory=lambda: list(ALL_METHODS))
     obstacles: list[str] = field(default_factory=lambda: ["none", "random"])
     episodes: int = 20
-    seed: int = 0
+    seed: int = 0  # first demo seed, and lerobot-train's seed
+    eval_seed: int = EVAL_SEED  # first evaluation seed: held out from the demos' layouts
     demos: int = 400
     images: bool = False
     preset: str = "cpu"
@@ -107,6 +109,11 @@ class ReproduceConfig:
             raise ValueError(f"checkpoints given for tasks {bad} that are not selected ({self.tasks})")
         for a in self.ablations:
             parse_ablation(a)
+        # Also with --checkpoints: their demos were most likely collected as this run would (seeds from `seed`).
+        episodes = max(self.episodes, self.ablation_episodes or 0)
+        check_held_out(
+            self.seed, self.demos, self.eval_seed, episodes, "seed / demos vs eval_seed / episodes"
+        )
 
 
 # ----- stages ------------------------------------------------------------------------------------------------
@@ -210,7 +217,7 @@ def eval_units(cfg: ReproduceConfig, ckpts: dict[str, Path]) -> list[EvalUnit]:
 
 def _unit(cfg, ckpt, out, task, robot, methods, obstacles, episodes=None, extra=()) -> EvalUnit:
     return EvalUnit(
-        str(ckpt), str(out), task, robot, list(methods), list(obstacles), episodes or cfg.episodes, cfg.seed,
+        str(ckpt), str(out), task, robot, list(methods), list(obstacles), episodes or cfg.episodes, cfg.eval_seed,
         cfg.device, [*cfg.overrides, *extra], cfg.eval_batch,
     )  # fmt: skip
 
@@ -309,7 +316,7 @@ def reproduce(cfg: ReproduceConfig) -> dict:
         "meta": {
             "created": datetime.now(UTC).isoformat(timespec="seconds"),
             "machine": machine_info(cfg.device),
-            "seeds": [cfg.seed, cfg.seed + cfg.episodes - 1],
+            "seeds": [cfg.eval_seed, cfg.eval_seed + cfg.episodes - 1],
             "episodes_per_row": cfg.episodes,
             "config": {
                 k: (str(v) if isinstance(v, Path) else v) for k, v in asdict(cfg).items() if k != "progress"

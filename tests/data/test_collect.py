@@ -5,13 +5,15 @@ from __future__ import annotations
 from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
 from lerobot_embodisteer.data.collect import collect_demos
+from lerobot_embodisteer.eval.seeds import demo_seeds
 from lerobot_embodisteer.sim.tasks import ENV_STATE_NAMES
 
 
 def test_collect_with_images_writes_video_and_names(tmp_path):
     root = tmp_path / "ds"
-    res = collect_demos("place", 1, root, "local/place_img", image_size=32, progress=False)
+    res = collect_demos("place", 1, root, "local/place_img", image_size=32, seed=7, progress=False)
     assert res["saved"] == 1
+    assert demo_seeds(root) == (7, 1)  # the layouts an evaluation must not reuse
     ds = LeRobotDataset("local/place_img", root=root)
     feats = ds.meta.features
     assert feats["observation.images.wrist"]["dtype"] == "video"

@@ -57,7 +57,7 @@ def test_benchmark_and_demo_slices_regenerate_identically(tmp_path):
     evaluate(ckpt, tmp_path / "bench", ["place"], ["ur5", "panda"], ["ee", "joint", "embodisteer"], ["random"],
              n_episodes=2, seed=0, batch_size=2, progress=False)  # fmt: skip
     episodes = [json.loads(line) for line in (tmp_path / "bench" / "episodes.jsonl").read_text().splitlines()]
-    demo = run_demo(tmp_path / "demo", ["ur5"], episodes=2, record=False, progress=False)
+    demo = run_demo(tmp_path / "demo", ["ur5"], episodes=2, seed=0, record=False, progress=False)
     got = {
         "benchmark": {"|".join(map(str, _episode_key(e))): _outcome(e) for e in episodes},
         "demo": {k: demo[k] for k in ("robots", "ee", "embodisteer")},

@@ -8,6 +8,7 @@ from pathlib import Path
 import pytest
 
 from lerobot_embodisteer.eval.reproduce import ReproduceConfig, reproduce
+from lerobot_embodisteer.eval.seeds import EVAL_SEED
 
 
 def _cfg(out: Path, **kw) -> ReproduceConfig:
@@ -42,7 +43,12 @@ def test_reproduce_pipeline_and_resume(tmp_path):
         assert r["n_episodes"] == 1 and {"task", "robot", "tsr", "rwd", "cor"} <= set(r)
     assert [(a["ablation"], a["value"]) for a in res["ablations"]] == [("gamma", "0"), ("gamma", "1")]
     meta = res["meta"]
-    assert meta["seeds"] == [0, 0] and meta["machine"]["cpu_count"] >= 1 and meta["config"]["steps"] == 4
+    # evaluated on held-out layouts: the demos were seeds 0-2, the episodes start at EVAL_SEED
+    assert (
+        meta["seeds"] == [EVAL_SEED, EVAL_SEED]
+        and meta["machine"]["cpu_count"] >= 1
+        and meta["config"]["steps"] == 4
+    )
     md = (out / "results.md").read_text()
     for needle in ("Table 1", "Table 3", "## Targets", "## Ablations", "plots/per_arm_random.png"):
         assert needle in md
@@ -68,7 +74,10 @@ def test_reproduce_pipeline_and_resume(tmp_path):
 
     # A changed setting is not silently reused: two episodes per row re-run the evaluation, training is kept.
     res3 = reproduce(_cfg(out, episodes=2, ablations=[]))
-    assert {r["n_episodes"] for r in res3["rows"]} == {2} and res3["meta"]["seeds"] == [0, 1]
+    assert {r["n_episodes"] for r in res3["rows"]} == {2} and res3["meta"]["seeds"] == [
+        EVAL_SEED,
+        EVAL_SEED + 1,
+    ]
     assert (ckpt / "model.safetensors").stat().st_mtime_ns == stamp
 
 
@@ -85,3 +94,9 @@ def test_config_errors_name_the_field(tmp_path):
         _cfg(tmp_path, ablations=["beta"]).validate()
     with pytest.raises(ValueError, match="checkpoints"):
         _cfg(tmp_path, checkpoints={"mug": "x"}).validate()
+    # evaluation seeds that are demo layouts (demos 0-2 here), also through the ablations' episode count
+    with pytest.raises(ValueError, match=r"eval_seed.*seeds 2-2 are training layouts"):
+        _cfg(tmp_path, eval_seed=2).validate()
+    with pytest.raises(ValueError, match="eval_seed"):
+        _cfg(tmp_path, seed=5, eval_seed=0, ablation_episodes=6).validate()
+    _cfg(tmp_path, seed=5, eval_seed=0, episodes=5).validate()  # 0-4 vs demos 5-7: disjoint
