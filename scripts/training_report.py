@@ -27,10 +27,10 @@ def main() -> None:
     ]
     tasks = list(dict.fromkeys(data["task"] for _, _, data in curves))
     # One panel per task: the runs of one task share axes, so the legends stay short.
-    fig, axes = plt.subplots(1, len(tasks), figsize=(5.2 * len(tasks), 4.5), squeeze=False)
+    fig, axes = plt.subplots(1, len(tasks), figsize=(5.2 * len(tasks), 6.5), squeeze=False)
     panel = dict(zip(tasks, axes[0], strict=True))
     for ax in axes[0]:
-        ax.set_prop_cycle(color=plt.cm.tab10.colors)
+        ax.set_prop_cycle(color=plt.cm.tab20.colors)  # up to 20 lines per panel, no colour twice
     lines = ["| run, n_action_steps | step | weights | floating TSR [95 % CI] | n |", "|---|---|---|---|---|"]
     for run, curve, data in curves:
         ax = panel[data["task"]]
@@ -52,7 +52,8 @@ def main() -> None:
         ax.set_ylabel("floating-gripper TSR (%), no obstacles")
         ax.set_ylim(0, 100)
         ax.grid(alpha=0.3)
-        ax.legend(fontsize=6.5, loc="best")
+        # Below the axes: a crowded panel's legend would hide its points.
+        ax.legend(fontsize=6.5, loc="upper center", bbox_to_anchor=(0.5, -0.15), ncol=2)
     fig.tight_layout()
     (args.out / "plots").mkdir(parents=True, exist_ok=True)
     fig.savefig(args.out / "plots" / "learning_curve.png", dpi=110)

@@ -90,6 +90,23 @@ def run_unit(unit: EvalUnit) -> list[dict]:
 
 def _worker_init() -> None:
     os.environ["EMBODISTEER_WORKER"] = "1"
+    _die_with_parent()
+
+
+def _die_with_parent() -> None:
+    """On Linux, have the kernel SIGTERM this worker when the process that started it dies: a killed `reproduce`
+    (kill, an OOM, a CI timeout) would otherwise leave its workers finishing their units for minutes, on the CPU."""
+    import sys
+
+    if not sys.platform.startswith("linux"):
+        return
+    import ctypes
+    import signal
+
+    pr_set_pdeathsig = 1
+    ctypes.CDLL(None, use_errno=True).prctl(pr_set_pdeathsig, signal.SIGTERM)
+    if os.getppid() == 1:  # the parent died before prctl took effect
+        os._exit(1)
 
 
 def run_units(units: Sequence[EvalUnit], jobs: int, desc: str, progress: bool) -> list[dict]:
