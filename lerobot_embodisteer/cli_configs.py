@@ -11,7 +11,9 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Literal
 
-from lerobot_embodisteer.eval.seeds import EVAL_SEED
+# = lerobot_embodisteer.sim.seeds.EVAL_SEED (this module imports nothing of the package; a test keeps them equal):
+# evaluations start here, demos (`collect`) at 0, so no evaluated scene is a demo's layout.
+EVAL_SEED = 10_000
 
 __all__ = [
     "COMMANDS",

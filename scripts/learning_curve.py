@@ -77,7 +77,7 @@ def evaluate_checkpoints(args: argparse.Namespace, out: Path) -> list[dict]:
 
 def check_demos_held_out(args: argparse.Namespace) -> None:
     """Refuse evaluation seeds that are the dataset's demo layouts (datasets without a record: seeds 0..episodes)."""
-    from lerobot_embodisteer.eval.seeds import check_held_out, demo_seeds
+    from lerobot_embodisteer.sim.seeds import check_held_out, demo_seeds
 
     seeds = demo_seeds(args.data)
     if seeds is None:  # written before `collect` recorded its seeds: collect's default is seed 0 onwards

@@ -16,8 +16,8 @@ from lerobot.datasets.lerobot_dataset import LeRobotDataset
 from tqdm import tqdm
 
 from lerobot_embodisteer.embodiment.registry import FLOATING
-from lerobot_embodisteer.eval.seeds import write_demo_seeds
 from lerobot_embodisteer.sim.episode import EpisodeHook, EpisodeRecord, ExpertActor, Transition, run_episodes
+from lerobot_embodisteer.sim.seeds import write_demo_seeds
 from lerobot_embodisteer.sim.tasks import ENV_STATE_NAMES
 
 __all__ = ["DemoWriter", "collect_demos", "demo_features"]
@@ -115,7 +115,7 @@ def collect_demos(
     images = Path(root) / "images"
     if images.is_dir() and not any(p.is_file() for p in images.rglob("*")):
         shutil.rmtree(images)
-    # The layouts the demos came from, so an evaluation can check that its seeds are held out (eval.seeds).
+    # The layouts the demos came from, so an evaluation can check that its seeds are held out (sim.seeds).
     write_demo_seeds(root, seed, n_episodes)
     return {
         "task": task,

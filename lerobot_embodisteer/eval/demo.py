@@ -13,7 +13,7 @@ from collections.abc import Sequence
 from importlib import resources
 from pathlib import Path
 
-from lerobot_embodisteer.eval.seeds import EVAL_SEED
+from lerobot_embodisteer.sim.seeds import EVAL_SEED
 
 __all__ = ["DEFAULT_ROBOTS", "DEFAULT_TASK", "embedded_checkpoint", "run_demo"]
 

@@ -31,7 +31,7 @@ from lerobot_embodisteer.eval.ablations import Ablation, parse_ablation
 from lerobot_embodisteer.eval.eval_units import EvalUnit, run_units
 from lerobot_embodisteer.eval.report import check_targets
 from lerobot_embodisteer.eval.results_files import checkpoint_recipe, machine_info, recipe_text, write_reports
-from lerobot_embodisteer.eval.seeds import EVAL_SEED, check_held_out
+from lerobot_embodisteer.sim.seeds import EVAL_SEED, check_held_out
 from lerobot_embodisteer.sim.tasks import TASKS
 from lerobot_embodisteer.steering.config import PAPER_METHODS
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
 from lerobot_embodisteer.data.collect import collect_demos
-from lerobot_embodisteer.eval.seeds import demo_seeds
+from lerobot_embodisteer.sim.seeds import demo_seeds
 from lerobot_embodisteer.sim.tasks import ENV_STATE_NAMES
 
 

@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 
 from lerobot_embodisteer.eval.reproduce import ReproduceConfig, reproduce
-from lerobot_embodisteer.eval.seeds import EVAL_SEED
+from lerobot_embodisteer.sim.seeds import EVAL_SEED
 
 
 def _cfg(out: Path, **kw) -> ReproduceConfig:

@@ -5,8 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from lerobot_embodisteer import cli_configs
 from lerobot_embodisteer.cli_configs import DemoCmd, EvalCmd, ExportSceneCmd, RecordCmd, ReproduceCmd
-from lerobot_embodisteer.eval.seeds import EVAL_SEED, check_held_out
+from lerobot_embodisteer.sim.seeds import EVAL_SEED, check_held_out
 
 
 def test_a_seed_fixes_the_task_layout_on_every_embodiment():
@@ -24,6 +25,7 @@ def test_a_seed_fixes_the_task_layout_on_every_embodiment():
 
 def test_every_evaluating_command_defaults_to_held_out_seeds():
     demos = ReproduceCmd().demos
+    assert cli_configs.EVAL_SEED == EVAL_SEED  # the CLI's copy (its module imports nothing of the package)
     assert ReproduceCmd().seed == 0 and ReproduceCmd().eval_seed == EVAL_SEED
     for cmd in (EvalCmd(), DemoCmd(), RecordCmd(), ExportSceneCmd()):
         assert cmd.seed == EVAL_SEED >= 4 * demos, type(cmd).__name__
