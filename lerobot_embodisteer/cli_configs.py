@@ -171,7 +171,7 @@ class RecordCmd:
     robots: str = "ur5"  # one arm
     methods: str = "embodisteer"  # one method
     obstacles: str = "random"  # random | a layout name | a scene name or YAML path
-    seed: int = EVAL_SEED  # the episode's seed (the demo's first by default)
+    seed: int = EVAL_SEED  # the episode's seed (default: `embodisteer demo`'s first, held out)
     out: str = "episode.rrd"  # the .rrd file to write
 
 
@@ -182,7 +182,7 @@ class ExportSceneCmd:
     tasks: str = "place"  # one task
     robots: str = "ur5"  # one arm
     obstacles: str = "random"  # random | a layout name | a scene name or YAML path
-    seed: int = EVAL_SEED  # the episode's seed (the demo's first by default)
+    seed: int = EVAL_SEED  # the episode's seed (default: `embodisteer demo`'s first, held out)
     out: str = "scene.yaml"  # the YAML file to write
 
 

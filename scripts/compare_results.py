@@ -11,7 +11,7 @@ import argparse
 import json
 from pathlib import Path
 
-from lerobot_embodisteer.eval.report import average, fisher_p, ordered, wilson_interval
+from lerobot_embodisteer.eval.report import average, difference_cell, ordered, wilson_interval
 from lerobot_embodisteer.steering.config import PAPER_METHODS
 
 
@@ -39,8 +39,7 @@ def comparison_table(rows_a: list[dict], rows_b: list[dict], labels: tuple[str, 
             a, b = average(rows_a, method=m, obstacles=obst), average(rows_b, method=m, obstacles=obst)
             cells = []
             for k in ("tsr", "cor"):
-                p = fisher_p(a[k], a["n_episodes"], b[k], b["n_episodes"])
-                cells += [_cell(a, k), _cell(b, k), f"{b[k] - a[k]:+.1f}, p = {p:.2g}"]
+                cells += [_cell(a, k), _cell(b, k), difference_cell(b, a, k)]
             lines.append(f"| {obst} | {m} | " + " | ".join(cells) + " |")
     return "\n".join(lines)
 
