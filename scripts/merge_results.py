@@ -1,7 +1,11 @@
-"""Merge the results.json of `embodisteer reproduce` runs over disjoint tasks (same seeds, arms, methods, machine)
-into one results.json / results.md / plots, with each task's checkpoint and the run it came from.
+"""Merge the results.json of `embodisteer reproduce` runs into one results.json / results.md / plots.
+
+`--over=tasks` (default): runs over disjoint tasks (same seeds, arms, methods, machine); each task keeps its checkpoint
+and the run it came from. `--over=seeds`: runs of the same tasks, arms, methods and checkpoints on consecutive seed
+ranges (e.g. 10000-10009 and 10010-10019); each row's episodes are pooled.
 
     python scripts/merge_results.py results/results.json outputs/repro3/results.json --out results
+    python scripts/merge_results.py --over=seeds outputs/a/results.json outputs/b/results.json --out results/heldout
 """
 
 from __future__ import annotations
@@ -11,7 +15,7 @@ import json
 from pathlib import Path
 
 import lerobot_embodisteer  # noqa: F401  (sets MuJoCo's GL backend before matplotlib / mujoco imports)
-from lerobot_embodisteer.eval.results_files import merge_results, write_reports
+from lerobot_embodisteer.eval.results_files import merge_results, merge_seed_ranges, write_reports
 
 
 def main() -> None:
@@ -19,9 +23,13 @@ def main() -> None:
     p = argparse.ArgumentParser(description=__doc__)
     p.add_argument("results", nargs="+", type=Path)
     p.add_argument("--out", type=Path, required=True)
+    p.add_argument(
+        "--over", choices=("tasks", "seeds"), default="tasks", help="what differs between the runs"
+    )
     args = p.parse_args()
     parts = [json.loads(f.read_text()) for f in args.results]
-    merged = merge_results(parts, [f.as_posix() for f in args.results])
+    merge = merge_seed_ranges if args.over == "seeds" else merge_results
+    merged = merge(parts, [f.as_posix() for f in args.results])
     args.out.mkdir(parents=True, exist_ok=True)
     write_reports(merged, args.out)
     print(json.dumps({"out": str(args.out), "targets": merged["targets"]}))

@@ -16,7 +16,14 @@ from lerobot_embodisteer.eval.report import (
     targets_table,
 )
 
-__all__ = ["checkpoint_recipe", "machine_info", "merge_results", "recipe_text", "write_reports"]
+__all__ = [
+    "checkpoint_recipe",
+    "machine_info",
+    "merge_results",
+    "merge_seed_ranges",
+    "recipe_text",
+    "write_reports",
+]
 
 
 def machine_info(device: str) -> dict:
@@ -114,7 +121,22 @@ def write_reports(results: dict, out: Path) -> None:
     for obst in dict.fromkeys(r["obstacles"] for r in rows):
         plots.append(plot_per_arm(rows, out / "plots" / f"per_arm_{obst}.png", obst).relative_to(out))
     cfgd = meta["config"]
-    if meta.get("merged_from"):  # rows of several invocations (disjoint tasks, same seeds, arms and machine)
+    if (
+        meta.get("merged_from") and meta.get("merged_over") == "seeds"
+    ):  # same rows, disjoint seed ranges pooled
+        head = [
+            f"Merged on {meta['created']} from {len(meta['merged_from'])} `embodisteer reproduce` runs with the same "
+            "tasks, arms, methods, checkpoints and machine on consecutive seed ranges, each row's episodes pooled "
+            "(`scripts/merge_results.py --over=seeds`):",
+            "",
+            *[
+                f"- `{m['source']}` ({m['created']}): seeds {m['seeds'][0]}..{m['seeds'][1]}"
+                for m in meta["merged_from"]
+            ],
+        ]
+    elif meta.get(
+        "merged_from"
+    ):  # rows of several invocations (disjoint tasks, same seeds, arms and machine)
         head = [
             f"Merged on {meta['created']} from {len(meta['merged_from'])} `embodisteer reproduce` runs with the same "
             "seeds, arms, methods and machine (`scripts/merge_results.py`):",
@@ -230,3 +252,95 @@ def merge_results(parts: list[dict], sources: list[str]) -> dict:
     }
     return {"meta": meta, "rows": rows, "ablations": [a for p in parts for a in p.get("ablations", [])],
             "targets": check_targets(rows)}  # fmt: skip
+
+
+# Row fields that are means over a row's episodes (the percentages too); pooled by episode count.
+_MEAN_FIELDS = ("tsr", "rwd", "cor", "ssr", "stops")
+# Settings that must agree for the episodes of runs on different seeds to be pooled into one row.
+_SEED_MERGE_CONFIG = ("tasks", "robots", "methods", "obstacles", "seed", "floating", "overrides")
+
+
+def _pool_rows(row_sets: list[list[dict]], keys: tuple[str, ...], sources: list[str]) -> list[dict]:
+    """Rows of equal keys from each set, their means weighted by n_episodes (= summarize of all their episodes)."""
+    index = [{tuple(r[k] for k in keys): r for r in rows} for rows in row_sets]
+    for idx, rows, src in zip(index, row_sets, sources, strict=True):
+        if len(idx) != len(rows):
+            raise ValueError(f"{src}: two rows share the same {', '.join(keys)}; cannot pool them")
+    for idx, src in zip(index[1:], sources[1:], strict=True):
+        if set(idx) != set(index[0]):
+            diff = sorted(set(idx) ^ set(index[0]), key=str)[0]
+            raise ValueError(
+                f"{src} and {sources[0]} do not have the same rows (e.g. {dict(zip(keys, diff, strict=True))}); "
+                "seed ranges can only be pooled for runs of the same tasks, arms, methods and obstacles"
+            )
+    pooled = []
+    for key, first in index[0].items():
+        parts = [idx[key] for idx in index]
+        n = sum(int(r["n_episodes"]) for r in parts)
+        row = {**first, "n_episodes": n}
+        for f in _MEAN_FIELDS:
+            if f in first:
+                row[f] = sum(float(r[f]) * int(r["n_episodes"]) for r in parts) / n
+        pooled.append(row)
+    return pooled
+
+
+def merge_seed_ranges(parts: list[dict], sources: list[str]) -> dict:
+    """One results dict from reproduce results of the same rows and checkpoints on consecutive seed ranges."""
+    from datetime import UTC, datetime
+
+    from lerobot_embodisteer.eval.report import check_targets
+
+    if len(parts) < 2 or len(parts) != len(sources):
+        raise ValueError(
+            f"merge_seed_ranges needs >= 2 results and one source name each, got {len(parts)} / {len(sources)}"
+        )
+    order = sorted(range(len(parts)), key=lambda i: parts[i]["meta"]["seeds"][0])
+    parts, sources = [parts[i] for i in order], [sources[i] for i in order]
+    first = parts[0]["meta"]
+    for part, src in zip(parts[1:], sources[1:], strict=True):
+        m = part["meta"]
+        checks = [
+            (f"meta.config.{k}", first["config"].get(k), m["config"].get(k)) for k in _SEED_MERGE_CONFIG
+        ]
+        checks += [
+            (f"meta.machine.{k}", first["machine"].get(k), m["machine"].get(k)) for k in _SHARED_MACHINE
+        ]
+        checks.append(("meta.checkpoints", first["checkpoints"], m["checkpoints"]))
+        for name, a, b in checks:
+            if a != b:
+                raise ValueError(
+                    f"{src}: {name} is {b!r}, but {sources[0]} has {a!r}; its episodes would not be comparable"
+                )
+    for i in range(1, len(parts)):
+        (a, sa), (b, sb) = (parts[i - 1], sources[i - 1]), (parts[i], sources[i])
+        end, start = a["meta"]["seeds"][1], b["meta"]["seeds"][0]
+        if start != end + 1:
+            what = "overlap" if start <= end else "leave a gap"
+            raise ValueError(
+                f"seed ranges must follow each other: {sa} ends at seed {end}, {sb} starts at {start} (they {what})"
+            )
+    keys = ("task", "robot", "method", "obstacles")
+    rows = _pool_rows([p["rows"] for p in parts], keys, sources)
+    ablations = []
+    if any(p.get("ablations") for p in parts):
+        ablations = _pool_rows([p.get("ablations", []) for p in parts], ("ablation", "value", *keys), sources)
+    meta = {
+        **first,
+        "created": datetime.now(UTC).isoformat(timespec="seconds"),
+        "seeds": [first["seeds"][0], parts[-1]["meta"]["seeds"][1]],
+        "episodes_per_row": sum(p["meta"]["episodes_per_row"] for p in parts),
+        "config": {**first["config"], "episodes": sum(p["meta"]["episodes_per_row"] for p in parts)},
+        "wall_s": round(sum(p["meta"]["wall_s"] for p in parts), 1),
+        "merged_over": "seeds",
+        "merged_from": [
+            {
+                "source": src,
+                "created": p["meta"]["created"],
+                "seeds": p["meta"]["seeds"],
+                "tasks": p["meta"]["config"]["tasks"],
+            }  # fmt: skip
+            for p, src in zip(parts, sources, strict=True)
+        ],
+    }
+    return {"meta": meta, "rows": rows, "ablations": ablations, "targets": check_targets(rows)}

@@ -207,3 +207,61 @@ def test_merged_results_keep_every_row_and_name_their_sources(rows, tmp_path):
         merge_results([a, _results(rows, ["lever"], "x", robots=["ur5"])], ["a", "b"])
     with pytest.raises(ValueError, match=r"task 'place' is in both a and b"):
         merge_results([a, a], ["a", "b"])
+
+
+def _episodes(seeds, robot, method, mult):
+    """Episode dicts as a rollout writes them, success / contact a deterministic function of the seed."""
+    return [
+        {
+            "task": "place",
+            "robot": robot,
+            "method": method,
+            "obstacles": "random",
+            "seed": s,
+            "success": s * mult % 3 != 0,
+            "max_reward": (s % 7) / 7,
+            "collision": s * mult % 4 == 0,
+            "protective_stop": s % 5 == 0,
+        }  # fmt: skip
+        for s in seeds
+    ]
+
+
+def test_seed_ranges_pool_to_the_rows_of_all_their_episodes(tmp_path):
+    from lerobot_embodisteer.eval.metrics import summarize
+    from lerobot_embodisteer.eval.results_files import merge_seed_ranges, write_reports
+
+    def run(seeds, n):
+        eps = [e for robot in ("ur5", "panda") for m in ("ee", "embodisteer")
+               for e in _episodes(seeds, robot, m, 2 if m == "ee" else 1)]  # fmt: skip
+        res = _results(summarize(eps), ["place"], f"run{seeds[0]}")
+        res["meta"]["seeds"], res["meta"]["episodes_per_row"] = [seeds[0], seeds[-1]], n
+        return res, eps
+
+    (a, ea), (b, eb) = run(range(10000, 10010), 10), run(range(10010, 10023), 13)
+    merged = merge_seed_ranges([b, a], ["b", "a"])  # any order: sorted by first seed
+    want = summarize(ea + eb)
+    assert [r["n_episodes"] for r in merged["rows"]] == [23] * 4
+    for got, exp in zip(merged["rows"], want, strict=True):
+        assert got.keys() == exp.keys()
+        assert all(got[k] == pytest.approx(exp[k]) for k in exp)
+    assert merged["meta"]["seeds"] == [10000, 10022] and merged["meta"]["episodes_per_row"] == 23
+    assert merged["targets"] == check_targets(merged["rows"])
+    write_reports(merged, tmp_path)
+    md = (tmp_path / "results.md").read_text()
+    assert "- `a` (run10000): seeds 10000..10009" in md and "Seeds 10000..10022 (23 episodes" in md
+    # Overlapping or gapped seed ranges, other checkpoints, or other rows are refused, naming what differs.
+    with pytest.raises(ValueError, match=r"a ends at seed 10009, a starts at 10000 \(they overlap\)"):
+        merge_seed_ranges([a, a], ["a", "a"])
+    c, _ = run(range(10011, 10020), 9)
+    with pytest.raises(ValueError, match=r"leave a gap"):
+        merge_seed_ranges([a, c], ["a", "c"])
+    b["meta"]["checkpoints"] = {"place": "other"}
+    with pytest.raises(ValueError, match=r"b: meta.checkpoints is \{'place': 'other'\}"):
+        merge_seed_ranges([a, b], ["a", "b"])
+    b["meta"]["checkpoints"] = a["meta"]["checkpoints"]
+    b["rows"] = b["rows"][:-1]
+    with pytest.raises(
+        ValueError, match=r"do not have the same rows \(e.g. \{'task': 'place', 'robot': 'panda'"
+    ):
+        merge_seed_ranges([a, b], ["a", "b"])
