@@ -3,7 +3,9 @@
 A TSR gain over EE needs episodes EE fails by contact that the method then solves; guidance that only removes the
 contact turns them into clean failures (the arm avoids the obstacle but never finishes). For each method this prints
 the outcome mix (solved / failed with contact / failed without, with the stage a failure reached from its staged
-reward: never grasped < 0.4, carried 0.4-0.8, placed >= 0.8) and, per seed, how EE's outcome becomes the method's.
+reward: never grasped < 0.4, carried 0.4-0.8, placed >= 0.8), per seed how EE's outcome becomes the method's, and
+TSR / COR per arm joint count (a 7-DoF arm has a null space that lets a correction keep the tool still; a 6-DoF one
+has none).
 
     python scripts/outcome_pairs.py outputs/repro_heldout outputs/repro_heldout_b --obstacles random
 """
@@ -44,6 +46,14 @@ def load(dirs: list[Path], obstacles: str) -> dict[tuple, dict[str, dict]]:
     return by
 
 
+def dofs(by: dict[tuple, dict[str, dict]]) -> dict[str, int]:
+    """Joint count of each registered arm in the episodes (others, e.g. the floating gripper, left out)."""
+    from lerobot_embodisteer.embodiment.registry import list_robots, load_descriptor
+
+    known = set(list_robots())
+    return {r: load_descriptor(r).dof for r in {k[1] for k in by} if r in known}
+
+
 def main() -> None:
     """Print the outcome mix per method and EE -> method transitions; the last line is JSON."""
     p = argparse.ArgumentParser(description=__doc__)
@@ -80,6 +90,26 @@ def main() -> None:
         )
         print(f"| {m} | " + " | ".join(str(pairs[(a, b)]) for a in OUTCOMES for b in OUTCOMES) + " |")
         summary[m]["from_baseline"] = {f"{a}->{b}": pairs[(a, b)] for a in OUTCOMES for b in OUTCOMES}
+    arm_dof = dofs(by)
+    groups = sorted(set(arm_dof.values()))
+    print("\nBy the arm's joint count (registered arms; the floating gripper has none):\n")
+    print("| method | " + " | ".join(f"{d}-DoF TSR / COR (episodes)" for d in groups) + " |")
+    print("|---|" + "---|" * len(groups))
+    for m in methods:
+        cells = []
+        for d in groups:
+            eps = [v[m] for k, v in by.items() if m in v and arm_dof.get(k[1]) == d]
+            n = len(eps)
+            tsr, cor = (
+                100 * sum(bool(e[f]) for e in eps) / n if n else 0.0 for f in ("success", "collision")
+            )
+            cells.append(f"{tsr:.1f} / {cor:.1f} ({n})")
+            summary[m].setdefault("by_dof", {})[d] = {
+                "tsr": round(tsr, 1),
+                "cor": round(cor, 1),
+                "episodes": n,
+            }
+        print(f"| {m} | " + " | ".join(cells) + " |")
     print(json.dumps(summary))
 
 
