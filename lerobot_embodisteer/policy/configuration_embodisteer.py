@@ -46,6 +46,9 @@ class EmbodiSteerConfig(DiffusionConfig):
     drop_n_last_frames: int = 0
     # Offline by default: torchvision would download ImageNet weights.
     pretrained_backbone_weights: str | None = None
+    # A backbone trained from scratch uses GroupNorm (Diffusion Policy's choice: BatchNorm's running statistics do
+    # not average well into EMA weights, and its dry run fails on small crops whose feature map is 1 x 1).
+    use_group_norm: bool = True
     # U-Net size: paper | cpu | tiny set down_dims and the step embedding; `custom` keeps the fields as given.
     preset: str = "paper"
     # Where the action chunk comes from: the dataset's `action` column (absolute EE targets, 7-D) or, for
@@ -65,6 +68,10 @@ class EmbodiSteerConfig(DiffusionConfig):
             "ACTION": NormalizationMode.IDENTITY,
         }
     )
+    # The observation features the policy reads (default: all of the dataset's). E.g. the paper's policies see only
+    # the wrist camera and the EE state: `--policy.input_keys='[observation.state,observation.images.wrist]'`
+    # drops the simulator's object poses (observation.environment_state) that the demos also record.
+    input_keys: list[str] | None = None
     steering: SteeringConfig = field(default_factory=SteeringConfig)
 
     def __post_init__(self) -> None:
@@ -126,6 +133,24 @@ class EmbodiSteerConfig(DiffusionConfig):
     def action_feature_names(self, names: list[str] | None) -> None:
         self._dataset_action_names = None if names is None else list(names)
 
+    def select_input_features(self) -> None:
+        """Keep only the `input_keys` observation features (all when None); a key the data lacks is an error."""
+        if self.input_keys is None:
+            return
+        keys = list(self.input_keys)
+        missing = [k for k in keys if k not in self.input_features]
+        if missing or OBS_STATE not in keys:
+            problem = (
+                f"{missing} are not"
+                if missing
+                else f"{OBS_STATE!r} (the EE pose every deployment needs) is not"
+            )
+            raise ValueError(
+                f"policy.input_keys={keys}: {problem} among the observation features "
+                f"{sorted(self.input_features)}; list {OBS_STATE!r} and any of the others"
+            )
+        self.input_features = {k: f for k, f in self.input_features.items() if k in keys}
+
     @property
     def resolved_state_conditioning(self) -> str:
         """`relative` or `relative_absolute` (auto resolved by the action source)."""
@@ -155,6 +180,7 @@ class EmbodiSteerConfig(DiffusionConfig):
         """Inputs as DiffusionPolicy needs them, a 7-D UMI state, and an action size the deployment fits."""
         if self.action_source == "future_state" and not self.output_features:
             self.output_features = {ACTION: PolicyFeature(type=FeatureType.ACTION, shape=(STATE_DIM,))}
+        self.select_input_features()
         super().validate_features()
         state = self.robot_state_feature
         if state is None or state.shape != (STATE_DIM,):

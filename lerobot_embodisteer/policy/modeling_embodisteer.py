@@ -153,7 +153,10 @@ class EmbodiSteerPolicy(DiffusionPolicy):
     def _inner_obs(self, batch: dict[str, Tensor], n_obs: int) -> dict[str, Tensor]:
         absolute = self.config.resolved_state_conditioning == "relative_absolute"
         inner = {OBS_STATE: self.state_codec.encode(batch[OBS_STATE][:, :n_obs], absolute)}
-        if self.config.image_features:
+        if self.config.image_features and OBS_IMAGES in batch:
+            # Inference: the observation queue holds the cameras already stacked, (B, T, N cameras, C, H, W).
+            inner[OBS_IMAGES] = batch[OBS_IMAGES][:, :n_obs]
+        elif self.config.image_features:  # training: one (B, T, C, H, W) entry per camera
             imgs = [
                 batch[k] if batch[k].ndim == 5 else batch[k].unsqueeze(1) for k in self.config.image_features
             ]

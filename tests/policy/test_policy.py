@@ -173,3 +173,33 @@ def test_bad_inputs_are_named(tiny_checkpoint, reach_dataset, capsys):
     with pytest.raises(ParsingError) as err:
         _load(tiny_checkpoint, "--steering.method=joint", "--steering.robot=nosuchbot")
     assert "unknown robot 'nosuchbot'" in str(err.value.__cause__ or err.value.__context__)
+
+
+def test_input_keys_select_observation_features_and_name_bad_ones():
+    from lerobot.configs.types import FeatureType, PolicyFeature
+
+    from lerobot_embodisteer.policy.configuration_embodisteer import EmbodiSteerConfig
+
+    def config(keys):
+        cfg = EmbodiSteerConfig(preset="tiny", input_keys=keys)
+        cfg.input_features = {
+            "observation.state": PolicyFeature(type=FeatureType.STATE, shape=(7,)),
+            "observation.environment_state": PolicyFeature(type=FeatureType.ENV, shape=(14,)),
+            "observation.images.wrist": PolicyFeature(type=FeatureType.VISUAL, shape=(3, 96, 96)),
+        }
+        cfg.output_features = {"action": PolicyFeature(type=FeatureType.ACTION, shape=(7,))}
+        cfg.validate_features()
+        return cfg
+
+    assert len(config(None).input_features) == 3  # default: every observation feature of the dataset
+    cfg = config(["observation.state", "observation.images.wrist"])
+    assert sorted(cfg.input_features) == ["observation.images.wrist", "observation.state"]
+    assert cfg.env_state_feature is None and list(cfg.image_features) == ["observation.images.wrist"]
+    with pytest.raises(
+        ValueError, match=r"\['observation.images.top'\] are not among the observation features"
+    ):
+        config(["observation.state", "observation.images.top"])
+    with pytest.raises(
+        ValueError, match=r"'observation.state' \(the EE pose every deployment needs\) is not"
+    ):
+        config(["observation.images.wrist"])
