@@ -84,6 +84,8 @@ class ReproduceConfig:
         """Name the bad field and the allowed values."""
         from lerobot_embodisteer.steering.config import METHODS
 
+        if Path(self.out).exists() and not Path(self.out).is_dir():
+            raise ValueError(f"out={str(self.out)!r} is a file; give a folder (new, or a run to resume)")
         bad = [t for t in [*self.tasks, *self.ablation_tasks] if t not in ALL_TASKS]
         if bad:
             raise ValueError(f"tasks {bad} unknown; choose from {list(ALL_TASKS)}")

@@ -100,3 +100,6 @@ def test_config_errors_name_the_field(tmp_path):
     with pytest.raises(ValueError, match="eval_seed"):
         _cfg(tmp_path, seed=5, eval_seed=0, ablation_episodes=6).validate()
     _cfg(tmp_path, seed=5, eval_seed=0, episodes=5).validate()  # 0-4 vs demos 5-7: disjoint
+    (tmp_path / "a_file").write_text("x")
+    with pytest.raises(ValueError, match=r"out='.*a_file' is a file; give a folder"):
+        _cfg(tmp_path / "a_file").validate()
