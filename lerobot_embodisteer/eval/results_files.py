@@ -121,27 +121,21 @@ def write_reports(results: dict, out: Path) -> None:
     for obst in dict.fromkeys(r["obstacles"] for r in rows):
         plots.append(plot_per_arm(rows, out / "plots" / f"per_arm_{obst}.png", obst).relative_to(out))
     cfgd = meta["config"]
+    merged = meta.get("merged_from")
     if (
-        meta.get("merged_from") and meta.get("merged_over") == "seeds"
-    ):  # same rows, disjoint seed ranges pooled
+        merged and meta.get("merged_over") == "seeds"
+    ):  # the same rows on consecutive seed ranges, episodes pooled
+        how = ("tasks, arms, methods, checkpoints and machine on consecutive seed ranges, each row's episodes pooled "
+               "(`scripts/merge_results.py --over=seeds`)")  # fmt: skip
+        parts = [f"seeds {m['seeds'][0]}..{m['seeds'][1]}" for m in merged]
+    elif merged:  # rows of several invocations (disjoint tasks, same seeds, arms and machine)
+        how = "seeds, arms, methods and machine (`scripts/merge_results.py`)"
+        parts = [", ".join(m["tasks"]) for m in merged]
+    if merged:
         head = [
-            f"Merged on {meta['created']} from {len(meta['merged_from'])} `embodisteer reproduce` runs with the same "
-            "tasks, arms, methods, checkpoints and machine on consecutive seed ranges, each row's episodes pooled "
-            "(`scripts/merge_results.py --over=seeds`):",
+            f"Merged on {meta['created']} from {len(merged)} `embodisteer reproduce` runs with the same {how}:",
             "",
-            *[
-                f"- `{m['source']}` ({m['created']}): seeds {m['seeds'][0]}..{m['seeds'][1]}"
-                for m in meta["merged_from"]
-            ],
-        ]
-    elif meta.get(
-        "merged_from"
-    ):  # rows of several invocations (disjoint tasks, same seeds, arms and machine)
-        head = [
-            f"Merged on {meta['created']} from {len(meta['merged_from'])} `embodisteer reproduce` runs with the same "
-            "seeds, arms, methods and machine (`scripts/merge_results.py`):",
-            "",
-            *[f"- `{m['source']}` ({m['created']}): {', '.join(m['tasks'])}" for m in meta["merged_from"]],
+            *[f"- `{m['source']}` ({m['created']}): {part}" for m, part in zip(merged, parts, strict=True)],
         ]
     else:
         head = [
@@ -198,6 +192,23 @@ def write_reports(results: dict, out: Path) -> None:
     (out / "results.md").write_text("\n".join(md))
 
 
+def _refuse_differences(
+    parts: list[dict], sources: list[str], meta_keys: tuple[str, ...], config_keys: tuple[str, ...], why: str
+) -> None:
+    """Raise naming the first meta / meta.config / meta.machine field in which a part differs from the first."""
+    first = parts[0]["meta"]
+    for part, src in zip(parts[1:], sources[1:], strict=True):
+        m = part["meta"]
+        checks = [(f"meta.{k}", first.get(k), m.get(k)) for k in meta_keys]
+        checks += [(f"meta.config.{k}", first["config"].get(k), m["config"].get(k)) for k in config_keys]
+        checks += [
+            (f"meta.machine.{k}", first["machine"].get(k), m["machine"].get(k)) for k in _SHARED_MACHINE
+        ]
+        for name, a, b in checks:
+            if a != b:
+                raise ValueError(f"{src}: {name} is {b!r}, but {sources[0]} has {a!r}; {why}")
+
+
 # Settings that must agree for rows of several reproduce invocations to share one table.
 _SHARED_META = ("seeds", "episodes_per_row")
 _SHARED_CONFIG = ("robots", "methods", "obstacles", "seed", "floating")
@@ -215,18 +226,7 @@ def merge_results(parts: list[dict], sources: list[str]) -> dict:
             f"merge_results needs >= 2 results and one source name each, got {len(parts)} / {len(sources)}"
         )
     first = parts[0]["meta"]
-    for part, src in zip(parts[1:], sources[1:], strict=True):
-        m = part["meta"]
-        checks = [(f"meta.{k}", first.get(k), m.get(k)) for k in _SHARED_META]
-        checks += [(f"meta.config.{k}", first["config"].get(k), m["config"].get(k)) for k in _SHARED_CONFIG]
-        checks += [
-            (f"meta.machine.{k}", first["machine"].get(k), m["machine"].get(k)) for k in _SHARED_MACHINE
-        ]
-        for name, a, b in checks:
-            if a != b:
-                raise ValueError(
-                    f"{src}: {name} is {b!r}, but {sources[0]} has {a!r}; rows would not be comparable"
-                )
+    _refuse_differences(parts, sources, _SHARED_META, _SHARED_CONFIG, "rows would not be comparable")
     tasks: dict[str, str] = {}
     for part, src in zip(parts, sources, strict=True):
         for t in part["meta"]["config"]["tasks"]:
@@ -298,20 +298,9 @@ def merge_seed_ranges(parts: list[dict], sources: list[str]) -> dict:
     order = sorted(range(len(parts)), key=lambda i: parts[i]["meta"]["seeds"][0])
     parts, sources = [parts[i] for i in order], [sources[i] for i in order]
     first = parts[0]["meta"]
-    for part, src in zip(parts[1:], sources[1:], strict=True):
-        m = part["meta"]
-        checks = [
-            (f"meta.config.{k}", first["config"].get(k), m["config"].get(k)) for k in _SEED_MERGE_CONFIG
-        ]
-        checks += [
-            (f"meta.machine.{k}", first["machine"].get(k), m["machine"].get(k)) for k in _SHARED_MACHINE
-        ]
-        checks.append(("meta.checkpoints", first["checkpoints"], m["checkpoints"]))
-        for name, a, b in checks:
-            if a != b:
-                raise ValueError(
-                    f"{src}: {name} is {b!r}, but {sources[0]} has {a!r}; its episodes would not be comparable"
-                )
+    _refuse_differences(
+        parts, sources, ("checkpoints",), _SEED_MERGE_CONFIG, "its episodes would not be comparable"
+    )
     for i in range(1, len(parts)):
         (a, sa), (b, sb) = (parts[i - 1], sources[i - 1]), (parts[i], sources[i])
         end, start = a["meta"]["seeds"][1], b["meta"]["seeds"][0]
