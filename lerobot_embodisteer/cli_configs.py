@@ -128,7 +128,9 @@ class ReproduceCmd:
     seed: int = 0  # first demo seed (and lerobot-train's seed)
     eval_seed: int = EVAL_SEED  # first evaluation seed (must not overlap the demo seeds)
     demos: int = 400  # scripted demos per task
-    images: bool = False  # record and train on the wrist camera too
+    images: bool = (
+        False  # record the wrist camera and train on it and the EE state only (the paper's observations)
+    )
     preset: str = "cpu"  # U-Net size: paper | cpu | tiny
     steps: int = 16000  # lerobot-train steps per task
     batch_size: int = 64  # lerobot-train batch size

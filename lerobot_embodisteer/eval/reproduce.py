@@ -144,6 +144,15 @@ def collect_stage(cfg: ReproduceConfig, task: str) -> Path:
     return root
 
 
+# The paper's observations (wrist RGB + EE state, not the simulator's object poses) at the size measured to train
+# on this CPU (results/training.md: 96 px demos resized to 64, random crop of 90 %).
+IMAGE_TRAIN_ARGS = (
+    "--policy.input_keys=[observation.state,observation.images.wrist]",
+    "--policy.resize_shape=[64,64]",
+    "--policy.crop_ratio=0.9",
+)
+
+
 def train_command(
     cfg: ReproduceConfig, task: str, data_root: Path, out_dir: Path, save_freq: int | None = None
 ) -> list[str]:
@@ -157,6 +166,7 @@ def train_command(
         f"--steps={cfg.steps}", f"--batch_size={cfg.batch_size}", "--num_workers=1",
         f"--save_freq={save_freq or cfg.steps}", f"--log_freq={max(1, cfg.steps // 20)}", f"--output_dir={out_dir}",
         "--trackio.enable=false", f"--seed={cfg.seed}", *(["--ema.type=warmup"] if cfg.ema else []),
+        *(IMAGE_TRAIN_ARGS if cfg.images else []),
     ]  # fmt: skip
 
 

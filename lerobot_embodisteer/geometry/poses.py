@@ -19,6 +19,7 @@ __all__ = [
     "so3_log",
     "axis_angle_to_matrix",
     "matrix_to_axis_angle",
+    "quat_wxyz_to_matrix",
     "relative_encode",
     "relative_decode",
     "pose_twist",
@@ -99,6 +100,11 @@ def axis_angle_to_matrix(aa: torch.Tensor) -> torch.Tensor:
 def matrix_to_axis_angle(rot: torch.Tensor) -> torch.Tensor:
     """Rotation matrix -> axis-angle (UMI state layout). rot: (..., 3, 3) -> (..., 3)."""
     return so3_log(rot)
+
+
+def quat_wxyz_to_matrix(q: torch.Tensor) -> torch.Tensor:
+    """Quaternion [w, x, y, z] (MuJoCo's order; need not be unit, q and -q agree) -> rotation matrix (..., 3, 3)."""
+    return rc.quaternion_to_matrix(q)
 
 
 def relative_encode(

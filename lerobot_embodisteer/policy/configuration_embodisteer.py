@@ -15,7 +15,15 @@ from lerobot.utils.constants import ACTION, OBS_STATE
 
 from lerobot_embodisteer.steering.config import SteeringConfig
 
-__all__ = ["EmbodiSteerConfig", "PRESETS", "STATE_DIM", "ACTION_SOURCES", "STATE_CONDITIONINGS"]
+__all__ = [
+    "EmbodiSteerConfig",
+    "PRESETS",
+    "STATE_DIM",
+    "ACTION_SOURCES",
+    "STATE_CONDITIONINGS",
+    "ENV_STATE_CONDITIONINGS",
+    "ENV_STATE_DIM",
+]
 
 # observation.state and absolute actions: [position xyz (m), axis-angle (rad), gripper width] (UMI layout).
 STATE_DIM = 7
@@ -27,6 +35,9 @@ PRESETS = {
 }
 ACTION_SOURCES = ("action", "future_state")
 STATE_CONDITIONINGS = ("auto", "relative", "relative_absolute")
+ENV_STATE_CONDITIONINGS = ("absolute", "relative")
+# observation.environment_state of the simulator's tasks: object pose then target pose, [xyz, quaternion wxyz] each.
+ENV_STATE_DIM = 14
 
 
 @PreTrainedConfig.register_subclass("embodisteer")
@@ -59,6 +70,11 @@ class EmbodiSteerConfig(DiffusionConfig):
     # absolute pose in the base frame). auto = relative for datasets without an action column (UMI's schema,
     # action_source=future_state), relative_absolute otherwise (the simulator's demos, the shipped checkpoint).
     state_conditioning: str = "auto"
+    # What the U-Net sees of observation.environment_state (the task's object and target poses): `absolute`
+    # (min-max normalised world-frame values, LeRobot's DiffusionPolicy) or `relative` (both poses in the frame of
+    # the latest EE pose, rot6d instead of quaternions: where the object is *from the gripper*, the quantity the
+    # UMI-relative actions are expressed in, and the same on every arm base).
+    env_state_conditioning: str = "absolute"
     # Poses and actions are made relative inside the policy (UMI), so the LeRobot normaliser leaves them alone.
     normalization_mapping: dict[str, NormalizationMode] = field(
         default_factory=lambda: {
@@ -86,6 +102,14 @@ class EmbodiSteerConfig(DiffusionConfig):
             raise ValueError(
                 f"policy.state_conditioning={self.state_conditioning!r} is not one of {list(STATE_CONDITIONINGS)}"
             )
+        if self.env_state_conditioning not in ENV_STATE_CONDITIONINGS:
+            raise ValueError(
+                f"policy.env_state_conditioning={self.env_state_conditioning!r} is not one of "
+                f"{list(ENV_STATE_CONDITIONINGS)}"
+            )
+        if self.env_state_conditioning == "relative":
+            # The policy needs the raw poses to move them into the gripper frame; it normalises the result itself.
+            self.normalization_mapping = {**self.normalization_mapping, "ENV": NormalizationMode.IDENTITY}
         if self.action_source not in ACTION_SOURCES:
             raise ValueError(
                 f"policy.action_source={self.action_source!r} is not one of {list(ACTION_SOURCES)}"
@@ -187,6 +211,13 @@ class EmbodiSteerConfig(DiffusionConfig):
             raise ValueError(
                 f"{OBS_STATE} must be 7-D [x, y, z (m), axis-angle (3, rad), gripper width], got "
                 f"{None if state is None else tuple(state.shape)}"
+            )
+        env = self.env_state_feature
+        if self.env_state_conditioning == "relative" and (env is None or env.shape != (ENV_STATE_DIM,)):
+            raise ValueError(
+                "policy.env_state_conditioning='relative' needs a 14-D observation.environment_state (object pose "
+                f"then target pose, xyz + quaternion wxyz each), got {None if env is None else tuple(env.shape)}; "
+                "use 'absolute' for other environment states"
             )
         act = self.action_feature
         if act is None:

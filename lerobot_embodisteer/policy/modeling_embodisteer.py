@@ -27,7 +27,13 @@ from lerobot_embodisteer.geometry.poses import matrix_to_axis_angle
 from lerobot_embodisteer.policy.configuration_embodisteer import STATE_DIM, EmbodiSteerConfig
 from lerobot_embodisteer.policy.inputs import joint_positions, validate_observation, with_points
 from lerobot_embodisteer.policy.relative_stats import relative_ranges
-from lerobot_embodisteer.policy.representation import StateCodec, cond_state_dim, state_pose
+from lerobot_embodisteer.policy.representation import (
+    RELATIVE_ENV_DIM,
+    EnvStateCodec,
+    StateCodec,
+    cond_state_dim,
+    state_pose,
+)
 from lerobot_embodisteer.scene.obstacles import (
     DEFAULT_D_SAFE,
     Scene,
@@ -51,6 +57,8 @@ def _inner_config(config: EmbodiSteerConfig) -> EmbodiSteerConfig:
     inner.input_features = dict(config.input_features)
     dim = cond_state_dim(config.resolved_state_conditioning)
     inner.input_features[OBS_STATE] = PolicyFeature(type=FeatureType.STATE, shape=(dim,))
+    if config.env_state_conditioning == "relative":
+        inner.input_features[OBS_ENV_STATE] = PolicyFeature(type=FeatureType.ENV, shape=(RELATIVE_ENV_DIM,))
     inner.output_features = {ACTION: PolicyFeature(type=FeatureType.ACTION, shape=(ACTION_DIM,))}
     return inner
 
@@ -67,6 +75,8 @@ class EmbodiSteerPolicy(DiffusionPolicy):
         self.config = config
         self.action_codec = RelativeActionCodec()
         self.state_codec = StateCodec()
+        # Only policies that condition on relative object poses carry env_codec.* buffers (older checkpoints load).
+        self.env_codec = EnvStateCodec() if config.env_state_conditioning == "relative" else None
         self.diffusion = DiffusionModel(_inner_config(config))
         if dataset_meta is not None:
             self.fit_relative_stats(Path(dataset_meta.root))
@@ -85,11 +95,15 @@ class EmbodiSteerPolicy(DiffusionPolicy):
     def fit_relative_stats(self, dataset_root: Path) -> None:
         """Compute the relative-action and observation ranges from a LeRobotDataset folder."""
         c = self.config
-        ranges = relative_ranges(dataset_root, c.horizon, c.n_obs_steps, c.action_source)
+        ranges = relative_ranges(
+            dataset_root, c.horizon, c.n_obs_steps, c.action_source, env_state=self.env_codec is not None
+        )
         self.action_codec.set_stats(
             ranges["action_pos_min"], ranges["action_pos_max"], ranges["grip_min"], ranges["grip_max"]
         )
         self.state_codec.set_stats(ranges)
+        if self.env_codec is not None:
+            self.env_codec.set_stats(ranges)
 
     def set_embodiment(self, embodiment: Embodiment | str | Path) -> None:
         """Deploy on this arm (a loaded Embodiment, a registered name or a YAML path)."""
@@ -149,6 +163,8 @@ class EmbodiSteerPolicy(DiffusionPolicy):
     def _check_ready(self) -> None:
         self.action_codec.check_ready()
         self.state_codec.check_ready()
+        if self.env_codec is not None:
+            self.env_codec.check_ready()
 
     def _inner_obs(self, batch: dict[str, Tensor], n_obs: int) -> dict[str, Tensor]:
         absolute = self.config.resolved_state_conditioning == "relative_absolute"
@@ -161,7 +177,11 @@ class EmbodiSteerPolicy(DiffusionPolicy):
                 batch[k] if batch[k].ndim == 5 else batch[k].unsqueeze(1) for k in self.config.image_features
             ]
             inner[OBS_IMAGES] = torch.stack([x[:, :n_obs] for x in imgs], dim=-4)
-        if self.config.env_state_feature:
+        if self.config.env_state_feature and self.env_codec is not None:
+            inner[OBS_ENV_STATE] = self.env_codec.encode(
+                batch[OBS_ENV_STATE][:, :n_obs], batch[OBS_STATE][:, :n_obs]
+            )
+        elif self.config.env_state_feature:
             inner[OBS_ENV_STATE] = batch[OBS_ENV_STATE][:, :n_obs]
         return inner
 

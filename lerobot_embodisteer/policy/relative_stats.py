@@ -40,9 +40,17 @@ def _window(episode: np.ndarray, offsets: np.ndarray) -> np.ndarray:
     return np.clip(t[:, None] + offsets[None, :], starts[:, None], ends[:, None])
 
 
-def relative_ranges(root: Path, horizon: int, n_obs_steps: int, action_source: str) -> dict[str, np.ndarray]:
-    """Min/max of relative action positions, relative observation positions, gripper and absolute positions."""
-    cols = ["observation.state"] + (["action"] if action_source == "action" else [])
+def relative_ranges(
+    root: Path, horizon: int, n_obs_steps: int, action_source: str, env_state: bool = False
+) -> dict[str, np.ndarray]:
+    """Min/max of relative action positions, relative observation positions, gripper and absolute positions
+    (with env_state: also of the object and target positions relative to the latest EE pose)."""
+    env_key = "observation.environment_state"
+    cols = (
+        ["observation.state"]
+        + (["action"] if action_source == "action" else [])
+        + ([env_key] if env_state else [])
+    )
     data = read_episode_columns(root, cols)
     state = data["observation.state"]
     target = data["action"] if action_source == "action" else state
@@ -62,7 +70,15 @@ def relative_ranges(root: Path, horizon: int, n_obs_steps: int, action_source: s
 
     act_rel = rel(target[act_idx, :3])
     obs_rel = rel(state[obs_idx, :3])
-    return {
+    ranges = {}
+    if env_state:
+        env = data[env_key]
+        if env.shape[1] != 14:
+            raise ValueError(f"expected a 14-D {env_key} (object pose, target pose), got {env.shape[1]}-D")
+        for name, col in (("obj_pos", 0), ("tgt_pos", 7)):
+            r = rel(env[obs_idx, col : col + 3])  # every history frame's pose wrt the latest EE pose
+            ranges[f"{name}_min"], ranges[f"{name}_max"] = r.reshape(-1, 3).min(0), r.reshape(-1, 3).max(0)
+    return ranges | {
         "action_pos_min": act_rel.reshape(-1, 3).min(0),
         "action_pos_max": act_rel.reshape(-1, 3).max(0),
         "obs_pos_min": obs_rel.reshape(-1, 3).min(0),

@@ -5,19 +5,38 @@ Per observation step: [dp wrt the latest pose (3), rot6d wrt the latest pose (6)
 `relative`, UMI's own choice: nothing depends on the frame the poses are measured in), followed by [absolute
 position (3), absolute rot6d (6)] with `relative_absolute` (19). Positions and the gripper are min-max
 normalised to [-1, 1].
+
+The task's object and target poses (`observation.environment_state`, 14-D) are, with
+`env_state_conditioning=relative`, expressed the same way per observation step: [object dp (3), object rot6d (6),
+target dp (3), target rot6d (6)] wrt the latest EE pose (18 numbers, `EnvStateCodec`).
 """
 
 from __future__ import annotations
 
 import torch
 
-from lerobot_embodisteer.geometry.poses import axis_angle_to_matrix, matrix_to_rot6d, relative_encode
+from lerobot_embodisteer.geometry.poses import (
+    axis_angle_to_matrix,
+    matrix_to_rot6d,
+    quat_wxyz_to_matrix,
+    relative_encode,
+)
 from lerobot_embodisteer.steering.codec import MinMaxCodec
 
-__all__ = ["StateCodec", "COND_STATE_DIM", "RELATIVE_STATE_DIM", "cond_state_dim", "state_pose"]
+__all__ = [
+    "StateCodec",
+    "EnvStateCodec",
+    "COND_STATE_DIM",
+    "RELATIVE_STATE_DIM",
+    "RELATIVE_ENV_DIM",
+    "cond_state_dim",
+    "state_pose",
+    "env_poses",
+]
 
 COND_STATE_DIM = 19
 RELATIVE_STATE_DIM = 10
+RELATIVE_ENV_DIM = 18
 
 
 def cond_state_dim(conditioning: str) -> int:
@@ -53,3 +72,39 @@ class StateCodec(MinMaxCodec):
         if not absolute:
             return torch.cat(rel, -1)
         return torch.cat([*rel, self.to_unit("abs_pos", pos), matrix_to_rot6d(rot)], -1)
+
+
+def env_poses(env: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    """(..., 14) [object xyz, quat wxyz, target xyz, quat wxyz] -> positions (..., 2, 3), rotations (..., 2, 3, 3)."""
+    poses = env.unflatten(-1, (2, 7))
+    return poses[..., :3], quat_wxyz_to_matrix(poses[..., 3:])
+
+
+class EnvStateCodec(MinMaxCodec):
+    """Normalising encoder of the task's object and target poses, relative to the latest EE pose."""
+
+    def __init__(self) -> None:
+        super().__init__(
+            {"obj_pos": 3, "tgt_pos": 3},
+            "environment-state statistics are missing (env_codec.* buffers): train or load a checkpoint",
+        )
+
+    def set_stats(self, ranges: dict, margin: float = 0.05) -> None:
+        """Fit from `relative_ranges(..., env_state=True)` output."""
+        for name in ("obj_pos", "tgt_pos"):
+            self.fit_range(name, ranges[f"{name}_min"], ranges[f"{name}_max"], margin)
+
+    def encode(self, env: torch.Tensor, states: torch.Tensor) -> torch.Tensor:
+        """(B, n_obs, 14) raw poses + (B, n_obs, 7) raw UMI states -> (B, n_obs, 18) features wrt the latest EE pose."""
+        pos, rot, _ = state_pose(states[:, -1:])
+        p, r = env_poses(env)  # (B, T, 2, 3), (B, T, 2, 3, 3)
+        dp, r6 = relative_encode(pos.unsqueeze(-2), rot.unsqueeze(-3), p, r)
+        return torch.cat(
+            [
+                self.to_unit("obj_pos", dp[..., 0, :]),
+                r6[..., 0, :],
+                self.to_unit("tgt_pos", dp[..., 1, :]),
+                r6[..., 1, :],
+            ],
+            -1,
+        )
