@@ -100,6 +100,7 @@ def cmd_reproduce(args) -> int:
         methods=split_list(args.methods) if args.methods else defaults.methods,
         obstacles=split_list(args.obstacles),
         episodes=args.episodes, seed=args.seed, eval_seed=args.eval_seed, demos=args.demos, images=args.images, preset=args.preset,
+        env_state_conditioning=args.env_state_conditioning,
         steps=args.steps, batch_size=args.batch_size, lr=args.lr, ema=args.ema, n_action_steps=args.n_action_steps,
         device=args.policy.device, jobs=args.jobs, checkpoints=ckpts,
         ablations=[a.strip() for a in args.ablations.split(";") if a.strip()],

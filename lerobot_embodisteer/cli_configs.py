@@ -131,6 +131,9 @@ class ReproduceCmd:
     images: bool = (
         False  # record the wrist camera and train on it and the EE state only (the paper's observations)
     )
+    env_state_conditioning: str = (
+        "absolute"  # the state policies' object poses: absolute | relative (gripper frame)
+    )
     preset: str = "cpu"  # U-Net size: paper | cpu | tiny
     steps: int = 16000  # lerobot-train steps per task
     batch_size: int = 64  # lerobot-train batch size

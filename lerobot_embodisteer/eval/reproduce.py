@@ -61,6 +61,9 @@ class ReproduceConfig:
     eval_seed: int = EVAL_SEED  # first evaluation seed: held out from the demos' layouts
     demos: int = 400
     images: bool = False
+    env_state_conditioning: str = (
+        "absolute"  # how the state policies see the object poses (absolute | relative)
+    )
     preset: str = "cpu"
     steps: int = 16000
     batch_size: int = 64
@@ -101,6 +104,12 @@ class ReproduceConfig:
         bad = [t for t in self.ablation_tasks if t not in self.tasks]
         if bad:
             raise ValueError(f"ablation_tasks {bad} are not among the evaluated tasks {self.tasks}")
+        from lerobot_embodisteer.policy.configuration_embodisteer import ENV_STATE_CONDITIONINGS
+
+        if self.env_state_conditioning not in ENV_STATE_CONDITIONINGS:
+            raise ValueError(
+                f"env_state_conditioning={self.env_state_conditioning!r} is not one of {list(ENV_STATE_CONDITIONINGS)}"
+            )
         for name in ("episodes", "demos", "steps", "batch_size", "jobs", "eval_batch"):
             if getattr(self, name) < 1:
                 raise ValueError(f"{name} must be >= 1, got {getattr(self, name)}")
@@ -162,6 +171,7 @@ def train_command(
         "--policy.type=embodisteer", f"--policy.preset={cfg.preset}", f"--policy.device={cfg.device}",
         "--policy.push_to_hub=false", f"--policy.optimizer_lr={cfg.lr}",
         f"--policy.n_action_steps={cfg.n_action_steps}",
+        *([] if cfg.images else [f"--policy.env_state_conditioning={cfg.env_state_conditioning}"]),
         f"--dataset.repo_id=local/embodisteer_{task}", f"--dataset.root={data_root}",
         f"--steps={cfg.steps}", f"--batch_size={cfg.batch_size}", "--num_workers=1",
         f"--save_freq={save_freq or cfg.steps}", f"--log_freq={max(1, cfg.steps // 20)}", f"--output_dir={out_dir}",

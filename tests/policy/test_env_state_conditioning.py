@@ -146,4 +146,12 @@ def test_reproduce_images_trains_on_the_wrist_camera_and_state_only():
     cfg = draccus.parse(config_class=EmbodiSteerConfig, args=policy_args(True))
     assert cfg.input_keys == ["observation.state", "observation.images.wrist"]
     assert cfg.resize_shape == (64, 64) and cfg.crop_ratio == 0.9
-    assert draccus.parse(config_class=EmbodiSteerConfig, args=policy_args(False)).input_keys is None
+    state = draccus.parse(config_class=EmbodiSteerConfig, args=policy_args(False))
+    assert (
+        state.input_keys is None
+        and state.env_state_conditioning == ReproduceConfig(out=Path("o")).env_state_conditioning
+    )
+    with pytest.raises(
+        ValueError, match=r"env_state_conditioning='world' is not one of \['absolute', 'relative'\]"
+    ):
+        ReproduceConfig(out=Path("o"), env_state_conditioning="world").validate()
