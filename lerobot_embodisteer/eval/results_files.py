@@ -22,6 +22,7 @@ __all__ = [
     "merge_results",
     "merge_seed_ranges",
     "recipe_text",
+    "select_tasks",
     "write_reports",
 ]
 
@@ -83,8 +84,25 @@ def checkpoint_recipe(path: str | Path) -> dict:
         out.update(
             n_action_steps=c.get("n_action_steps"),
             images=any("image" in k for k in c.get("input_features", {})),
+            object_poses=_object_poses(c),
         )
     return out
+
+
+def _object_poses(config: dict) -> str | None:
+    # None: the policy does not read the simulator's object poses (e.g. a wrist-image policy).
+    if "observation.environment_state" not in config.get("input_features", {}):
+        return None
+    return config.get("env_state_conditioning", "absolute")
+
+
+def _observations(images: bool, object_poses: str | None) -> str:
+    parts = ["wrist images"] if images else []
+    if object_poses == "relative":
+        parts.append("object poses in the gripper frame")
+    elif object_poses:
+        parts.append("object poses")
+    return " + ".join([*parts, "EE state observations"])
 
 
 def _policy_lines(meta: dict, cfgd: dict) -> list[str]:
@@ -93,7 +111,7 @@ def _policy_lines(meta: dict, cfgd: dict) -> list[str]:
         return [
             f"- Policy: {cfgd['preset']} preset, {cfgd['demos']} demos per task, {cfgd['steps']} lerobot-train steps "
             f"(batch {cfgd['batch_size']}, lr {cfgd['lr']}), n_action_steps {cfgd['n_action_steps']}, "
-            f"{'wrist images + ' if cfgd['images'] else ''}state observations"
+            f"{_observations(cfgd['images'], None if cfgd['images'] else cfgd.get('env_state_conditioning', 'absolute'))}"
         ]
     return [
         f"- Policy `{task}` ({meta['checkpoints'][task]}): {recipe_text(r)}" for task, r in recipes.items()
@@ -106,7 +124,7 @@ def recipe_text(r: dict) -> str:
     return (
         f"{r.get('preset')} preset, {r.get('steps')} lerobot-train steps{of} "
         f"(batch {r.get('batch_size')}, lr {r.get('lr')}{', EMA weights' if r.get('ema') else ''}), "
-        f"n_action_steps {r.get('n_action_steps')}, {'wrist images + ' if r.get('images') else ''}state observations"
+        f"n_action_steps {r.get('n_action_steps')}, {_observations(bool(r.get('images')), r.get('object_poses', 'absolute'))}"
     )
 
 
@@ -213,6 +231,23 @@ def _refuse_differences(
 _SHARED_META = ("seeds", "episodes_per_row")
 _SHARED_CONFIG = ("robots", "methods", "obstacles", "seed", "floating")
 _SHARED_MACHINE = ("processor", "cpu_count", "torch", "torch_threads", "device", "lerobot", "mujoco")
+
+
+def select_tasks(results: dict, tasks: list[str], source: str) -> dict:
+    """The part of a reproduce results dict about `tasks` only (rows, ablations, checkpoints), for merge_results."""
+    have = results["meta"]["config"]["tasks"]
+    bad = [t for t in tasks if t not in have]
+    if bad or not tasks:
+        raise ValueError(f"{source}: tasks {bad or tasks} are not among its tasks {have}")
+    meta = results["meta"]
+    keep = lambda d: {t: v for t, v in (d or {}).items() if t in tasks}  # noqa: E731
+    return {
+        **results,
+        "meta": {**meta, "config": {**meta["config"], "tasks": list(tasks)},
+                 "checkpoints": keep(meta.get("checkpoints")), "recipes": keep(meta.get("recipes"))},
+        "rows": [r for r in results["rows"] if r["task"] in tasks],
+        "ablations": [a for a in results.get("ablations", []) if a.get("task") in tasks],
+    }  # fmt: skip
 
 
 def merge_results(parts: list[dict], sources: list[str]) -> dict:

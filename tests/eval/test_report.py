@@ -209,6 +209,39 @@ def test_merged_results_keep_every_row_and_name_their_sources(rows, tmp_path):
         merge_results([a, a], ["a", "b"])
 
 
+def test_some_tasks_of_a_run_merge_with_a_rerun_of_the_others(rows, tmp_path):
+    """The rows of an unchanged policy (lever) from an earlier run, next to a rerun of the other tasks."""
+    import json
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    from lerobot_embodisteer.eval.results_files import select_tasks
+
+    old, new = _results(rows, ["place", "lever"], "2026-12-16"), _results(rows, ["place"], "2026-12-18")
+    lever = select_tasks(old, ["lever"], "old")
+    assert {r["task"] for r in lever["rows"]} == {"lever"} and lever["meta"]["checkpoints"] == {
+        "lever": "ckpt/lever"
+    }
+    with pytest.raises(
+        ValueError, match=r"old: tasks \['mug'\] are not among its tasks \['place', 'lever'\]"
+    ):
+        select_tasks(old, ["mug"], "old")
+    _write(tmp_path / "old.json", old)
+    _write(tmp_path / "new.json", new)
+    script = Path(__file__).resolve().parents[2] / "scripts" / "merge_results.py"
+    cmd = [sys.executable, str(script), f"{tmp_path / 'old.json'}#lever", str(tmp_path / "new.json"), "--out"]
+    subprocess.run([*cmd, str(tmp_path / "merged")], check=True, capture_output=True)
+    merged = json.loads((tmp_path / "merged" / "results.json").read_text())
+    assert sorted(merged["meta"]["config"]["tasks"]) == ["lever", "place"]
+    assert sorted(map(json.dumps, merged["rows"])) == sorted(map(json.dumps, [*lever["rows"], *new["rows"]]))
+    # Without the selection the place rows would be there twice: refused with the reason.
+    bad = subprocess.run([sys.executable, str(script), str(tmp_path / "old.json"), str(tmp_path / "new.json"),
+                          "--out", str(tmp_path / "x")],
+                         capture_output=True, text=True)  # fmt: skip
+    assert bad.returncode == 2 and "task 'place' is in both" in bad.stderr
+
+
 def _episodes(seeds, robot, method, mult):
     """Episode dicts as a rollout writes them, success / contact a deterministic function of the seed."""
     return [
