@@ -128,16 +128,14 @@ class ReproduceCmd:
     seed: int = 0  # first demo seed (and lerobot-train's seed)
     eval_seed: int = EVAL_SEED  # first evaluation seed (must not overlap the demo seeds)
     demos: int = 400  # scripted demos per task
-    images: bool = (
-        False  # record the wrist camera and train on it and the EE state only (the paper's observations)
-    )
-    env_state_conditioning: str = (
-        "absolute"  # the state policies' object poses: absolute | relative (gripper frame)
-    )
+    # Record the wrist camera and train on it and the EE state only (the paper's observations)
+    images: bool = False
+    # The state policies' object poses: relative (in the gripper frame) | absolute (world frame)
+    env_state_conditioning: str = "relative"
     preset: str = "cpu"  # U-Net size: paper | cpu | tiny
-    steps: int = 16000  # lerobot-train steps per task
+    steps: int = 12000  # lerobot-train steps per task
     batch_size: int = 64  # lerobot-train batch size
-    lr: float = 5e-4  # lerobot-train learning rate
+    lr: float = 1e-3  # lerobot-train learning rate
     ema: bool = True  # keep LeRobot's EMA of the weights (--ema.type=warmup) and evaluate the EMA checkpoint
     n_action_steps: int = 4  # actions executed per chunk
     jobs: int = 1  # parallel evaluation processes

@@ -61,13 +61,12 @@ class ReproduceConfig:
     eval_seed: int = EVAL_SEED  # first evaluation seed: held out from the demos' layouts
     demos: int = 400
     images: bool = False
-    env_state_conditioning: str = (
-        "absolute"  # how the state policies see the object poses (absolute | relative)
-    )
+    # How the state policies see the object poses: relative (gripper frame, results/training.md) | absolute.
+    env_state_conditioning: str = "relative"
     preset: str = "cpu"
-    steps: int = 16000
+    steps: int = 12000
     batch_size: int = 64
-    lr: float = 5e-4
+    lr: float = 1e-3
     ema: bool = True  # LeRobot's EMA of the weights; the evaluated (and embedded) checkpoint is the EMA one
     n_action_steps: int = 4
     device: str = "cpu"
