@@ -119,7 +119,8 @@ def main() -> None:
     rows = evaluate_checkpoints(args, args.out)
     result = {"task": args.task, "settings": {k: str(v) for k, v in vars(args).items()}, "train_seconds": seconds,
               "rows": rows}  # fmt: skip
-    (args.out / f"curve_nas{args.n_action_steps}.json").write_text(json.dumps(result, indent=1))
+    seeds = "" if args.eval_seed == 1000 else f"_seed{args.eval_seed}"  # one file per evaluation seed range
+    (args.out / f"curve_nas{args.n_action_steps}{seeds}.json").write_text(json.dumps(result, indent=1))
 
 
 if __name__ == "__main__":

@@ -34,7 +34,11 @@ def main() -> None:
     lines = ["| run, n_action_steps | step | weights | floating TSR [95 % CI] | n |", "|---|---|---|---|---|"]
     for run, curve, data in curves:
         ax = panel[data["task"]]
-        label = f"{run.name} {curve.stem.split('_')[-1]}"  # n_action_steps at evaluation (nas4 / nas8)
+        # n_action_steps at evaluation (nas4 / nas8) and, when not 1000-1049, the first evaluation seed.
+        settings = data.get("settings", {})
+        first = int(settings.get("eval_seed", 1000))
+        label = f"{run.name} nas{settings.get('n_action_steps', curve.stem.split('_nas')[-1])}"
+        label += "" if first == 1000 else f" seeds {first}+"
         for weights, style in (("raw", "--"), ("ema", "-")):
             rows = sorted((r for r in data["rows"] if r["weights"] == weights), key=lambda r: r["step"])
             if not rows:
