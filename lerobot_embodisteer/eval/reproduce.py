@@ -336,7 +336,7 @@ def reproduce(cfg: ReproduceConfig) -> dict:
     results = {
         "meta": {
             "created": datetime.now(UTC).isoformat(timespec="seconds"),
-            "machine": machine_info(cfg.device),
+            "machine": machine_info(cfg.device, cfg.jobs),
             "seeds": [cfg.eval_seed, cfg.eval_seed + cfg.episodes - 1],
             "episodes_per_row": cfg.episodes,
             "config": {

@@ -27,8 +27,8 @@ __all__ = [
 ]
 
 
-def machine_info(device: str) -> dict:
-    """Where the numbers come from."""
+def machine_info(device: str, jobs: int = 1) -> dict:
+    """Where the numbers come from (jobs: the evaluation's worker processes)."""
     import torch
 
     info = {
@@ -38,8 +38,8 @@ def machine_info(device: str) -> dict:
         "python": platform.python_version(),
         "torch": torch.__version__,
         # Actions are bitwise identical per seed only at the same thread count (1 vs 2 differ by ~5e-7 rad);
-        # evaluation worker processes (--jobs > 1) use 1 thread each.
-        "torch_threads": torch.get_num_threads(),
+        # evaluation worker processes (--jobs > 1) use 1 thread each, whatever this process has.
+        "torch_threads": 1 if jobs > 1 else torch.get_num_threads(),
         "device": device,
     }
     if device.startswith("cuda") and torch.cuda.is_available():
@@ -71,7 +71,8 @@ def checkpoint_recipe(path: str | Path) -> dict:
         t = json.loads(train.read_text())
         pol = t.get("policy", {})
         out.update(steps=t.get("steps"), batch_size=t.get("batch_size"), lr=pol.get("optimizer_lr"),
-                   preset=pol.get("preset"), ema=bool(t.get("ema")))  # fmt: skip
+                   # LeRobot saves a run's raw weights as pretrained_model, their EMA as pretrained_model_ema.
+                   preset=pol.get("preset"), ema=bool(t.get("ema")) and path.name != "pretrained_model")  # fmt: skip
     # train_config's `steps` is the run's whole schedule; a checkpoint saved before its end knows its own step.
     state = path.parent / "training_state" / "training_step.json"
     if state.is_file():
@@ -280,6 +281,7 @@ def merge_results(parts: list[dict], sources: list[str]) -> dict:
         "recipes": {t: r for part in parts for t, r in (part["meta"].get("recipes") or {}).items()},
         "embedded": next((p["meta"].get("embedded") for p in parts if p["meta"].get("embedded")), None),
         "wall_s": round(sum(p["meta"]["wall_s"] for p in parts), 1),
+        "merged_over": "tasks",  # a part may itself be a merge over seeds: this one is over tasks
         "merged_from": [
             {"source": src, "created": p["meta"]["created"], "tasks": p["meta"]["config"]["tasks"]}
             for p, src in zip(parts, sources, strict=True)

@@ -173,6 +173,10 @@ def test_checkpoint_recipe_reads_the_checkpoint_step_not_the_schedule(tmp_path):
         "8000 lerobot-train steps of a 12000-step schedule (batch 64, lr 0.0005, EMA weights)"
         in recipe_text(r)
     )
+    # The raw weights of the same run are not the EMA ones.
+    raw = ckpt.parent / "pretrained_model"
+    _write(raw / "train_config.json", train)
+    assert checkpoint_recipe(raw)["ema"] is False and "EMA" not in recipe_text(checkpoint_recipe(raw))
     # The checkpoint at the end of its run reports one number.
     _write(ckpt.parent / "training_state" / "training_step.json", {"step": 12000})
     assert "schedule" not in recipe_text(checkpoint_recipe(ckpt))
@@ -209,6 +213,20 @@ def test_merged_results_keep_every_row_and_name_their_sources(rows, tmp_path):
         merge_results([a, a], ["a", "b"])
 
 
+def test_machine_info_records_the_threads_the_episodes_ran_with():
+    import torch
+
+    from lerobot_embodisteer.eval.results_files import machine_info
+
+    before = torch.get_num_threads()
+    torch.set_num_threads(2)
+    try:
+        assert machine_info("cpu")["torch_threads"] == 2
+        assert machine_info("cpu", jobs=2)["torch_threads"] == 1  # the worker processes set 1 thread each
+    finally:
+        torch.set_num_threads(before)
+
+
 def test_some_tasks_of_a_run_merge_with_a_rerun_of_the_others(rows, tmp_path):
     """The rows of an unchanged policy (lever) from an earlier run, next to a rerun of the other tasks."""
     import json
@@ -219,6 +237,7 @@ def test_some_tasks_of_a_run_merge_with_a_rerun_of_the_others(rows, tmp_path):
     from lerobot_embodisteer.eval.results_files import select_tasks
 
     old, new = _results(rows, ["place", "lever"], "2026-12-16"), _results(rows, ["place"], "2026-12-18")
+    old["meta"]["merged_over"] = "seeds"  # the earlier run may itself be two seed ranges pooled
     lever = select_tasks(old, ["lever"], "old")
     assert {r["task"] for r in lever["rows"]} == {"lever"} and lever["meta"]["checkpoints"] == {
         "lever": "ckpt/lever"
