@@ -6,6 +6,12 @@ import os
 # module of this package may be the first to import mujoco.
 os.environ.setdefault("MUJOCO_GL", "egl")
 
+# The gym ids `lerobot_embodisteer/<Task>-v0`: gymnasium imports the id's namespace (this package) in every worker
+# of an async vector env (lerobot-eval with --eval.batch_size > 1), so the ids are registered here, cheaply.
+from lerobot_embodisteer.sim.registration import register_all as _register_all  # noqa: E402
+
+_register_all()
+
 # The public API, imported lazily: `import lerobot_embodisteer` stays cheap (no torch, LeRobot or MuJoCo until a
 # name is used). Everything else lives in its module (lerobot_embodisteer.<package>.<module>).
 _EXPORTS = {

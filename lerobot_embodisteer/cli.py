@@ -75,7 +75,7 @@ def cmd_eval(args) -> int:
     rows = evaluate(
         args.policy.path, args.out, tasks, robots, methods, obstacles,
         args.episodes, args.seed, args.policy.device, args.videos, args.overrides,
-        protective_stop=args.protective_stop, obstacle_source=args.obstacle_source,
+        protective_stop=args.protective_stop, obstacle_source=args.obstacle_source, protocol=args.protocol,
     )  # fmt: skip
     print(format_table(rows))
     print(json.dumps(rows))
@@ -98,7 +98,7 @@ def cmd_reproduce(args) -> int:
         tasks=split_list(args.tasks) if args.tasks else defaults.tasks,
         robots=split_list(args.robots) if args.robots else defaults.robots,
         methods=split_list(args.methods) if args.methods else defaults.methods,
-        obstacles=split_list(args.obstacles),
+        obstacles=split_list(args.obstacles), protocol=args.protocol,
         episodes=args.episodes, seed=args.seed, eval_seed=args.eval_seed, demos=args.demos, images=args.images, preset=args.preset,
         env_state_conditioning=args.env_state_conditioning,
         steps=args.steps, batch_size=args.batch_size, lr=args.lr, ema=args.ema, n_action_steps=args.n_action_steps,
@@ -140,7 +140,7 @@ def cmd_demo(args) -> int:
            args.seed, args.policy.path)  # fmt: skip
     res = run_demo(
         args.out, split_list(args.robots), task, obstacles, args.episodes, args.seed, args.policy.path,
-        args.policy.device, record=args.rrd, overrides=args.overrides,
+        args.policy.device, record=args.rrd, overrides=args.overrides, protocol=args.protocol,
     )  # fmt: skip
     print(format_table(res["rows"]))
     print(
@@ -161,7 +161,8 @@ def cmd_record(args) -> int:
         raise UsageError("--policy.path is required (a checkpoint folder or Hub repo id)")
     check(check_eval, [task], [robot], [method], [obstacles], 1, args.seed, args.policy.path)
     runner = PolicyRunner(args.policy.path, args.policy.device, list(args.overrides))
-    res = record_episode(runner, task, robot, method, obstacles, args.seed, args.out, progress=True)
+    res = record_episode(runner, task, robot, method, obstacles, args.seed, args.out, progress=True,
+                         protocol=args.protocol)  # fmt: skip
     print(json.dumps(res))
     return 0
 

@@ -14,6 +14,9 @@ from typing import Literal
 # = lerobot_embodisteer.sim.seeds.EVAL_SEED (this module imports nothing of the package; a test keeps them equal):
 # evaluations start here, demos (`collect`) at 0, so no evaluated scene is a demo's layout.
 EVAL_SEED = 10_000
+# = lerobot_embodisteer.sim.protocol.DEFAULT_PROTOCOL / PROTOCOL_LAYOUT (kept equal by a test).
+PROTOCOL = "paper"
+PROTOCOL_LAYOUT = "protocol"
 
 __all__ = [
     "COMMANDS",
@@ -104,12 +107,19 @@ class EvalCmd:
     robots: str = "ur5"  # comma-separated registered arms, descriptor YAML paths or floating
     # comma-separated: none | ee | joint | ee_sampling | ee_cbf | joint_cg | embodisteer
     methods: str = "ee,embodisteer"
-    obstacles: str = "random"  # comma-separated: none | random | a layout name | a scene name or YAML path
+    # comma-separated: protocol (the protocol's layout per task) | none | random | a layout name | a scene name or
+    # YAML path
+    obstacles: str = PROTOCOL_LAYOUT
+    # benchmark rules: paper (success = task done with no obstacle contact, 25 s episodes, per-task guidance
+    # defaults) | legacy (the earlier protocol: success after contact counts, protective stop, random obstacles)
+    protocol: Literal["paper", "legacy"] = PROTOCOL
     episodes: int = 10  # episodes (seeds) per combination
     seed: int = EVAL_SEED  # first seed (held out: `collect` writes demos from seed 0)
     videos: int = 0  # episodes per combination to record as MP4
     out: str = "outputs/eval"  # output folder (episodes.jsonl, summary.json, videos/)
-    protective_stop: bool = True  # arms stop (episode failed) on contact force > 150 N or a jam in contact
+    # arms stop (episode failed) on contact force > 150 N or a jam in contact; unset = the protocol's (paper: off,
+    # the first contact ends the episode; legacy: on)
+    protective_stop: bool | None = None
     # known = the policy reads the cuboids; depth = the depth cameras' point cloud (rows labelled <obstacles>-depth)
     obstacle_source: Literal["known", "depth"] = "known"
 
@@ -123,7 +133,8 @@ class ReproduceCmd:
     tasks: str = ""  # comma-separated tasks (empty: place,lever,mug)
     robots: str = ""  # comma-separated arms (empty: every registered arm)
     methods: str = ""  # comma-separated methods (empty: the six of the paper)
-    obstacles: str = "none,random"  # comma-separated obstacle settings
+    obstacles: str = f"none,{PROTOCOL_LAYOUT}"  # comma-separated obstacle settings
+    protocol: Literal["paper", "legacy"] = PROTOCOL  # benchmark rules (see `embodisteer eval --help`)
     episodes: int = 20  # episodes (seeds) per task x arm x method x setting
     seed: int = 0  # first demo seed (and lerobot-train's seed)
     eval_seed: int = EVAL_SEED  # first evaluation seed (must not overlap the demo seeds)
@@ -158,8 +169,9 @@ class DemoCmd:
     )  # path: another checkpoint instead of the embedded one
     tasks: str = "place"  # one task: place | lever | mug
     robots: str = "ur5,panda,xarm6"  # comma-separated arms or descriptor YAML paths
-    obstacles: str = "random"  # random | a layout name | a scene name or YAML path
-    episodes: int = 10  # episodes (seeds) per arm and method
+    obstacles: str = PROTOCOL_LAYOUT  # protocol | random | a layout name | a scene name or YAML path
+    protocol: Literal["paper", "legacy"] = PROTOCOL  # benchmark rules (see `embodisteer eval --help`)
+    episodes: int = 20  # episodes (seeds) per arm and method
     seed: int = EVAL_SEED  # first seed (held out from the embedded policy's demos, seeds 0-399)
     rrd: bool = True  # also write a rerun recording of one episode
     out: str = "embodisteer_demo"  # output folder (videos, .rrd, summary)
@@ -173,7 +185,8 @@ class RecordCmd:
     tasks: str = "place"  # one task
     robots: str = "ur5"  # one arm
     methods: str = "embodisteer"  # one method
-    obstacles: str = "random"  # random | a layout name | a scene name or YAML path
+    obstacles: str = PROTOCOL_LAYOUT  # protocol | random | a layout name | a scene name or YAML path
+    protocol: Literal["paper", "legacy"] = PROTOCOL  # benchmark rules (see `embodisteer eval --help`)
     seed: int = EVAL_SEED  # the episode's seed (default: `embodisteer demo`'s first, held out)
     out: str = "episode.rrd"  # the .rrd file to write
 
@@ -184,7 +197,8 @@ class ExportSceneCmd:
 
     tasks: str = "place"  # one task
     robots: str = "ur5"  # one arm
-    obstacles: str = "random"  # random | a layout name | a scene name or YAML path
+    obstacles: str = PROTOCOL_LAYOUT  # protocol | random | a layout name | a scene name or YAML path
+    protocol: Literal["paper", "legacy"] = PROTOCOL  # whose layout `protocol` means
     seed: int = EVAL_SEED  # the episode's seed (default: `embodisteer demo`'s first, held out)
     out: str = "scene.yaml"  # the YAML file to write
 

@@ -149,7 +149,7 @@ def cmd_export_scene(args) -> int:
 
     task, robot, obstacles = one_each(args, "tasks", "robots", "obstacles")
     check(check_eval, [task], [robot], ["ee"], [obstacles], 1, args.seed, None)
-    env = EmbodiSteerEnv(task, robot=robot, obstacles=obstacles)
+    env = EmbodiSteerEnv(task, robot=robot, obstacles=obstacles, protocol=args.protocol)
     env.reset(seed=args.seed)
     scene = env.scene.to_dict()
     scene["name"] = f"{task}_{Path(robot).stem}_{Path(obstacles).stem}_{args.seed}"

@@ -13,6 +13,7 @@ from collections.abc import Sequence
 from importlib import resources
 from pathlib import Path
 
+from lerobot_embodisteer.sim.protocol import DEFAULT_PROTOCOL, PROTOCOL_LAYOUT
 from lerobot_embodisteer.sim.seeds import EVAL_SEED
 
 __all__ = ["DEFAULT_ROBOTS", "DEFAULT_TASK", "embedded_checkpoint", "run_demo"]
@@ -39,14 +40,15 @@ def run_demo(
     out: str | Path,
     robots: Sequence[str] = DEFAULT_ROBOTS,
     task: str = DEFAULT_TASK,
-    obstacles: str = "random",
-    episodes: int = 5,
+    obstacles: str = PROTOCOL_LAYOUT,
+    episodes: int = 20,
     seed: int = EVAL_SEED,
     checkpoint: str | Path | None = None,
     device: str = "cpu",
     record: bool = True,
     progress: bool = True,
     overrides: Sequence[str] = (),
+    protocol: str = DEFAULT_PROTOCOL,
 ) -> dict:
     """Evaluate ee and embodisteer on the same seeds; returns {"robots", "ee", "embodisteer", "rows", ...}."""
     from lerobot_embodisteer.eval.report import average
@@ -59,6 +61,7 @@ def run_demo(
     rows = evaluate(
         ckpt, out, [task], list(robots), ["ee", "embodisteer"], [obstacles], episodes, seed, device,
         videos=1, progress=progress, runner=runner, batch_size=min(episodes, 10), min_obstacles=1,
+        protocol=protocol,
     )  # fmt: skip
     from lerobot_embodisteer.embodiment.registry import robot_name
 
@@ -67,13 +70,15 @@ def run_demo(
         a = average(rows, method=m)
         result[m] = {"tsr": round(a["tsr"], 1), "cor": round(a["cor"], 1)}
     per_episode = [json.loads(x)["n_obstacles"] for x in (out / "episodes.jsonl").read_text().splitlines()]
-    extra = {"obstacles_per_episode": per_episode, "task": task, "obstacles": obstacles, "episodes": episodes, "seeds": [seed, seed + episodes - 1],
+    extra = {"obstacles_per_episode": per_episode, "task": task, "obstacles": obstacles, "protocol": protocol,
+             "episodes": episodes, "seeds": [seed, seed + episodes - 1],
              "checkpoint": str(ckpt), "rows": rows}  # fmt: skip
     if record:
         from lerobot_embodisteer.viz.recording import record_episode
 
         rrd = out / f"{task}_{result['robots'][0]}_embodisteer_{Path(obstacles).stem}_{seed}.rrd"
-        extra["rrd"] = record_episode(runner, task, robots[0], "embodisteer", obstacles, seed, rrd)["rrd"]
+        extra["rrd"] = record_episode(runner, task, robots[0], "embodisteer", obstacles, seed, rrd,
+                                      protocol=protocol)["rrd"]  # fmt: skip
     extra["videos"] = sorted(str(p) for p in (out / "videos").glob("*.mp4"))
     (out / "demo.json").write_text(json.dumps({**result, **extra}, indent=2))
     return {**result, **extra}

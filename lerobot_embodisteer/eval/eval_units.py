@@ -34,6 +34,7 @@ class EvalUnit:
     device: str
     overrides: list[str]
     batch_size: int = 1
+    protocol: str = "paper"  # the benchmark protocol (sim.protocol)
 
     @property
     def summary_path(self) -> Path:
@@ -83,6 +84,7 @@ def run_unit(unit: EvalUnit) -> list[dict]:
             rows += evaluate(
                 unit.checkpoint, tmp / obst, [unit.task], [unit.robot], methods, [obst], unit.episodes, unit.seed,
                 unit.device, progress=False, runner=runner, batch_size=unit.batch_size, resume=resume,
+                protocol=unit.protocol,
             )  # fmt: skip
     write_json_atomic(unit.summary_path, rows)
     return rows

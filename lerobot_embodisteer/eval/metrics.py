@@ -14,6 +14,16 @@ __all__ = ["summarize", "SUMMARY_KEYS"]
 SUMMARY_KEYS = ("task", "robot", "method", "obstacles")
 
 
+def _one(values) -> str | None:
+    """The single value of a group (None when absent); mixed values are an error, never averaged away."""
+    seen = {v for v in values}
+    if len(seen) > 1:
+        raise ValueError(
+            f"episodes of one summary row ran under different protocols: {sorted(map(str, seen))}"
+        )
+    return next(iter(seen), None)
+
+
 def summarize(records: Iterable[EpisodeRecord | dict], keys: tuple[str, ...] = SUMMARY_KEYS) -> list[dict]:
     """Group episodes by `keys` and compute n_episodes, tsr (%), rwd, cor (%), ssr (%) per group (first-seen order)."""
     groups: dict[tuple, list[dict]] = {}
@@ -32,6 +42,11 @@ def summarize(records: Iterable[EpisodeRecord | dict], keys: tuple[str, ...] = S
                 "cor": 100.0 * sum(bool(e["collision"]) for e in eps) / n,
                 "ssr": 100.0 * sum(bool(e["success"]) and not bool(e["collision"]) for e in eps) / n,
                 "stops": 100.0 * sum(bool(e.get("protective_stop")) for e in eps) / n,
+                # Which rules made the row, and what its episodes' obstacles were: episodes whose layout lost
+                # cuboids at reset (only the legacy `random` layout removes any) or started inside the margin.
+                "protocol": _one(e.get("protocol") for e in eps),
+                "episodes_with_dropped": sum(bool(e.get("dropped_obstacles")) for e in eps),
+                "episodes_inside_margin": sum(bool(e.get("started_inside_margin")) for e in eps),
             }
         )
     return rows

@@ -57,6 +57,17 @@ METHOD_COLORS = {
 }
 
 
+# The paper's Table 1 averages (9 arms, 3 tasks): TSR %, RWD, COR % with obstacles; TSR without.
+PAPER_WITH_OBSTACLES = {
+    "ee": (35.7, 0.614, 57.6),
+    "ee_sampling": (38.4, 0.635, 54.8),
+    "ee_cbf": (57.0, 0.722, 17.9),
+    "joint_cg": (30.1, 0.505, 30.9),
+    "embodisteer": (64.2, 0.777, 11.5),
+}
+PAPER_WITHOUT_OBSTACLES = {"ee": 90.0, "joint": 90.7}
+
+
 def wilson_interval(percent: float, n: int, z: float = 1.96) -> tuple[float, float]:
     """Binomial 95 % (Wilson score) interval, in %, of a rate of `percent` % over n episodes."""
     if n <= 0:
@@ -136,6 +147,7 @@ def main_table(rows: Sequence[dict]) -> str:
     header = ["Obstacles", "Method"]
     for t in [*tasks, "Average"]:
         header += [f"{t} TSR", f"{t} RWD", f"{t} COR"]
+    header += ["Paper TSR", "Paper RWD", "Paper COR"]
     blocks = []
     for obst in ordered((r["obstacles"] for r in rows), ("none",)):
         with_cor = obst != "none"
@@ -160,8 +172,20 @@ def main_table(rows: Sequence[dict]) -> str:
                 line[-3] += _interval(avg["tsr"], avg["n_episodes"])
                 if with_cor:
                     line[-1] += _interval(avg["cor"], avg["n_episodes"])
+        for line, m in zip(block, ordered((r["method"] for r in rows if r["obstacles"] == obst), METHOD_ORDER),
+                           strict=True):  # fmt: skip
+            line += _paper_cells(m, with_cor)
         blocks += block
     return _markdown(header, blocks)
+
+
+def _paper_cells(method: str, with_obstacles: bool) -> list[str]:
+    """The paper's Table 1 average for a method (empty where it reports none)."""
+    if with_obstacles:
+        p = PAPER_WITH_OBSTACLES.get(method)
+        return ["", "", ""] if p is None else [f"{p[0]:.1f}", f"{p[1]:.3f}".lstrip("0"), f"{p[2]:.1f}"]
+    p = PAPER_WITHOUT_OBSTACLES.get(method)
+    return ["", "", ""] if p is None else [f"{p:.1f}", "", "--"]
 
 
 def per_arm_table(rows: Sequence[dict]) -> str:
@@ -275,6 +299,24 @@ def check_targets(rows: Sequence[dict]) -> list[dict]:
         out.append(
             {"target": "embodisteer has the best average TSR with obstacles", "goal": "embodisteer",
              "measured": f"{best} ({per_method[best]['tsr']:.1f})", "ok": per_method[best]["tsr"] <= es["tsr"]}
+        )  # fmt: skip
+    if ee and es:
+        gain = es["tsr"] - ee["tsr"]
+        out += [
+            {"target": "paper: TSR gain of embodisteer over ee (points)", "goal": ">= 28.5",
+             "measured": round(gain, 1), "ok": gain >= 28.5},
+            {"target": "paper: embodisteer TSR, averaged over arms and tasks (%)", "goal": ">= 70",
+             "measured": round(es["tsr"], 1), "ok": es["tsr"] >= 70.0},
+            {"target": "paper: embodisteer COR, averaged over arms and tasks (%)", "goal": "<= 10",
+             "measured": round(es["cor"], 1), "ok": es["cor"] <= 10.0},
+        ]  # fmt: skip
+        robots = ordered(r["robot"] for r in obs_rows)
+        per_arm = {rb: (average(obs_rows, method="embodisteer", robot=rb), average(obs_rows, method="ee", robot=rb))
+                   for rb in robots}  # fmt: skip
+        worse = [rb for rb, (a, b) in per_arm.items() if a and b and a["tsr"] < b["tsr"]]
+        out.append(
+            {"target": "embodisteer TSR >= ee on every arm", "goal": "all arms",
+             "measured": "all arms" if not worse else "below on " + ", ".join(worse), "ok": not worse}
         )  # fmt: skip
     ee0, j0 = average(rows, method="ee", obstacles="none"), average(rows, method="joint", obstacles="none")
     if ee0 and j0:

@@ -31,6 +31,7 @@ from lerobot_embodisteer.eval.ablations import Ablation, parse_ablation
 from lerobot_embodisteer.eval.eval_units import EvalUnit, run_units
 from lerobot_embodisteer.eval.report import check_targets
 from lerobot_embodisteer.eval.results_files import checkpoint_recipe, machine_info, recipe_text, write_reports
+from lerobot_embodisteer.sim.protocol import DEFAULT_PROTOCOL, PROTOCOL_LAYOUT, get_protocol
 from lerobot_embodisteer.sim.seeds import EVAL_SEED, check_held_out
 from lerobot_embodisteer.sim.tasks import TASKS
 from lerobot_embodisteer.steering.config import PAPER_METHODS
@@ -55,7 +56,8 @@ class ReproduceConfig:
     tasks: list[str] = field(default_factory=lambda: list(ALL_TASKS))
     robots: list[str] = field(default_factory=_all_robots)
     methods: list[str] = field(default_factory=lambda: list(ALL_METHODS))
-    obstacles: list[str] = field(default_factory=lambda: ["none", "random"])
+    obstacles: list[str] = field(default_factory=lambda: ["none", PROTOCOL_LAYOUT])
+    protocol: str = DEFAULT_PROTOCOL  # the benchmark rules (sim.protocol): paper | legacy
     episodes: int = 20
     seed: int = 0  # first demo seed, and lerobot-train's seed
     eval_seed: int = EVAL_SEED  # first evaluation seed: held out from the demos' layouts
@@ -88,6 +90,7 @@ class ReproduceConfig:
 
         if Path(self.out).exists() and not Path(self.out).is_dir():
             raise ValueError(f"out={str(self.out)!r} is a file; give a folder (new, or a run to resume)")
+        get_protocol(self.protocol)
         bad = [t for t in [*self.tasks, *self.ablation_tasks] if t not in ALL_TASKS]
         if bad:
             raise ValueError(f"tasks {bad} unknown; choose from {list(ALL_TASKS)}")
@@ -239,14 +242,14 @@ def eval_units(cfg: ReproduceConfig, ckpts: dict[str, Path]) -> list[EvalUnit]:
 def _unit(cfg, ckpt, out, task, robot, methods, obstacles, episodes=None, extra=()) -> EvalUnit:
     return EvalUnit(
         str(ckpt), str(out), task, robot, list(methods), list(obstacles), episodes or cfg.episodes, cfg.eval_seed,
-        cfg.device, [*cfg.overrides, *extra], cfg.eval_batch,
+        cfg.device, [*cfg.overrides, *extra], cfg.eval_batch, cfg.protocol,
     )  # fmt: skip
 
 
 def ablation_units(cfg: ReproduceConfig, ckpts: dict[str, Path], ab: Ablation) -> list[tuple[str, EvalUnit]]:
     """(value, unit) pairs of one ablation: its method, with obstacles, on the ablation robots."""
     robots = cfg.ablation_robots or cfg.robots
-    obst = [o for o in cfg.obstacles if o != "none"] or ["random"]
+    obst = [o for o in cfg.obstacles if o != "none"] or [PROTOCOL_LAYOUT]
     root = cfg.out / "ablations"
     return [
         (

@@ -129,6 +129,20 @@ def recipe_text(r: dict) -> str:
     )
 
 
+def protocol_line(name: str) -> str:
+    """One line saying which benchmark rules made a table."""
+    from lerobot_embodisteer.sim.protocol import get_protocol
+
+    p = get_protocol(name)
+    if p.contact_fails:
+        rules = ("success = task done with no obstacle contact at any step (the paper's rule), an episode ends at "
+                 "its first contact")  # fmt: skip
+    else:
+        rules = "a success after a contact counts (SSR is the contact-free share), protective stop on"
+    horizon = f"{p.horizon_s:g} s episodes" if p.horizon_s else "each task's own step limit"
+    return f"`{p.name}`: {rules}; {horizon}; obstacles `protocol` = {', '.join(f'{t}: `{lay}`' for t, lay in p.layouts.items())}"
+
+
 def write_reports(results: dict, out: Path) -> None:
     """results.json, results.md and plots/ from a results dict."""
     from lerobot_embodisteer.eval.plots import plot_per_arm
@@ -167,6 +181,7 @@ def write_reports(results: dict, out: Path) -> None:
         *head,
         "",
         f"- Machine: {_machine_line(meta['machine'])}",
+        f"- Protocol: {protocol_line(cfgd.get('protocol', 'legacy'))}",
         f"- Seeds {meta['seeds'][0]}..{meta['seeds'][1]} ({meta['episodes_per_row']} episodes per task x arm x method x "
         f"obstacle setting, the same seeds for every method); obstacles: {', '.join(cfgd['obstacles'])}",
         *_policy_lines(meta, cfgd),
@@ -185,9 +200,9 @@ def write_reports(results: dict, out: Path) -> None:
         "",
         "## Collision-free success (averaged over arms and tasks)",
         "",
-        "TSR counts an episode as solved even when the arm touched an obstacle on the way (a light touch; a hard",
-        "one trips the arm's protective stop and fails the episode); SSR counts only the episodes solved without",
-        "any contact.",
+        "Under the `legacy` protocol TSR counts an episode as solved even when the arm touched an obstacle on the",
+        "way (a hard touch trips the protective stop and fails it); SSR counts only the episodes solved without any",
+        "contact. Under `paper` a contact fails the episode, so TSR and SSR agree.",
         "",
         safe_success_table(rows),
         "",

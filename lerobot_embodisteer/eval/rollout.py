@@ -3,6 +3,7 @@ pre/post-processors), while also recording the robot-obstacle collisions that le
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 
 import numpy as np
@@ -38,10 +39,26 @@ class PolicyRunner:
         )
         self._embodiments: dict = {}
         self.last_batch: dict | None = None
+        # The steering settings as loaded (checkpoint + the user's overrides) and the fields the user set: a
+        # protocol's per-task defaults apply to the other fields only.
+        self._base_steering = dataclasses.asdict(cfg.steering)
+        self._user_fields = {
+            o.split("=", 1)[0].removeprefix("--policy.").removeprefix("--steering.")
+            for o in overrides or []
+            if o.removeprefix("--policy.").startswith("--steering.")
+        }
 
-    def configure(self, method: str, robot: str | None) -> None:
-        """Deploy with `method` on `robot` ('floating' or None = Cartesian output)."""
+    def configure(self, method: str, robot: str | None, guidance: dict[str, float] | None = None) -> None:
+        """Deploy with `method` on `robot` ('floating' or None = Cartesian output); `guidance`: steering defaults
+        of the task (a protocol's), used for the fields the user did not set."""
         st = self.policy.config.steering
+        for name, value in self._base_steering.items():
+            setattr(st, name, value)
+        for name, value in (guidance or {}).items():
+            if not hasattr(st, name):
+                raise ValueError(f"guidance setting {name!r} is not a steering field")
+            if name not in self._user_fields:
+                setattr(st, name, value)
         st.method = method
         st.robot = None if robot in (None, FLOATING) else robot
         st.validate()

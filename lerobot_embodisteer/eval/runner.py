@@ -17,6 +17,7 @@ from lerobot_embodisteer.eval.metrics import summarize
 from lerobot_embodisteer.eval.rollout import PolicyRunner, rollout_batch
 from lerobot_embodisteer.sim.control import control_mode_for, wrist_image_size
 from lerobot_embodisteer.sim.episode import EpisodeRecord
+from lerobot_embodisteer.sim.protocol import DEFAULT_PROTOCOL, PROTOCOL_LAYOUT, get_protocol
 from lerobot_embodisteer.steering.config import METHODS
 
 __all__ = ["check_eval_args", "evaluate", "format_table"]
@@ -28,7 +29,7 @@ def evaluate(
     tasks: Sequence[str],
     robots: Sequence[str],
     methods: Sequence[str],
-    obstacles: Sequence[str] = ("random",),
+    obstacles: Sequence[str] = (PROTOCOL_LAYOUT,),
     n_episodes: int = 10,
     seed: int = 0,
     device: str = "cpu",
@@ -39,8 +40,9 @@ def evaluate(
     batch_size: int = 1,
     resume: bool = False,
     min_obstacles: int = 0,
-    protective_stop: bool = True,
+    protective_stop: bool | None = None,
     obstacle_source: str = "known",
+    protocol: str = DEFAULT_PROTOCOL,
 ) -> list[dict]:
     """Evaluate every combination on the same seeds (paired comparison); returns the summary rows.
 
@@ -49,13 +51,16 @@ def evaluate(
     resume=True keeps the episodes already in out_dir/episodes.jsonl (written by the same settings) and runs only
     the lockstep batches that are missing: the same seeds and noise as an uninterrupted run.
     min_obstacles > 0 redraws random layouts until that many cuboids survive the start-pose check (demo, record).
-    protective_stop=False runs arms without their protective stop (contacts then never end an episode early).
+    protective_stop: None = the protocol's; False runs arms without their protective stop.
+    protocol (sim.protocol): the success / collision rules, the horizon, the layout of obstacles="protocol" and the
+    per-task steering defaults (a setting given in `overrides` wins over the protocol's).
     obstacle_source="depth" gives the policy the depth cameras' point cloud instead of the cuboids (rows are
     labelled `<obstacles>-depth`); the collisions are still those of the true cuboids.
     """
     from lerobot_embodisteer.sim.registration import gym_id
 
     check_eval_args(tasks, robots, methods, obstacles, n_episodes, seed, batch_size)
+    proto = get_protocol(protocol)
     from lerobot_embodisteer.sim.depth import OBSTACLE_SOURCES
 
     if obstacle_source not in OBSTACLE_SOURCES:
@@ -80,10 +85,11 @@ def evaluate(
             envs = [
                 gym.make(gym_id(task), robot=robot, obstacles=obst, control_mode=control_mode_for(method, robot),
                          image_size=wrist_image_size(runner.policy.config.image_features), min_obstacles=min_obstacles,
-                         protective_stop=protective_stop, obstacle_source=obstacle_source)
+                         protective_stop=protective_stop, obstacle_source=obstacle_source, protocol=protocol,
+                         max_episode_steps=proto.horizon_steps(task))
                 for _ in range(n_env)
             ]  # fmt: skip
-            runner.configure(method, robot)
+            runner.configure(method, robot, proto.task_guidance(task))
             label, obst_label = robot_name(robot), _file_label(obst)  # a YAML path is never a result label
             if obstacle_source != "known" and obst != "none":
                 obst_label = f"{obst_label}-{obstacle_source}"

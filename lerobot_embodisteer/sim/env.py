@@ -13,8 +13,13 @@ Observation (dict): `agent_pos` float32[7] = TCP position + axis-angle + measure
 float32[D] (arms in joint mode only); `obstacles` float32[max_cuboids * 10] (lerobot_embodisteer.scene.obstacles layout);
 `pixels` = {"scene": uint8[S, S, 3] when scene_image_size > 0, "wrist": uint8[H, W, 3] when image_size > 0}.
 
-info: `is_success`, `collision` (robot touched an obstacle during this step), `episode_collision`, `reward`,
-`max_reward`, `ik_error` (m, arms in ee mode). `env.scene` is the obstacle `Scene` of the episode and
+The benchmark protocol (`sim.protocol`, default `paper`) decides what success and a collision mean: under `paper`
+a robot contact with an obstacle fails the episode for good (success = task done and no contact so far) and ends
+it, and an arm link touching a task fixture's wall counts as a collision (COR) too; `legacy` counts a success after a contact and ends episodes on the protective stop.
+
+info: `is_success` (by the protocol's rule), `collision` (robot touched an obstacle, or a fixture wall under
+`paper`, during this step), `episode_collision`, `reward`, `max_reward`, `ik_error` (m, arms in ee mode),
+`start_clearance` / `started_inside_margin` (the arm's start pose against the scene's d_safe). `env.scene` is the obstacle `Scene` of the episode and
 `env.embodiment` the placed arm (`sim_embodiment`; with the default `base_rule="descriptor"` it is
 `load_embodiment(robot)`), so a policy's clearance uses exactly these cuboids and this base pose.
 """
@@ -50,6 +55,7 @@ from lerobot_embodisteer.sim.episode_obstacles import draw_obstacles
 from lerobot_embodisteer.sim.gripper import (
     WRIST_CAM,
 )
+from lerobot_embodisteer.sim.protocol import DEFAULT_PROTOCOL, get_protocol
 from lerobot_embodisteer.sim.spaces import action_space, observation_space
 from lerobot_embodisteer.sim.tasks import R_HOME, make_task
 from lerobot_embodisteer.sim.world import (
@@ -87,9 +93,10 @@ class EmbodiSteerEnv(gym.Env):
         ik_iters: int = _IK_ITERS,
         min_obstacles: int = 0,
         base_rule: str = "descriptor",
-        protective_stop: bool = True,
+        protective_stop: bool | None = None,
         obstacle_source: str = "known",
         depth: DepthSettings | None = None,
+        protocol: str = DEFAULT_PROTOCOL,
     ) -> None:
         super().__init__()
         if control_mode not in ("ee", "joint"):
@@ -98,6 +105,8 @@ class EmbodiSteerEnv(gym.Env):
             raise ValueError("control_mode='joint' needs an arm; the floating gripper takes EE targets only")
         if render_mode not in (None, "rgb_array"):
             raise ValueError(f"render_mode must be 'rgb_array' or None, got {render_mode!r}")
+        self.protocol = get_protocol(protocol)
+        obstacles = self.protocol.resolve_obstacles(obstacles, task)
         layouts.check_layout_name(obstacles)
         if obstacle_source not in OBSTACLE_SOURCES:
             raise ValueError(f"obstacle_source={obstacle_source!r} is not one of {list(OBSTACLE_SOURCES)}")
@@ -115,7 +124,10 @@ class EmbodiSteerEnv(gym.Env):
         self.terminate_on_success = terminate_on_success
         self.ik_iters = int(ik_iters)
         self.min_obstacles = int(min_obstacles)  # random layouts: redraw until this many cuboids remain
-        self.protective_stop = bool(protective_stop)
+        # None: the protocol's (paper: none, a contact already ends the episode; legacy: on).
+        self.protective_stop = (
+            self.protocol.protective_stop if protective_stop is None else bool(protective_stop)
+        )
         self._stop_reason: str | None = None
         self.dropped_obstacles = []
         self._clearance_obstacles: tuple = (None, None)  # (scene, its float64 Obstacles) for min_clearance
@@ -130,9 +142,10 @@ class EmbodiSteerEnv(gym.Env):
             else None
         )
         self.scene: Scene = Scene("none")
-        self._episode_collision = False
+        self._episode_collision = self._episode_failed = self._step_obstacle_hit = False
         self._max_reward = 0.0
-        self._seed_counter = None
+        self._start_clearance: float | None = None
+        self._warned_inside: set[tuple[str, ...]] = set()
 
         self.observation_space = observation_space(
             self.max_cuboids,
@@ -169,6 +182,18 @@ class EmbodiSteerEnv(gym.Env):
             )
             self._q_lower = emb.lower.copy()
             self._q_upper = emb.upper.copy()
+        # Contacts that count as collisions: any robot geom with an obstacle, and, when the protocol counts them,
+        # an arm link (not the gripper, whose fingers enter our slot to release the block: the scripted expert
+        # touches its walls in every episode) with the task fixture's walls.
+        self._fixture_geom = np.zeros(self.model.ngeom, dtype=bool)
+        self._arm_geom = np.zeros(self.model.ngeom, dtype=bool)
+        if self.protocol.fixture_contacts and self.embodiment is not None:
+            for name in self.task_obj.fixture_walls:
+                self._fixture_geom[self.model.geom(name).id] = True
+            gripper_body = np.array(
+                [self.model.body(int(b)).name.startswith(w.gripper_prefix) for b in self.model.geom_bodyid]
+            )
+            self._arm_geom = w.robot_geom & ~gripper_body
 
     # ----- state --------------------------------------------------------------------------------------------
     def tcp_pos(self) -> np.ndarray:
@@ -208,6 +233,12 @@ class EmbodiSteerEnv(gym.Env):
         hit, force, depth = robot_obstacle_contacts(
             self.model, self.data, self.world.robot_geom, self.world.obst_geom
         )
+        self._step_obstacle_hit |= hit
+        if self._fixture_geom.any():
+            hit_f, force_f, depth_f = robot_obstacle_contacts(
+                self.model, self.data, self._arm_geom, self._fixture_geom
+            )
+            hit, force, depth = hit or hit_f, force + force_f, max(depth, depth_f)
         if hit:
             self._step_impulse += force * PHYSICS_DT
             self._step_penetration = max(self._step_penetration, depth)
@@ -256,7 +287,7 @@ class EmbodiSteerEnv(gym.Env):
             if isinstance(override, Scene)
             else self.obstacles_option
             if override is None
-            else str(override)
+            else self.protocol.resolve_obstacles(str(override), self.task_name)
         )
         kin = self._kin if self.embodiment is not None else None
         self.scene, self.dropped_obstacles = draw_obstacles(
@@ -271,17 +302,19 @@ class EmbodiSteerEnv(gym.Env):
         )
         if self.dropped_obstacles:
             logger.info(
-                "seed %d: dropped cuboid(s) %s touching the %s start pose",
+                "seed %d: the random layout redrew cuboid(s) %s touching the %s start pose",
                 seed,
                 self.dropped_obstacles,
                 self.robot,
             )
+        self._check_start_margin(seed)
         mujoco.mj_forward(m, d)
         # Let contacts settle with the robot holding still.
         for _ in range(10):
             mujoco.mj_step(m, d)
         mujoco.mj_kinematics(m, d)
-        self._episode_collision = False
+        self._episode_collision = self._episode_failed = False
+        self._step_obstacle_hit = False
         self._max_reward = 0.0
         self.driver.ik_error = 0.0
         self._stop_reason = None
@@ -290,6 +323,23 @@ class EmbodiSteerEnv(gym.Env):
         self._max_reward = reward
         info = self._info(False, reward, success)
         return self._obs(), info
+
+    def _check_start_margin(self, seed: int) -> None:
+        """Record the start pose's clearance; warn once per set of cuboids the arm starts inside the margin of."""
+        self._start_clearance = self.min_clearance()
+        inside = self._obstacles_inside_margin(self.scene)
+        names = tuple(sorted(self.scene.cuboids[i].name for i in inside))
+        if names and names not in self._warned_inside:
+            self._warned_inside.add(names)
+            logger.warning(
+                "%s starts inside the %.3f m margin of cuboid(s) %s (seed %d, start clearance %.3f m): the episode "
+                "runs as it is, guidance pushes out from the first step",
+                self.robot,
+                self.scene.safety_margin,
+                list(names),
+                seed,
+                self._start_clearance,
+            )
 
     def _info(self, collision: bool, reward: float, success: bool) -> dict:
         return {
@@ -302,6 +352,10 @@ class EmbodiSteerEnv(gym.Env):
             "min_clearance": self.min_clearance(),
             "n_obstacles": len(self.scene.cuboids),
             "dropped_obstacles": list(self.dropped_obstacles),
+            "start_clearance": self._start_clearance,
+            "started_inside_margin": self._start_clearance is not None
+            and self._start_clearance < self.scene.safety_margin,
+            "protocol": self.protocol.name,
             # Robot-obstacle contact force (N) averaged over the last step (100 ms: a force sensor's filter,
             # where the peak of a rigid impact says more about the solver than the arm) and the deepest penetration (m).
             "contact_force_n": float(self._step_impulse * CONTROL_HZ),
@@ -350,6 +404,7 @@ class EmbodiSteerEnv(gym.Env):
         a = np.clip(a, self.action_space.low, self.action_space.high)
         m, d = self.model, self.data
         self._step_impulse = self._step_penetration = 0.0
+        self._step_obstacle_hit = False
         d.ctrl[self.world.finger_act] = a[-1]
         if self.embodiment is None:
             collision = self.driver.move(a, self._robot_obstacle_contact)
@@ -364,12 +419,20 @@ class EmbodiSteerEnv(gym.Env):
                     float(np.abs(self.driver.target - self.joint_pos()).max()),
                 )
         self._episode_collision |= collision
+        self._episode_failed |= self._step_obstacle_hit
         mujoco.mj_kinematics(m, d)  # poses of the integrated state (mj_step leaves them one substep behind)
         reward, success = self.task_obj.evaluate(self)
         success = success and self._stop_reason is None  # a stopped arm has failed the task
+        if self.protocol.contact_fails:
+            success = success and not self._episode_failed  # the paper's sticky failure
         self._max_reward = max(self._max_reward, reward)
-        # A protective stop ends the episode: the arm halts where it is, the task is failed from here on.
-        terminated = bool(success and self.terminate_on_success) or self._stop_reason is not None
+        # A protective stop ends the episode: the arm halts where it is, the task is failed from here on; so does
+        # a contact under a protocol where it decides the outcome.
+        terminated = (
+            bool(success and self.terminate_on_success)
+            or self._stop_reason is not None
+            or (self._step_obstacle_hit and self.protocol.end_on_contact)
+        )
         return self._obs(), float(reward), terminated, False, self._info(collision, reward, success)
 
     # ----- expert -------------------------------------------------------------------------------------------

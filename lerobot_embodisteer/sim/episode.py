@@ -47,6 +47,11 @@ class EpisodeRecord:
     dropped_obstacles: list[str] = field(default_factory=list)
     # The arm's protective stop ended the episode (contact force or tracking error past the threshold).
     protective_stop: bool = False
+    # The benchmark protocol the env ran (sim.protocol), and the start pose's clearance to the cuboids (m; None
+    # without an arm or obstacles) with whether it lay inside the scene's margin d_safe.
+    protocol: str | None = None
+    start_clearance: float | None = None
+    started_inside_margin: bool = False
 
     @classmethod
     def at_reset(cls, labels: dict, seed: int, info: dict) -> EpisodeRecord:
@@ -55,6 +60,8 @@ class EpisodeRecord:
             **labels, seed=int(seed), success=bool(info["is_success"]), max_reward=float(info.get("reward", 0.0)),
             collision=False, steps=0, wall_s=0.0, min_clearance=info.get("min_clearance"),
             n_obstacles=info.get("n_obstacles"), dropped_obstacles=list(info.get("dropped_obstacles", [])),
+            protocol=info.get("protocol"), start_clearance=info.get("start_clearance"),
+            started_inside_margin=bool(info.get("started_inside_margin")),
         )  # fmt: skip
 
     def observe(self, reward: float, info: dict) -> None:

@@ -15,11 +15,13 @@ object it carries stay >= 2 cm away) while the arm bodies of typical arms pass t
   arm to pass *between* two waypoints that both keep the margin (layout `thin`, the swept-safety benchmark).
 
 Options (the env's `obstacles=`): "none"; "random" (elements and their sizes/poses drawn per seed, at least
-one element); a named layout from `LAYOUTS` (the same elements at their nominal sizes); or the name or YAML
-path of a scene in configs/scenes (fixed world cuboids, `lerobot_embodisteer.scene.obstacles.load_scene`).
-Each layout states the safety margin guidance keeps around it (`LAYOUT_D_SAFE`, the scene's `d_safe`). At reset the
-env drops the cuboids that would put the arm's start pose inside that margin (any movable collision sphere closer
-than d_safe, or any robot geom within `START_MARGIN`), so guidance never starts from an unsafe configuration.
+one element); a named layout from `LAYOUTS` (the same elements at their nominal sizes); a task-relative layout of
+the `paper` protocol (`sim.task_layouts`: `place_row`, `lever_box`, `mug_boxes`, drawn per seed); "protocol" (the
+protocol's layout for the task, resolved by the env); or the name or YAML path of a scene in configs/scenes
+(fixed world cuboids, `lerobot_embodisteer.scene.obstacles.load_scene`). Each layout states the safety margin
+guidance keeps around it (`LAYOUT_D_SAFE`, the scene's `d_safe`). Only `random` is edited at reset (the cuboids that
+would put the arm's start pose inside that margin, or within `START_MARGIN` of a robot geom, are removed, as the
+earlier protocol did); every other layout and scene is applied as it is (`sim.episode_obstacles`).
 """
 
 from __future__ import annotations
@@ -32,6 +34,8 @@ import numpy as np
 
 from lerobot_embodisteer.embodiment.descriptor import DescriptorError, Pose
 from lerobot_embodisteer.scene.obstacles import Cuboid, Scene, list_scenes, load_scene
+from lerobot_embodisteer.sim.protocol import PROTOCOL_LAYOUT
+from lerobot_embodisteer.sim.task_layouts import TASK_LAYOUT_D_SAFE, TASK_LAYOUTS, make_task_layout
 
 __all__ = [
     "LAYOUTS",
@@ -44,9 +48,8 @@ __all__ = [
     "layout_names",
 ]
 
-START_MARGIN = (
-    0.02  # m: obstacles this close to any robot geom (the floating gripper too) at reset are removed
-)
+# m: `random` cuboids this close to any robot geom (the floating gripper too) at reset are removed.
+START_MARGIN = 0.02
 
 
 def _box(name: str, xyz, half, yaw: float = 0.0) -> Cuboid:
@@ -143,17 +146,18 @@ LAYOUTS: dict[str, tuple[str, ...]] = {
 
 # d_safe (m) per built-in layout. One value for all: the per-element sweep that would justify 0.07 / 0.10 m for
 # some (as the paper's layouts) is not measured yet; a scene YAML sets its own with `d_safe:`.
-LAYOUT_D_SAFE: dict[str, float] = {"random": 0.05, **{name: 0.05 for name in LAYOUTS}}
+LAYOUT_D_SAFE: dict[str, float] = {"random": 0.05, **{name: 0.05 for name in LAYOUTS}, **TASK_LAYOUT_D_SAFE}
 
 
 def layout_names() -> list[str]:
     """Every accepted `obstacles` value except scene YAML paths."""
-    return ["none", "random", *LAYOUTS, *[s for s in list_scenes() if s not in LAYOUTS]]
+    builtin = ["none", "random", PROTOCOL_LAYOUT, *TASK_LAYOUTS, *LAYOUTS]
+    return [*builtin, *[s for s in list_scenes() if s not in builtin]]
 
 
 def check_layout_name(name: str) -> None:
     """Raise a ValueError naming the options when `name` is not a layout, a scene name or a scene YAML."""
-    if name in ("none", "random") or name in LAYOUTS:
+    if name in ("none", "random", PROTOCOL_LAYOUT) or name in LAYOUTS or name in TASK_LAYOUTS:
         return
     if Path(name).suffix in (".yaml", ".yml") and Path(name).is_file():
         return
@@ -163,7 +167,7 @@ def check_layout_name(name: str) -> None:
 
 
 def make_layout(name: str, task, params: dict, rng: np.random.Generator) -> Scene:
-    """The episode's obstacles for a task's sampled parameters (rng only used by "random")."""
+    """The episode's obstacles for a task's sampled parameters (rng used by "random" and the task layouts)."""
     if name == "none":
         return Scene("none")
     kp = task.keypoints(params)
@@ -172,6 +176,12 @@ def make_layout(name: str, task, params: dict, rng: np.random.Generator) -> Scen
         if not chosen:
             chosen = [list(RANDOM_PROBS)[int(rng.integers(len(RANDOM_PROBS)))]]
         return Scene("random", tuple(ELEMENTS[e](kp, rng) for e in chosen), d_safe=LAYOUT_D_SAFE["random"])
+    if name in TASK_LAYOUTS:
+        return make_task_layout(name, task, params, rng)
+    if name == PROTOCOL_LAYOUT:
+        raise ValueError(
+            f"obstacles={PROTOCOL_LAYOUT!r} names the protocol's layout; resolve it with the task first"
+        )
     if name in LAYOUTS:
         return Scene(name, tuple(ELEMENTS[e](kp, None) for e in LAYOUTS[name]), d_safe=LAYOUT_D_SAFE[name])
     try:

@@ -21,7 +21,8 @@ from lerobot_embodisteer.scene.obstacles import CUBOID_DIM
 from lerobot_embodisteer.scene.point_cloud import POINT_DIM
 from lerobot_embodisteer.sim.arm import FLOATING
 from lerobot_embodisteer.sim.depth import OBSTACLE_SOURCES, DepthSettings
-from lerobot_embodisteer.sim.registration import gym_id
+from lerobot_embodisteer.sim.protocol import DEFAULT_PROTOCOL, TASK_STEPS, get_protocol
+from lerobot_embodisteer.sim.registration import TASK_IDS, gym_id
 from lerobot_embodisteer.sim.tasks import ENV_STATE_DIM
 
 __all__ = ["CONTROL_MODES", "EE_NAMES", "EmbodiSteerEnvConfig", "joint_action_names"]
@@ -45,14 +46,20 @@ class EmbodiSteerEnvConfig(EnvConfig):
     task: str | None = "place"  # place | lever | mug (or Place-v0, ...)
     fps: int = 10
     robot: str = FLOATING  # floating | a registered arm name | a robot YAML path
-    obstacles: str = "none"  # none | random | a named layout (lerobot_embodisteer.sim.layouts.LAYOUTS)
+    # none | protocol (the protocol's layout for the task) | random | a layout name | a scene name or YAML path
+    obstacles: str = "none"
+    # The benchmark protocol (sim.protocol): paper (success = task done with no obstacle contact, 25 s episodes)
+    # or legacy (the earlier rules).
+    protocol: str = DEFAULT_PROTOCOL
     control_mode: str = "ee"  # ee | joint (arms only)
     image_size: int = 0  # wrist camera HxW; 0 = no image
     scene_image_size: int = 128  # scene camera HxW in the observation (lerobot-eval's videos); 0 = none
-    episode_length: int | None = None  # None = the task's max_episode_steps
+    episode_length: int | None = None  # None = the protocol's horizon for the task
     max_cuboids: int = 8
     render_mode: str = "rgb_array"
-    protective_stop: bool = True  # arms stop (episode ends) on contact force > 150 N or a jam in contact
+    # Arms stop (episode ends) on contact force > 150 N or a jam in contact; None = the protocol's (legacy: on;
+    # paper: off, its first contact ends the episode).
+    protective_stop: bool | None = None
     # known = observation.obstacles holds the cuboids; depth = the depth cameras' cloud in
     # observation.obstacle_points (max_points x 4) and all-zero cuboid slots (sim.depth)
     obstacle_source: str = "known"
@@ -61,6 +68,7 @@ class EmbodiSteerEnvConfig(EnvConfig):
 
     def __post_init__(self):
         gym_id(self.task or "place")  # validate early
+        get_protocol(self.protocol)
         if self.control_mode not in CONTROL_MODES:
             raise ValueError(f"env.control_mode={self.control_mode!r} is not one of {sorted(CONTROL_MODES)}")
         if self.robot == FLOATING and self.control_mode == "joint":
@@ -119,11 +127,18 @@ class EmbodiSteerEnvConfig(EnvConfig):
             "render_mode": self.render_mode,
             "protective_stop": self.protective_stop,
             "obstacle_source": self.obstacle_source,
+            "protocol": self.protocol,
         }
         if self.obstacle_source == "depth":
             kw["depth"] = DepthSettings(max_points=self.max_points)
-        if self.episode_length is not None:
-            kw["max_episode_steps"] = self.episode_length
+        task = (
+            self.task if self.task in TASK_STEPS else next(k for k, v in TASK_IDS.items() if v == self.task)
+        )
+        kw["max_episode_steps"] = (
+            self.episode_length
+            if self.episode_length is not None
+            else get_protocol(self.protocol).horizon_steps(task)
+        )
         return kw
 
     @property

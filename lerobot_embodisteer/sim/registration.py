@@ -1,5 +1,8 @@
-"""Gymnasium ids of the benchmark (one per task), registered by `register_all()` on import (LeRobot's gym
-integration imports `package_name` when an id is missing). The LeRobot env type lives in `sim.lerobot_env`.
+"""Gymnasium ids of the benchmark (one per task), registered by `register_all()` on import.
+
+`import lerobot_embodisteer` runs it: LeRobot's vector-env worker processes import only the id's namespace
+package, so registering must be cheap (gymnasium only; MuJoCo and torch load when an env is made). The step
+limit of an id is the default protocol's horizon. The LeRobot env type lives in `sim.lerobot_env`.
 """
 
 from __future__ import annotations
@@ -7,7 +10,7 @@ from __future__ import annotations
 import gymnasium as gym
 from gymnasium.envs.registration import registry
 
-from lerobot_embodisteer.sim.tasks import TASKS
+from lerobot_embodisteer.sim.protocol import DEFAULT_PROTOCOL, get_protocol
 
 __all__ = ["NAMESPACE", "TASK_IDS", "gym_id", "register_all"]
 
@@ -33,8 +36,8 @@ def register_all() -> None:
             gym.register(
                 id=full,
                 entry_point=ENTRY_POINT,
-                max_episode_steps=TASKS[name].max_episode_steps,
-                kwargs={"task": name},
+                max_episode_steps=get_protocol(DEFAULT_PROTOCOL).horizon_steps(name),
+                kwargs={"task": name, "protocol": DEFAULT_PROTOCOL},
             )
 
 

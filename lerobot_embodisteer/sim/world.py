@@ -31,6 +31,7 @@ from lerobot_embodisteer.sim.gripper import (
     TCP_SITE,
     build_gripper_spec,
 )
+from lerobot_embodisteer.sim.protocol import CONTROL_HZ as _PROTOCOL_HZ
 from lerobot_embodisteer.sim.tasks import R_HOME, Task
 
 __all__ = [
@@ -46,7 +47,7 @@ __all__ = [
     "TABLE_TOP_Z",
 ]
 
-CONTROL_HZ = 10
+CONTROL_HZ = _PROTOCOL_HZ  # one control rate for the simulator and the protocols' horizons
 PHYSICS_DT = 0.002
 TABLE_TOP_Z = 0.0
 TABLE_CENTER = (0.55, 0.0)

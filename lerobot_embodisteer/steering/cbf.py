@@ -12,11 +12,23 @@ import torch
 __all__ = ["task_metric", "cbf_correction"]
 
 
-def task_metric(jac: torch.Tensor, w_pos: float, w_rot: float, lam: float) -> torch.Tensor:
-    """H = J^T W J + lam I with W = diag(w_pos x3, w_rot x3). jac (..., 6, D) -> (..., D, D)."""
+def task_metric(
+    jac: torch.Tensor,
+    w_pos: float,
+    w_rot: float,
+    lam: float,
+    tool_axis: torch.Tensor | None = None,
+    w_rot_axis: float | None = None,
+) -> torch.Tensor:
+    """H = J^T W J + lam I with W = diag(w_pos x3, w_rot x3), or with the rotation block w_rot I + (w_rot_axis -
+    w_rot) z z^T when the tool axis z (..., 3) and its weight are given. jac (..., 6, D) -> (..., D, D)."""
     w = torch.tensor([w_pos] * 3 + [w_rot] * 3, dtype=jac.dtype, device=jac.device)
     eye = torch.eye(jac.shape[-1], dtype=jac.dtype, device=jac.device)
-    return jac.transpose(-1, -2) @ (w.unsqueeze(-1) * jac) + lam * eye
+    metric = jac.transpose(-1, -2) @ (w.unsqueeze(-1) * jac) + lam * eye
+    if tool_axis is not None and w_rot_axis is not None:
+        u = (tool_axis.unsqueeze(-2) @ jac[..., 3:, :]).squeeze(-2)  # (..., D): z^T J_rot
+        metric = metric + (w_rot_axis - w_rot) * u.unsqueeze(-1) * u.unsqueeze(-2)
+    return metric
 
 
 def cbf_correction(a: torch.Tensor, b: torch.Tensor, metric: torch.Tensor, eps: float = 1e-8) -> torch.Tensor:

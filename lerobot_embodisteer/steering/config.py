@@ -81,6 +81,11 @@ class SteeringConfig:
     lambda_cbf: float = 0.01
     w_pos: float = 1.0
     w_rot: float = 0.1
+    # Weight of the tool's rotation about its own approach axis (TCP z) in the task metric; None = w_rot (the
+    # paper's isotropic W). A small value lets the correction turn the tool about that axis, which a symmetric
+    # grasp or a pushing contact does not constrain, so a 6-DoF arm (no null space) can move its body without
+    # moving or tilting the tool.
+    w_rot_axis: float | None = None
     dq_cbf_max: float = 0.1  # rad, per-joint clip of each guidance correction
     cbf_eps: float = 1e-8
     # Bound on the tool displacement one correction may cause (m, predicted |J_pos dq|; 0 = unbounded, the paper):
@@ -144,6 +149,8 @@ class SteeringConfig:
             raise ValueError("steering.point_radius and steering.point_self_inflate must be >= 0")
         if self.ik_tol < 0:
             raise ValueError(f"steering.ik_tol must be >= 0 (0 = always ik_iters), got {self.ik_tol}")
+        if self.w_rot_axis is not None and not self.w_rot_axis >= 0:
+            raise ValueError(f"steering.w_rot_axis must be >= 0 (or unset = w_rot), got {self.w_rot_axis}")
         if self.max_ee_shift < 0:
             raise ValueError(f"steering.max_ee_shift must be >= 0 (0 = unbounded), got {self.max_ee_shift}")
         if self.soft_min not in SOFT_MINS:

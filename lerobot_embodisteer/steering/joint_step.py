@@ -295,10 +295,15 @@ class ChunkFrameKinematics:
         w_rot: float,
         lam: float,
         eps: float,
+        w_rot_axis: float | None = None,
     ) -> torch.Tensor:
         """The closed-form single-constraint QP step with H = J^T W J + lam I (as `steering.cbf`). -> (N, D)."""
         w = self.arm.constant(("w", w_pos, w_rot), lambda: fs.jac_t.new_tensor([w_pos] * 3 + [w_rot] * 3))
         metric = torch.baddbmm(self.arm.eye_d, fs.jac_t * w, fs.jac_t.transpose(-1, -2), beta=lam)
+        if w_rot_axis is not None and w_rot_axis != w_rot:
+            # W's rotation block w_rot I + (w_rot_axis - w_rot) z z^T, z the tool's approach axis: a rank-1 term.
+            u = fs.jac_t[..., 3:] @ fs.tcp_rot[..., :, 2:3]  # (N, D, 1)
+            metric = torch.baddbmm(metric, u, u.transpose(-1, -2), alpha=w_rot_axis - w_rot)
         h_inv_a = torch.linalg.solve_ex(metric, grad.unsqueeze(-1))[0].squeeze(-1)
         scale = b.clamp_min(0.0) / (torch.linalg.vecdot(grad, h_inv_a) + eps)
         return scale.unsqueeze(-1) * h_inv_a

@@ -136,7 +136,9 @@ class _JointStep:
         if self.eager and not bool((b > 0).any()):
             lap("guidance")
             return q, fs  # safe everywhere: dq* = 0, and the kinematics at q are already known
-        dq = ck.cbf_correction(fs, grad_fn(), b, cfg.w_pos, cfg.w_rot, cfg.lambda_cbf, cfg.cbf_eps)
+        dq = ck.cbf_correction(
+            fs, grad_fn(), b, cfg.w_pos, cfg.w_rot, cfg.lambda_cbf, cfg.cbf_eps, cfg.w_rot_axis
+        )
         q = torch.clamp(
             q + _bounded(cfg, dq, lambda: fs.jac_t[..., :3].transpose(-1, -2)), ck.lower, ck.upper
         )

@@ -19,6 +19,7 @@ import numpy as np
 import torch
 
 from lerobot_embodisteer.sim.episode import EpisodeHook, ProgressHook, Transition, run_episodes
+from lerobot_embodisteer.sim.protocol import DEFAULT_PROTOCOL, get_protocol
 
 __all__ = ["RerunRecorder", "clearance_colors", "record_episode"]
 
@@ -151,6 +152,7 @@ def record_episode(
     render_size: tuple[int, int] = (240, 320),
     frames: list | None = None,
     progress: bool = False,
+    protocol: str = DEFAULT_PROTOCOL,
 ) -> dict:
     """Roll out one episode with `runner` (a PolicyRunner) and log it to `path`; returns the episode record.
 
@@ -162,12 +164,14 @@ def record_episode(
     from lerobot_embodisteer.sim.control import control_mode_for, wrist_image_size
     from lerobot_embodisteer.sim.registration import gym_id
 
-    runner.configure(method, robot)
+    proto = get_protocol(protocol)
+    runner.configure(method, robot, proto.task_guidance(task))
     policy = runner.policy
     env = gym.make(
         gym_id(task), robot=robot, obstacles=obstacles, control_mode=control_mode_for(method, robot),
         image_size=wrist_image_size(policy.config.image_features), render_size=render_size,
-        min_obstacles=1 if obstacles == "random" else 0,
+        min_obstacles=1 if obstacles == "random" else 0, protocol=protocol,
+        max_episode_steps=proto.horizon_steps(task),
     )  # fmt: skip
     rec = rr.RecordingStream("embodisteer", recording_id=f"{task}-{robot}-{method}-{obstacles}-{seed}")
     path = Path(path)

@@ -27,7 +27,7 @@ def test_batched_evaluate_covers_every_seed(sim_checkpoint, tmp_path):
     assert [(e["method"], e["seed"]) for e in eps] == [
         (m, s) for m in ("embodisteer", "ee_sampling") for s in (5, 6, 7)
     ]
-    assert all(1 <= e["steps"] <= 120 for e in eps)
+    assert all(1 <= e["steps"] <= 250 and e["protocol"] == "paper" for e in eps)  # the paper's 25 s
     videos = sorted(p.name for p in (tmp_path / "out" / "videos").glob("*.mp4"))
     assert videos == ["place_ur5_ee_sampling_random_5.mp4", "place_ur5_embodisteer_random_5.mp4"]
 

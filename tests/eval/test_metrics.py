@@ -19,7 +19,8 @@ def test_summarize_groups_and_percentages():
     assert ee["n_episodes"] == 3 and abs(ee["tsr"] - 100 / 3) < 1e-9 and abs(ee["rwd"] - 0.5) < 1e-9
     assert abs(ee["cor"] - 200 / 3) < 1e-9 and ee["ssr"] == 0.0  # the one success collided
     assert es == {"task": "place", "robot": "ur5", "method": "embodisteer", "obstacles": "random",
-                  "n_episodes": 2, "tsr": 100.0, "rwd": 0.9, "cor": 0.0, "ssr": 100.0, "stops": 0.0}  # fmt: skip
+                  "n_episodes": 2, "tsr": 100.0, "rwd": 0.9, "cor": 0.0, "ssr": 100.0, "stops": 0.0,
+                  "protocol": None, "episodes_with_dropped": 0, "episodes_inside_margin": 0}  # fmt: skip
 
 
 def test_bench_prints_breakdown_and_json(capsys):

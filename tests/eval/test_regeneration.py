@@ -1,11 +1,13 @@
 """Refactors must not move a benchmark number: a seeded slice of the benchmark and of `embodisteer demo`, run with
 the embedded checkpoint, must reproduce the recorded episodes exactly (success, contact, length, clearance).
 
-The reference (`tests/fixtures/regeneration_slice.json`) was written by this test with REGENERATE=1 when the
-fused joint-space step landed; regenerate it only for a change that is meant to alter results, and say so.
-Episodes are bitwise reproducible on one CPU model only (float rounding of the BLAS kernels differs between
-CPUs, and a rollout amplifies it), so the fixture records the CPU it was written on; on another CPU the test is
-skipped with that reason (regenerate there from the commit before your change, then compare).
+The references (`tests/fixtures/regeneration_slice*.json`, one per CPU model) were written by this test with
+REGENERATE=1 (the first when the fused joint-space step landed, the Intel one from the commit before the paper
+protocol); regenerate only for a change that is meant to alter results, and say so. Episodes are bitwise
+reproducible on one CPU model only (float rounding of the BLAS kernels differs between CPUs, and a rollout
+amplifies it), so each fixture records the CPU it was written on; on a CPU without one the test is skipped with
+that reason (regenerate there from the commit before your change, then compare). The slice runs under the
+`legacy` protocol, the rules it was recorded under.
 """
 
 from __future__ import annotations
@@ -16,7 +18,16 @@ from pathlib import Path
 
 import pytest
 
-FIXTURE = Path(__file__).parent.parent / "fixtures" / "regeneration_slice.json"
+FIXTURES = Path(__file__).parent.parent / "fixtures"
+
+
+def _fixture_for(cpu: str) -> Path:
+    """The fixture recorded on this CPU model (a new file name when there is none yet)."""
+    for path in sorted(FIXTURES.glob("regeneration_slice*.json")):
+        if json.loads(path.read_text()).get("cpu") == cpu:
+            return path
+    slug = "".join(c if c.isalnum() else "_" for c in cpu.lower()).strip("_")
+    return FIXTURES / f"regeneration_slice_{slug}.json"
 
 
 def _cpu() -> str:
@@ -54,19 +65,23 @@ def test_benchmark_and_demo_slices_regenerate_identically(tmp_path):
 
     assert torch.get_num_threads() == 1  # actions are bitwise reproducible at a fixed thread count only
     ckpt = embedded_checkpoint()
+    # The legacy protocol (the rules these episodes were recorded under) must still reproduce them exactly.
     evaluate(ckpt, tmp_path / "bench", ["place"], ["ur5", "panda"], ["ee", "joint", "embodisteer"], ["random"],
-             n_episodes=2, seed=0, batch_size=2, progress=False)  # fmt: skip
+             n_episodes=2, seed=0, batch_size=2, progress=False, protocol="legacy")  # fmt: skip
     episodes = [json.loads(line) for line in (tmp_path / "bench" / "episodes.jsonl").read_text().splitlines()]
-    demo = run_demo(tmp_path / "demo", ["ur5"], episodes=2, seed=0, record=False, progress=False)
+    demo = run_demo(tmp_path / "demo", ["ur5"], obstacles="random", episodes=2, seed=0, record=False, progress=False,
+                    protocol="legacy")  # fmt: skip
     got = {
         "benchmark": {"|".join(map(str, _episode_key(e))): _outcome(e) for e in episodes},
         "demo": {k: demo[k] for k in ("robots", "ee", "embodisteer")},
         "cpu": _cpu(),
     }
+    fixture = _fixture_for(got["cpu"])
     if os.environ.get("REGENERATE") == "1":
-        FIXTURE.write_text(json.dumps(got, indent=1, sort_keys=True) + "\n")
-    want = json.loads(FIXTURE.read_text())
-    if want.get("cpu") != got["cpu"]:
-        pytest.skip(f"the fixture was recorded on {want.get('cpu')!r}, this is {got['cpu']!r}")
+        fixture.write_text(json.dumps(got, indent=1, sort_keys=True) + "\n")
+    if not fixture.is_file():
+        recorded = [json.loads(p.read_text()).get("cpu") for p in FIXTURES.glob("regeneration_slice*.json")]
+        pytest.skip(f"the fixtures were recorded on {recorded}, this is {got['cpu']!r}")
+    want = json.loads(fixture.read_text())
     assert got["benchmark"] == want["benchmark"]
     assert got["demo"] == want["demo"]

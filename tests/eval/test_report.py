@@ -47,7 +47,7 @@ def test_average_and_order(rows):
 def test_main_table_layout(rows):
     table = main_table(rows).splitlines()
     assert table[0].startswith("| Obstacles | Method | place TSR | place RWD | place COR | lever TSR")
-    assert table[0].endswith("Average TSR | Average RWD | Average COR |")
+    assert table[0].endswith("Average TSR | Average RWD | Average COR | Paper TSR | Paper RWD | Paper COR |")
     body = {tuple(c.strip() for c in line.split("|")[1:3]): line for line in table[2:]}
     assert set(body) == {("w/o obs.", "EE"), ("w/o obs.", "Joint"), ("w/ obs. (random)", "EE"),
                          ("w/ obs. (random)", "EE w/ CBF"), ("w/ obs. (random)", "EmbodiSteer")}  # fmt: skip
@@ -55,8 +55,9 @@ def test_main_table_layout(rows):
     # best TSR, tied RWD and lowest COR in bold; the averages carry binomial 95 % intervals over the pooled episodes
     n = average(rows, obstacles="random", method="embodisteer")["n_episodes"]
     lo, hi = wilson_interval(65.0, n)
-    assert cells[-3] == f"**65.0** [{lo:.0f}-{hi:.0f}]" and cells[-2] == "**.500**"
-    assert cells[-1].startswith("**15.0** [")
+    assert cells[-6] == f"**65.0** [{lo:.0f}-{hi:.0f}]" and cells[-5] == "**.500**"
+    assert cells[-4].startswith("**15.0** [")
+    assert cells[-3:] == ["64.2", ".777", "11.5"]  # the paper's Table 1 average beside ours
     assert "--" in body[("w/o obs.", "EE")]  # no COR without obstacles
     # w/o-obstacle rows come first, then the obstacle block in method order
     assert list(body)[0] == ("w/o obs.", "EE") and list(body)[-1] == ("w/ obs. (random)", "EmbodiSteer")

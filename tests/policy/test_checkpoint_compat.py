@@ -39,7 +39,7 @@ def test_lerobot_061_checkpoint_gives_its_actions():
     now = _script().rollout_actions(
         CHECKPOINT,
         overrides=["--steering.soft_min=topk"],
-        env_kwargs={"protective_stop": False},
+        env_kwargs={"protective_stop": False, "protocol": "legacy"},
     )
     # The UR5 episodes reach obstacles, whose contacts are now stiffer: their later chunks start from other states.
     contact_free = {("floating", "none"), ("panda", "joint"), ("panda", "embodisteer")}

@@ -64,7 +64,9 @@ def test_d_safe_survives_the_checkpoint_config(tmp_path):
 
 
 def test_layouts_state_their_margin_and_the_start_pose_is_outside_it():
-    assert set(LAYOUT_D_SAFE) == {"random", *LAYOUTS}
+    from lerobot_embodisteer.sim.task_layouts import TASK_LAYOUT_D_SAFE
+
+    assert set(LAYOUT_D_SAFE) == {"random", *LAYOUTS, *TASK_LAYOUT_D_SAFE}
     with pytest.raises(DescriptorError, match="d_safe"):
         Scene.from_dict({"name": "x", "d_safe": "far"})
     env = EmbodiSteerEnv("place", robot="panda", obstacles="random", control_mode="joint")

@@ -25,7 +25,12 @@ def test_rated_torques_replace_the_model_files_effort_limits():
 
 def _sweep(protective_stop: bool) -> list[dict]:
     env = EmbodiSteerEnv(
-        "place", robot="ur5", obstacles="random", control_mode="joint", protective_stop=protective_stop
+        "place",
+        robot="ur5",
+        obstacles="random",
+        control_mode="joint",
+        protective_stop=protective_stop,
+        protocol="legacy",  # the paper's protocol ends the episode at the first contact
     )
     obs, _ = env.reset(seed=0)  # one pillar in the pan path
     q0 = obs["joint_pos"].copy()

@@ -22,7 +22,12 @@ from lerobot_embodisteer.sim.env import EmbodiSteerEnv
 @pytest.fixture(scope="module")
 def depth_env():
     env = EmbodiSteerEnv(
-        "place", robot="panda", obstacles="mixed", control_mode="joint", obstacle_source="depth"
+        "place",
+        robot="panda",
+        obstacles="random",
+        control_mode="joint",
+        obstacle_source="depth",
+        protocol="legacy",
     )
     obs, _ = env.reset(seed=3)
     yield env, obs
@@ -52,7 +57,7 @@ def test_cloud_has_no_robot_table_or_task_object_points(depth_env):
     assert pts[:, 2].min() > 0.01  # the table top is z = 0
     centers, radii = env._robot_spheres()
     gap = torch.cdist(torch.tensor(pts, dtype=torch.float64), centers) - radii
-    # Reset drops cuboids inside the margin of the start pose, so no point of the cloud is near the arm there.
+    # The legacy random layout drops cuboids inside the margin of the start pose: no point of the cloud is near the arm.
     assert gap.min() > 0.05
     obj = obs["environment_state"][:3]
     assert np.linalg.norm(pts - obj, axis=-1).min() > 0.03

@@ -145,11 +145,9 @@ def test_forced_arm_obstacle_contact_is_flagged_and_free_motion_is_not(arm):
     env.set_obstacles(Scene("none"))
     obs, _, _, _, info = env.step(_hold(obs))
     assert not info["collision"] and info["episode_collision"]
-    # At reset, cuboids the arm already touches are dropped, so episodes never start in collision.
+    # At reset, an explicit scene is kept as it is, also a cuboid inside the start pose's margin.
     obs, info = env.reset(seed=0, options={"obstacles": Scene("forced", (far, box))})
-    assert [c.name for c in env.scene.cuboids] == ["far"]
-    _, _, _, _, info = env.step(_hold(obs))
-    assert not info["collision"]
+    assert [c.name for c in env.scene.cuboids] == ["far", "elbow_box"] and info["n_obstacles"] == 2
     env.close()
 
 

@@ -17,7 +17,8 @@ def test_gym_ids_are_registered(task):
     register_all()  # idempotent
     env = gym.make(gym_id(task))
     assert isinstance(env.unwrapped, EmbodiSteerEnv) and env.unwrapped.task_name == task
-    assert env.spec.max_episode_steps == TASKS[task].max_episode_steps
+    # The default protocol's horizon (the paper's 25 s), not the task's own limit.
+    assert env.spec.max_episode_steps == 250 > TASKS[task].max_episode_steps
     env.close()
     with pytest.raises(ValueError, match="unknown task"):
         gym_id("nope")

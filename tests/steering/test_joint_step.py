@@ -53,7 +53,8 @@ def _reference_step(cfg, prob, codec, q, tcp_pos, tcp_rot, jac, x_prev, gamma_t)
         h, grad, st = clearance_and_grad(kin, q, obstacles, cfg.top_k, cfg.tau, form=cfg.soft_min)
         b = gamma_t * (margin - h)
         if bool((b > 0).any()):
-            metric = task_metric(st.jacobian, cfg.w_pos, cfg.w_rot, cfg.lambda_cbf)
+            metric = task_metric(st.jacobian, cfg.w_pos, cfg.w_rot, cfg.lambda_cbf, st.tcp_rot[..., :, 2],
+                                 cfg.w_rot_axis)  # fmt: skip
             dq = cbf_correction(grad, b, metric, cfg.cbf_eps).clamp(-cfg.dq_cbf_max, cfg.dq_cbf_max)
             q = torch.maximum(torch.minimum(q + dq, prob.upper), prob.lower)
     elif cfg.method == "joint_cg" and cfg.cg_form == "authors":
@@ -194,6 +195,21 @@ def test_step_matches_reference_on_panda(method, soft_min, cg_form, batched):
     moved = [_compare_step(cfg, prob, seed)["corrected"] for seed in range(3)]
     if method != "joint":
         assert max(moved) > 1e-3  # the guidance actually acted on these inputs (not a vacuous equality)
+
+
+@pytest.mark.parametrize("w_rot_axis", [0.0, 0.5])
+def test_tool_axis_weight_matches_reference_and_changes_the_correction(w_rot_axis):
+    prob = _panda_problem(3, True)
+    cfg = SteeringConfig(method="embodisteer", robot="panda", w_rot_axis=w_rot_axis)
+    _compare_step(cfg, prob, 0)
+    codec = _codec()
+    q, x_prev = _step_inputs(prob, 0)
+    st = prob.kin(q)
+    gamma_t = torch.tensor(0.8, dtype=F64)
+    paper = _reference_step(dataclasses.replace(cfg, w_rot_axis=None), prob, codec, q, st.tcp_pos, st.tcp_rot,
+                            st.jacobian, x_prev, gamma_t)[0]  # fmt: skip
+    axis = _reference_step(cfg, prob, codec, q, st.tcp_pos, st.tcp_rot, st.jacobian, x_prev, gamma_t)[0]
+    assert float((paper - axis).abs().max()) > 1e-6
 
 
 @pytest.mark.parametrize(("method", "soft_min", "cg_form"), CASES)

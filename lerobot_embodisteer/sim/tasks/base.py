@@ -62,7 +62,10 @@ class Task:
 
     name = ""
     description = ""
-    max_episode_steps = 120
+    max_episode_steps = 120  # each task sets its own (sim.protocol.TASK_STEPS)
+    # Geoms of the task fixture that an arm can hit (the paper's toaster walls): robot contacts with them count as
+    # collisions under protocols with fixture_contacts; guidance is not given them.
+    fixture_walls: tuple[str, ...] = ()
 
     def build(self, scene: mujoco.MjSpec) -> None:
         raise NotImplementedError

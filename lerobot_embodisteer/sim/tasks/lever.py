@@ -8,6 +8,7 @@ import math
 import mujoco
 import numpy as np
 
+from lerobot_embodisteer.sim.protocol import TASK_STEPS
 from lerobot_embodisteer.sim.tasks.base import CLOSED, TASK_PREFIX, Task, box, cylinder, pose7, yaw_quat
 from lerobot_embodisteer.sim.tasks.plan import Keyframe
 
@@ -19,7 +20,7 @@ class LeverTask(Task):
 
     name = "lever"
     description = "Turn the faucet lever counter-clockwise to switch the water on."
-    max_episode_steps = 100
+    max_episode_steps = TASK_STEPS["lever"]
     AXIS_Z = 0.11  # height of the hinge / handle bar
     LENGTH = 0.13  # handle length from the axis
     PUSH_R = 0.085  # radius at which the fingers push

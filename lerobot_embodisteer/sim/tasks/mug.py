@@ -7,6 +7,7 @@ import math
 
 import numpy as np
 
+from lerobot_embodisteer.sim.protocol import TASK_STEPS
 from lerobot_embodisteer.sim.tasks.base import (
     TASK_PREFIX,
     Task,
@@ -26,7 +27,8 @@ class MugTask(Task):
 
     name = "mug"
     description = "Pick up the mug and put it on the coffee machine's drip pad."
-    max_episode_steps = 120
+    max_episode_steps = TASK_STEPS["mug"]
+    fixture_walls = (TASK_PREFIX + "column",)
     MUG_R = 0.03
     MUG_HALF_H = 0.04
     PAD_R = 0.045

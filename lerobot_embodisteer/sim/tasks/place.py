@@ -8,6 +8,7 @@ import math
 import mujoco
 import numpy as np
 
+from lerobot_embodisteer.sim.protocol import TASK_STEPS
 from lerobot_embodisteer.sim.tasks.base import TASK_PREFIX, Task, box, pose7, staged_pick_place, yaw_quat
 from lerobot_embodisteer.sim.tasks.plan import nearest_mod, pick_and_place
 
@@ -19,7 +20,8 @@ class PlaceTask(Task):
 
     name = "place"
     description = "Pick up the block and place it into the slot."
-    max_episode_steps = 120
+    max_episode_steps = TASK_STEPS["place"]
+    fixture_walls = tuple(f"{TASK_PREFIX}slot_wall{i}" for i in range(4))
     BLOCK_HALF = (0.02, 0.02, 0.025)
     SLOT_INNER = 0.033  # half width inside the walls
     WALL_HALF_T = 0.004
