@@ -39,7 +39,7 @@ from lerobot_embodisteer.steering.ik import solve_ik
 _TAIL = 10
 # Oracle variants: (margin kept, rotation weight of the task metric); a low weight lets the correction turn the
 # tool about its axis and tilt it, which the grasp of a symmetric object tolerates.
-_VARIANTS = ((0.06, 0.1), (0.09, 0.1), (0.06, 0.01), (0.12, 0.01), (0.03, 0.1))
+_VARIANTS = ((0.06, 0.1), (0.06, 0.01), (0.10, 0.01))
 # Turns of the tool about its own axis that leave each task's grasp valid (rad).
 _TOOL_TURNS = {
     "place": (0.0, math.pi / 2, -math.pi / 2),

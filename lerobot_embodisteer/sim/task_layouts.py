@@ -4,9 +4,10 @@ Each is drawn per seed from the task's own key points (`Task.keypoints`: where t
 places), on the robot's side of the work, where the forearm and wrist pass while the hand works at a receptacle;
 the boxes are the bounding boxes of the YCB objects the authors use (19-25 cm tall):
 
-- `place_row` (PlaceToast): three boxes in a row beside the transfer path on the robot's side, `ROW_OFFSET` from
-  the target towards the base, 10 cm apart along the transfer direction around the target, random yaw (the
-  authors': 0.20 m beside the plate, 0.10 m apart along the transfer path, between the target and the base).
+- `place_row` (PlaceToast): three boxes in a row beside the target on the side away from the object, 10 cm apart
+  along the base -> target line (one nearer the base, one level with the target, one beyond), each at least
+  `ROW_OFFSET` to the side and moved further out until the tool's path clears it, random yaw (the authors': 0.20 m
+  beside the plate, 10 cm apart along the transfer path, which runs towards the robot there).
 - `lever_box` (TurnOnFaucet): one box beside the faucet, towards the robot (the authors' sugar box).
 - `mug_boxes` (MakeCoffee): up to five boxes, each present with p = 0.65, on the robot side of both
   receptacles (alternating), and a 30 cm wall (p = 0.7) across the line from the robot base to the middle of the
@@ -37,16 +38,19 @@ YCB_HALF = {
     "sugar": (0.045, 0.019, 0.088),
 }
 ROW_OFFSET = 0.10  # m, the row's nearest distance beside the target (moved out further where the tool passes)
-ROW_BACK = (0.0, 0.10, 0.20)  # m, the boxes' places from the target towards the robot base, 10 cm apart
+# m, the boxes' places along the base -> target line from the target (negative: beyond it), 10 cm apart as the
+# authors' (-0.10, 0, +0.10 along their transfer path).
+ROW_BACK = (-0.10, 0.0, 0.10)
 # The tool's reach around its path (m): the gripper's half width with its fingers open, and the height above the
 # TCP its body and the wrist camera occupy; boxes keep TOOL_GAP more from it.
 TOOL_RADIUS, TOOL_ABOVE, TOOL_GAP = 0.06, 0.12, 0.03
 STEP_OUT = 0.01  # m, how far a box moves out per try until it clears the tool's path
-# The boxes' heights relative to the YCB objects', per layout. Our work sits 0.37-0.52 m from the robot base (the
-# authors' plate 0.32 m), so the forearm passes higher above it: at the YCB heights the scripted tool path executed
-# through IK (`scripts/layout_checks.py`) met the boxes in 29 % (place), 0 % (lever) and 43 % (mug) of episodes,
-# averaged over the nine arms (8 seeds), against the authors' 57.6 % for EE.
-HEIGHT_SCALE = {"place_row": 1.3, "lever_box": 2.0, "mug_boxes": 1.3}
+# The boxes' heights relative to the YCB objects', per layout: the authors' own for place and mug. Taller boxes
+# there met more arms (the scripted tool path through IK, `scripts/layout_checks.py`) but became unavoidable for
+# the UR5 and the Panda by the whole-body oracle (1.07 x: 2 of 4 seeds avoidable). The faucet's hand works at
+# 11 cm and every arm's body stays above the 17.5 cm sugar box (no contact in 8 seeds x 9 arms), so lever's box is
+# twice as tall.
+HEIGHT_SCALE = {"place_row": 1.0, "lever_box": 2.0, "mug_boxes": 1.0}
 JITTER = 0.01  # m, uniform jitter of every placement (the authors': +-0.01)
 LEVER_BACK, LEVER_SIDE = 0.10, 0.08  # m: the faucet box, towards the robot and to one side of the faucet
 MUG_BACK = 0.12  # m, clutter boxes towards the robot from each receptacle's centre
@@ -88,7 +92,7 @@ def _ycb(name: str, kind: str, xy: np.ndarray, yaw: float, layout: str) -> Cuboi
 
 
 def place_row(kp: dict, path: np.ndarray, rng: np.random.Generator) -> tuple[Cuboid, ...]:
-    """Three YCB boxes in a row on the robot's side of the target, beside the transfer path (module doc)."""
+    """Three YCB boxes in a row beside the target, away from the object (module doc)."""
     t, o = np.asarray(kp["target"], float), np.asarray(kp["object"], float)
     radial = _unit(t)
     side = np.array([-radial[1], radial[0]])
