@@ -110,9 +110,9 @@ class EvalCmd:
     # comma-separated: protocol (the protocol's layout per task) | none | random | a layout name | a scene name or
     # YAML path
     obstacles: str = PROTOCOL_LAYOUT
-    # benchmark rules: paper (success = task done with no obstacle contact, 25 s episodes, per-task guidance
-    # defaults) | legacy (the earlier protocol: success after contact counts, protective stop, random obstacles)
-    protocol: Literal["paper", "legacy"] = PROTOCOL
+    protocol: Literal["paper", "legacy"] = (
+        PROTOCOL  # benchmark rules: paper (no-contact success, 25 s) | legacy
+    )
     episodes: int = 10  # episodes (seeds) per combination
     seed: int = EVAL_SEED  # first seed (held out: `collect` writes demos from seed 0)
     videos: int = 0  # episodes per combination to record as MP4

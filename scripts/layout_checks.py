@@ -150,7 +150,34 @@ def main() -> None:
             print(json.dumps(row), flush=True)
     (args.out / "layout_checks.json").write_text(json.dumps({"settings": {**vars(args), "out": str(args.out)},
                                                              "rows": rows}, indent=1))  # fmt: skip
-    print(f"wrote {args.out / 'layout_checks.json'}")
+    (args.out / "layout_checks.md").write_text(markdown(rows, args))
+    print(f"wrote {args.out / 'layout_checks.json'} and layout_checks.md")
+
+
+def markdown(rows: list[dict], args) -> str:
+    """Per task: the floating gripper's line, then one line per arm, and the arm average."""
+    seeds = f"seeds {args.seed0}..{args.seed0 + args.seeds - 1}"
+    out = [f"Layout checks, protocol `{args.protocol}`, {seeds} (`python scripts/layout_checks.py --tasks "
+           f"{args.tasks} --seeds {args.seeds} --tol {args.tol}`).", ""]  # fmt: skip
+    for task in dict.fromkeys(r["task"] for r in rows):
+        sub = [r for r in rows if r["task"] == task]
+        fl = next(r for r in sub if r["robot"] == "floating")
+        arms = [r for r in sub if r["robot"] != "floating"]
+        out += [f"## {task} (`{fl['layout']}`)", "",
+                f"Floating gripper, scripted expert: {fl['tsr_free']:.0f} % without obstacles, {fl['tsr_obst']:.0f} % "
+                f"with them (contact in {fl['cor_obst']:.0f} %); cuboids dropped at reset: {fl['dropped']}.", "",
+                "| arm | dropped | started inside d_safe | EE (expert path through IK) COR % | oracle avoidable % |",
+                "|---|---|---|---|---|"]  # fmt: skip
+        for r in arms:
+            orc = f"{r['oracle_avoidable']:.0f}" if "oracle_avoidable" in r else "-"
+            out.append(f"| {r['robot']} | {r['dropped']} | {r['inside']} | {r['ee_cor']:.0f} | {orc} |")
+        if arms:
+            mean_orc = [r["oracle_avoidable"] for r in arms if "oracle_avoidable" in r]
+            out.append(f"| **average** | {sum(r['dropped'] for r in arms)} | {sum(r['inside'] for r in arms)} | "
+                       f"{np.mean([r['ee_cor'] for r in arms]):.1f} | "
+                       f"{np.mean(mean_orc):.1f} |" if mean_orc else "-")  # fmt: skip
+        out.append("")
+    return "\n".join(out)
 
 
 if __name__ == "__main__":
