@@ -198,8 +198,10 @@ def check_eval_args(
 
 
 def format_table(rows: list[dict]) -> str:
-    """A Markdown table of summary rows."""
+    """A Markdown table of summary rows, headed by the protocol that made them."""
+    protocols = sorted({str(r.get("protocol")) for r in rows})
     head = (
+        f"protocol: {', '.join(protocols)}\n\n"
         "| task | robot | method | obstacles | n | TSR (%) | RWD | COR (%) | SSR (%) |\n"
         "|---|---|---|---|---|---|---|---|---|"
     )
