@@ -110,9 +110,7 @@ class EvalCmd:
     # comma-separated: protocol (the protocol's layout per task) | none | random | a layout name | a scene name or
     # YAML path
     obstacles: str = PROTOCOL_LAYOUT
-    protocol: Literal["paper", "legacy"] = (
-        PROTOCOL  # benchmark rules: paper (no-contact success, 25 s) | legacy
-    )
+    protocol: Literal["paper", "legacy"] = PROTOCOL  # paper (no-contact success, 25 s) | legacy
     episodes: int = 10  # episodes (seeds) per combination
     seed: int = EVAL_SEED  # first seed (held out: `collect` writes demos from seed 0)
     videos: int = 0  # episodes per combination to record as MP4

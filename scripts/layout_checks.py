@@ -50,8 +50,7 @@ _TOOL_TURNS = {
 
 def expert(task: str, robot: str, obstacles: str, seeds: list[int], protocol: str) -> list[dict]:
     """The scripted expert (floating gripper, or an arm in EE mode through the env's IK) on each seed."""
-    mode = "ee"
-    env = EmbodiSteerEnv(task, robot=robot, obstacles=obstacles, control_mode=mode, protocol=protocol)
+    env = EmbodiSteerEnv(task, robot=robot, obstacles=obstacles, control_mode="ee", protocol=protocol)
     out = []
     for s in seeds:
         rec = run_episodes([env], ExpertActor(tail=_TAIL), [s], dict(task=task, robot=robot, method="expert",

@@ -16,7 +16,7 @@ SUMMARY_KEYS = ("task", "robot", "method", "obstacles")
 
 def _one(values) -> str | None:
     """The single value of a group (None when absent); mixed values are an error, never averaged away."""
-    seen = {v for v in values}
+    seen = set(values)
     if len(seen) > 1:
         raise ValueError(
             f"episodes of one summary row ran under different protocols: {sorted(map(str, seen))}"

@@ -293,15 +293,6 @@ def check_targets(rows: Sequence[dict]) -> list[dict]:
             {"target": "TSR gain of embodisteer over ee (points)", "goal": ">= 20",
              "measured": round(gain, 1), "ok": gain >= 20.0}
         )  # fmt: skip
-    per_method = {m: average(obs_rows, method=m) for m in ordered(r["method"] for r in obs_rows)}
-    if es and len(per_method) > 1:
-        best = max(per_method, key=lambda m: per_method[m]["tsr"])
-        out.append(
-            {"target": "embodisteer has the best average TSR with obstacles", "goal": "embodisteer",
-             "measured": f"{best} ({per_method[best]['tsr']:.1f})", "ok": per_method[best]["tsr"] <= es["tsr"]}
-        )  # fmt: skip
-    if ee and es:
-        gain = es["tsr"] - ee["tsr"]
         out += [
             {"target": "paper: TSR gain of embodisteer over ee (points)", "goal": ">= 28.5",
              "measured": round(gain, 1), "ok": gain >= 28.5},
@@ -310,6 +301,14 @@ def check_targets(rows: Sequence[dict]) -> list[dict]:
             {"target": "paper: embodisteer COR, averaged over arms and tasks (%)", "goal": "<= 10",
              "measured": round(es["cor"], 1), "ok": es["cor"] <= 10.0},
         ]  # fmt: skip
+    per_method = {m: average(obs_rows, method=m) for m in ordered(r["method"] for r in obs_rows)}
+    if es and len(per_method) > 1:
+        best = max(per_method, key=lambda m: per_method[m]["tsr"])
+        out.append(
+            {"target": "embodisteer has the best average TSR with obstacles", "goal": "embodisteer",
+             "measured": f"{best} ({per_method[best]['tsr']:.1f})", "ok": per_method[best]["tsr"] <= es["tsr"]}
+        )  # fmt: skip
+    if ee and es:
         robots = ordered(r["robot"] for r in obs_rows)
         per_arm = {rb: (average(obs_rows, method="embodisteer", robot=rb), average(obs_rows, method="ee", robot=rb))
                    for rb in robots}  # fmt: skip

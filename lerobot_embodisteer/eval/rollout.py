@@ -40,8 +40,9 @@ class PolicyRunner:
         self._embodiments: dict = {}
         self.last_batch: dict | None = None
         # The steering settings as loaded (checkpoint + the user's overrides) and the fields the user set: a
-        # protocol's per-task defaults apply to the other fields only.
+        # protocol's per-task defaults apply to the other fields only, and are undone for the next task.
         self._base_steering = dataclasses.asdict(cfg.steering)
+        self._guided: set[str] = set()
         self._user_fields = {
             o.split("=", 1)[0].removeprefix("--policy.").removeprefix("--steering.")
             for o in overrides or []
@@ -52,13 +53,15 @@ class PolicyRunner:
         """Deploy with `method` on `robot` ('floating' or None = Cartesian output); `guidance`: steering defaults
         of the task (a protocol's), used for the fields the user did not set."""
         st = self.policy.config.steering
-        for name, value in self._base_steering.items():
-            setattr(st, name, value)
+        for name in self._guided:
+            setattr(st, name, self._base_steering[name])
+        self._guided = set()
         for name, value in (guidance or {}).items():
-            if not hasattr(st, name):
+            if name not in self._base_steering:
                 raise ValueError(f"guidance setting {name!r} is not a steering field")
             if name not in self._user_fields:
                 setattr(st, name, value)
+                self._guided.add(name)
         st.method = method
         st.robot = None if robot in (None, FLOATING) else robot
         st.validate()

@@ -15,11 +15,13 @@ float32[D] (arms in joint mode only); `obstacles` float32[max_cuboids * 10] (ler
 
 The benchmark protocol (`sim.protocol`, default `paper`) decides what success and a collision mean: under `paper`
 a robot contact with an obstacle fails the episode for good (success = task done and no contact so far) and ends
-it, and an arm link touching a task fixture's wall counts as a collision (COR) too; `legacy` counts a success after a contact and ends episodes on the protective stop.
+it, and an arm link touching a task fixture's wall counts as a collision (COR) too; `legacy` counts a success after
+a contact and ends episodes on the protective stop.
 
 info: `is_success` (by the protocol's rule), `collision` (robot touched an obstacle, or a fixture wall under
 `paper`, during this step), `episode_collision`, `reward`, `max_reward`, `ik_error` (m, arms in ee mode),
-`start_clearance` / `started_inside_margin` (the arm's start pose against the scene's d_safe). `env.scene` is the obstacle `Scene` of the episode and
+`start_clearance` / `started_inside_margin` (the arm's start pose against the scene's d_safe). `env.scene` is the
+obstacle `Scene` of the episode and
 `env.embodiment` the placed arm (`sim_embodiment`; with the default `base_rule="descriptor"` it is
 `load_embodiment(robot)`), so a policy's clearance uses exactly these cuboids and this base pose.
 """
@@ -194,6 +196,7 @@ class EmbodiSteerEnv(gym.Env):
                 [self.model.body(int(b)).name.startswith(w.gripper_prefix) for b in self.model.geom_bodyid]
             )
             self._arm_geom = w.robot_geom & ~gripper_body
+        self._counts_fixture = bool(self._fixture_geom.any())  # read at every physics substep
 
     # ----- state --------------------------------------------------------------------------------------------
     def tcp_pos(self) -> np.ndarray:
@@ -234,7 +237,7 @@ class EmbodiSteerEnv(gym.Env):
             self.model, self.data, self.world.robot_geom, self.world.obst_geom
         )
         self._step_obstacle_hit |= hit
-        if self._fixture_geom.any():
+        if self._counts_fixture:
             hit_f, force_f, depth_f = robot_obstacle_contacts(
                 self.model, self.data, self._arm_geom, self._fixture_geom
             )

@@ -21,8 +21,8 @@ from lerobot_embodisteer.scene.obstacles import CUBOID_DIM
 from lerobot_embodisteer.scene.point_cloud import POINT_DIM
 from lerobot_embodisteer.sim.arm import FLOATING
 from lerobot_embodisteer.sim.depth import OBSTACLE_SOURCES, DepthSettings
-from lerobot_embodisteer.sim.protocol import DEFAULT_PROTOCOL, TASK_STEPS, get_protocol
-from lerobot_embodisteer.sim.registration import TASK_IDS, gym_id
+from lerobot_embodisteer.sim.protocol import DEFAULT_PROTOCOL, get_protocol
+from lerobot_embodisteer.sim.registration import gym_id, task_name
 from lerobot_embodisteer.sim.tasks import ENV_STATE_DIM
 
 __all__ = ["CONTROL_MODES", "EE_NAMES", "EmbodiSteerEnvConfig", "joint_action_names"]
@@ -131,13 +131,10 @@ class EmbodiSteerEnvConfig(EnvConfig):
         }
         if self.obstacle_source == "depth":
             kw["depth"] = DepthSettings(max_points=self.max_points)
-        task = (
-            self.task if self.task in TASK_STEPS else next(k for k, v in TASK_IDS.items() if v == self.task)
-        )
         kw["max_episode_steps"] = (
             self.episode_length
             if self.episode_length is not None
-            else get_protocol(self.protocol).horizon_steps(task)
+            else get_protocol(self.protocol).horizon_steps(task_name(self.task or "place"))
         )
         return kw
 

@@ -12,20 +12,26 @@ from gymnasium.envs.registration import registry
 
 from lerobot_embodisteer.sim.protocol import DEFAULT_PROTOCOL, get_protocol
 
-__all__ = ["NAMESPACE", "TASK_IDS", "gym_id", "register_all"]
+__all__ = ["NAMESPACE", "TASK_IDS", "gym_id", "register_all", "task_name"]
 
 NAMESPACE = "lerobot_embodisteer"
 TASK_IDS = {"place": "Place-v0", "lever": "Lever-v0", "mug": "Mug-v0"}
 ENTRY_POINT = "lerobot_embodisteer.sim.env:EmbodiSteerEnv"
 
 
+def task_name(task: str) -> str:
+    """The task name ('place') of a task name or a task id ('Place-v0')."""
+    if task in TASK_IDS:
+        return task
+    for name, tid in TASK_IDS.items():
+        if task == tid:
+            return name
+    raise ValueError(f"unknown task {task!r}; known: {sorted(TASK_IDS)} (or {sorted(TASK_IDS.values())})")
+
+
 def gym_id(task: str) -> str:
     """Full gym id for a task name ('place') or a task id ('Place-v0')."""
-    if task in TASK_IDS:
-        return f"{NAMESPACE}/{TASK_IDS[task]}"
-    if task in TASK_IDS.values():
-        return f"{NAMESPACE}/{task}"
-    raise ValueError(f"unknown task {task!r}; known: {sorted(TASK_IDS)} (or {sorted(TASK_IDS.values())})")
+    return f"{NAMESPACE}/{TASK_IDS[task_name(task)]}"
 
 
 def register_all() -> None:

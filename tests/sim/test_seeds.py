@@ -38,3 +38,12 @@ def test_check_held_out_names_the_overlap():
         ValueError, match=r"^f: evaluation seeds 390-409 overlap the demo seeds 0-399 \(seeds 390-399"
     ):
         check_held_out(0, 400, 390, 20, "f")
+
+
+def test_cli_protocol_constants_are_the_packages():
+    from lerobot_embodisteer.sim.protocol import DEFAULT_PROTOCOL, PROTOCOL_LAYOUT, PROTOCOLS
+
+    assert cli_configs.PROTOCOL == DEFAULT_PROTOCOL and cli_configs.PROTOCOL_LAYOUT == PROTOCOL_LAYOUT
+    import typing
+
+    assert set(typing.get_args(typing.get_type_hints(EvalCmd)["protocol"])) == set(PROTOCOLS)
