@@ -176,6 +176,25 @@ def cmd_bench(args) -> int:
     return 0
 
 
+def cmd_wrap(args) -> int:
+    """A stock `diffusion` checkpoint -> an `embodisteer` checkpoint with the same weights and statistics."""
+    from lerobot_embodisteer.policy.wrap import WrapError, write_wrapped
+
+    if args.policy.path is None:
+        raise UsageError("--policy.path is required (the stock diffusion checkpoint folder or Hub repo id)")
+    check(check_policy_path, args.policy.path)
+    try:
+        out = write_wrapped(args.policy.path, args.out, args.action_layout)
+    except WrapError as err:
+        raise UsageError(str(err)) from None
+    print(
+        json.dumps(
+            {"out": str(out), "action_layout": json.loads((out / "config.json").read_text())["action_layout"]}
+        )
+    )
+    return 0
+
+
 HANDLERS = {
     "robots": cmd_robots,
     "check-robot": cmd_check_robot,
@@ -189,6 +208,7 @@ HANDLERS = {
     "record": cmd_record,
     "export-scene": cmd_export_scene,
     "bench": cmd_bench,
+    "wrap": cmd_wrap,
 }
 
 

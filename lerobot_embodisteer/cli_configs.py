@@ -33,6 +33,7 @@ __all__ = [
     "ReproduceCmd",
     "RobotsCmd",
     "StartPoseCmd",
+    "WrapCmd",
 ]
 
 
@@ -215,6 +216,19 @@ class BenchCmd:
     out: str | None = None  # also write the table and the JSON summary to this Markdown file
 
 
+@dataclass
+class WrapCmd:
+    """Wrap a stock LeRobot `diffusion` checkpoint (absolute EE actions) as an `embodisteer` one, weights shared."""
+
+    policy: PolicyArgs = field(
+        default_factory=PolicyArgs
+    )  # --policy.path: the stock checkpoint folder or repo id
+    out: str = "outputs/wrapped"  # folder of the wrapped checkpoint (lerobot-eval --policy.path=OUT)
+    # The stock action's layout: auto (read from the training dataset's action names) | absolute_axis_angle |
+    # absolute_quat_wxyz | absolute_quat_xyzw | absolute_rot6d | absolute_rpy ([xyz, rotation, gripper]).
+    action_layout: str = "auto"
+
+
 COMMANDS = {
     "robots": RobotsCmd,
     "check-robot": CheckRobotCmd,
@@ -228,4 +242,5 @@ COMMANDS = {
     "record": RecordCmd,
     "export-scene": ExportSceneCmd,
     "bench": BenchCmd,
+    "wrap": WrapCmd,
 }

@@ -13,6 +13,7 @@ from lerobot.configs.types import FeatureType, NormalizationMode, PolicyFeature
 from lerobot.policies.diffusion.configuration_diffusion import DiffusionConfig
 from lerobot.utils.constants import ACTION, OBS_STATE
 
+from lerobot_embodisteer.steering.absolute_codec import ABSOLUTE_LAYOUTS, NORM_MODES, layout_dim
 from lerobot_embodisteer.steering.config import SteeringConfig
 
 __all__ = [
@@ -23,6 +24,7 @@ __all__ = [
     "STATE_CONDITIONINGS",
     "ENV_STATE_CONDITIONINGS",
     "ENV_STATE_DIM",
+    "ACTION_LAYOUTS",
 ]
 
 # observation.state and absolute actions: [position xyz (m), axis-angle (rad), gripper width] (UMI layout).
@@ -36,6 +38,8 @@ PRESETS = {
 ACTION_SOURCES = ("action", "future_state")
 STATE_CONDITIONINGS = ("auto", "relative", "relative_absolute")
 ENV_STATE_CONDITIONINGS = ("absolute", "relative")
+# The U-Net's action space: this type's UMI-relative actions, or a wrapped stock checkpoint's absolute ones.
+ACTION_LAYOUTS = ("umi_relative", *ABSOLUTE_LAYOUTS)
 # observation.environment_state of the simulator's tasks: object pose then target pose, [xyz, quaternion wxyz] each.
 ENV_STATE_DIM = 14
 
@@ -88,6 +92,17 @@ class EmbodiSteerConfig(DiffusionConfig):
     # the wrist camera and the EE state: `--policy.input_keys='[observation.state,observation.images.wrist]'`
     # drops the simulator's object poses (observation.environment_state) that the demos also record.
     input_keys: list[str] | None = None
+    # What the U-Net's actions are. `umi_relative`: this type's own, trained by `lerobot-train
+    # --policy.type=embodisteer` (10-D [dp, rot6d, gripper] relative to the latest EE pose). `absolute_<rotation>`
+    # (rotation: axis_angle | quat_wxyz | quat_xyzw | rot6d | rpy): a stock LeRobot `diffusion` checkpoint wrapped by
+    # `embodisteer wrap`, whose actions are [xyz, rotation, gripper] EE targets in the arm's base frame, normalised
+    # as the stock policy did (inference only: train the stock policy, then wrap it).
+    action_layout: str = "umi_relative"
+    # Absolute layouts: the stock policy's normalisation of observation.state and of the action (MIN_MAX |
+    # MEAN_STD | IDENTITY). The policy applies them itself, with the stats it carries as buffers: its processors
+    # pass both unchanged, since the steering needs the raw EE targets.
+    stock_state_norm: str = "MIN_MAX"
+    stock_action_norm: str = "MIN_MAX"
     steering: SteeringConfig = field(default_factory=SteeringConfig)
 
     def __post_init__(self) -> None:
@@ -114,6 +129,19 @@ class EmbodiSteerConfig(DiffusionConfig):
             raise ValueError(
                 f"policy.action_source={self.action_source!r} is not one of {list(ACTION_SOURCES)}"
             )
+        if self.action_layout not in ACTION_LAYOUTS:
+            raise ValueError(
+                f"policy.action_layout={self.action_layout!r} is not one of {list(ACTION_LAYOUTS)}"
+            )
+        for name in ("stock_state_norm", "stock_action_norm"):
+            if getattr(self, name) not in NORM_MODES:
+                raise ValueError(f"policy.{name}={getattr(self, name)!r} is not one of {list(NORM_MODES)}")
+        if self.is_absolute and self.n_action_steps > self.horizon - self.action_chunk_start:
+            raise ValueError(
+                f"policy.n_action_steps={self.n_action_steps} exceeds the {self.horizon - self.action_chunk_start} "
+                f"steps of policy.horizon={self.horizon} that lie ahead (the chunk starts {self.action_chunk_start} "
+                "step(s) in the past)"
+            )
         if self.n_action_steps > self.horizon:
             raise ValueError(
                 f"policy.n_action_steps={self.n_action_steps} exceeds policy.horizon={self.horizon}"
@@ -123,10 +151,27 @@ class EmbodiSteerConfig(DiffusionConfig):
         if self.steering.uses_arm and self.steering.motors is not None:
             self.action_feature_names  # noqa: B018  (one motor name per joint, checked now, not on the robot)
 
+    @property
+    def is_absolute(self) -> bool:
+        """Whether the U-Net's actions are a wrapped stock checkpoint's absolute EE targets."""
+        return self.action_layout != "umi_relative"
+
+    @property
+    def action_dim(self) -> int:
+        """Size of the U-Net's action: 10 (UMI-relative) or the absolute layout's."""
+        return layout_dim(self.action_layout) if self.is_absolute else 10
+
+    @property
+    def action_chunk_start(self) -> int:
+        """Index of the current step in a sampled chunk: 0 for this type, n_obs_steps - 1 for stock diffusion
+        checkpoints, whose chunks start at the oldest observation (LeRobot's DiffusionPolicy)."""
+        return self.n_obs_steps - 1 if self.is_absolute else 0
+
     def deployed_action_dim(self) -> int:
-        """Size of what select_action returns: 7 (EE pose + gripper) or the steering arm's D joints + gripper."""
+        """Size of what select_action returns: the EE target (7, or the absolute layout's size) or the steering arm's
+        D joints + gripper."""
         if not self.steering.uses_arm:
-            return STATE_DIM
+            return self.action_dim if self.is_absolute else STATE_DIM
         from lerobot_embodisteer.embodiment.registry import load_descriptor
 
         return load_descriptor(self.steering.robot).dof + 1
@@ -207,7 +252,8 @@ class EmbodiSteerConfig(DiffusionConfig):
         self.select_input_features()
         super().validate_features()
         state = self.robot_state_feature
-        if state is None or state.shape != (STATE_DIM,):
+        # A stock checkpoint's state is only conditioning (any layout, normalised as the stock policy did).
+        if state is None or (not self.is_absolute and state.shape != (STATE_DIM,)):
             raise ValueError(
                 f"{OBS_STATE} must be 7-D [x, y, z (m), axis-angle (3, rad), gripper width], got "
                 f"{None if state is None else tuple(state.shape)}"
@@ -224,7 +270,12 @@ class EmbodiSteerConfig(DiffusionConfig):
             raise ValueError(
                 f"the policy needs an `{ACTION}` output feature (or policy.action_source=future_state)"
             )
-        if not self.steering.uses_arm and act.shape != (STATE_DIM,):
+        if self.is_absolute and not self.steering.uses_arm and act.shape != (self.action_dim,):
+            raise ValueError(
+                f"policy.action_layout={self.action_layout!r} is {self.action_dim}-D, but the `{ACTION}` feature has "
+                f"shape {tuple(act.shape)}"
+            )
+        if not self.is_absolute and not self.steering.uses_arm and act.shape != (STATE_DIM,):
             raise ValueError(
                 f"with policy.steering.method=none the policy outputs 7-D absolute EE targets, but the "
                 f"`{ACTION}` feature has shape {tuple(act.shape)}; set policy.steering.method and policy.steering.robot "

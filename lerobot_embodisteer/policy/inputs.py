@@ -52,7 +52,14 @@ def validate_observation(
         if not torch.isfinite(batch[key]).all():
             raise ValueError(f"observation {key!r} contains NaN or inf")
     state = batch[OBS_STATE]
-    if state.ndim != 2 or state.shape[-1] != STATE_DIM:
+    if config.is_absolute:
+        # A wrapped stock checkpoint: the state is conditioning only, of the stock policy's own size.
+        dim = config.robot_state_feature.shape[0]
+        if state.ndim != 2 or state.shape[-1] != dim:
+            raise ValueError(
+                f"{OBS_STATE} must be (B, {dim}) as the stock policy's, got shape {tuple(state.shape)}"
+            )
+    elif state.ndim != 2 or state.shape[-1] != STATE_DIM:
         raise ValueError(
             f"{OBS_STATE} must be (B, 7) (UMI layout: xyz, axis-angle, gripper), got shape {tuple(state.shape)}"
         )
@@ -70,7 +77,8 @@ def validate_observation(
         )
     if not torch.isfinite(q).all():
         raise ValueError(f"{key} contains NaN or inf")
-    check_same_arm(embodiment(), q.to(state.dtype), state[:, :3])
+    if not config.is_absolute:  # the UMI state is the EE pose the arm's FK must reproduce
+        check_same_arm(embodiment(), q.to(state.dtype), state[:, :3])
     if steering.obstacles_key in batch:
         check_obstacles(batch[steering.obstacles_key], b, steering.obstacles_key)
     if steering.d_safe_key in batch:

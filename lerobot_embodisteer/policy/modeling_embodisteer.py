@@ -40,7 +40,8 @@ from lerobot_embodisteer.scene.obstacles import (
     load_scene,
     obstacles_from_flat,
 )
-from lerobot_embodisteer.steering.codec import ACTION_DIM, RelativeActionCodec
+from lerobot_embodisteer.steering.absolute_codec import AbsoluteActionCodec, StockNormalizer
+from lerobot_embodisteer.steering.codec import RelativeActionCodec
 from lerobot_embodisteer.steering.config import GUIDED_METHODS
 from lerobot_embodisteer.steering.sampler import ArmProblem, SteeringResult, steer_chunk
 
@@ -52,14 +53,18 @@ _GUIDED = GUIDED_METHODS  # methods whose result depends on the obstacles
 
 
 def _inner_config(config: EmbodiSteerConfig) -> EmbodiSteerConfig:
-    # The U-Net sees 19-D conditioning states and 10-D relative actions, not the dataset's 7-D layout.
+    # The U-Net sees 19-D conditioning states and 10-D relative actions, not the dataset's 7-D layout (a wrapped
+    # stock checkpoint's U-Net sees the stock features as they are).
     inner = copy.deepcopy(config)
     inner.input_features = dict(config.input_features)
+    if config.is_absolute:
+        inner.output_features = {ACTION: PolicyFeature(type=FeatureType.ACTION, shape=(config.action_dim,))}
+        return inner
     dim = cond_state_dim(config.resolved_state_conditioning)
     inner.input_features[OBS_STATE] = PolicyFeature(type=FeatureType.STATE, shape=(dim,))
     if config.env_state_conditioning == "relative":
         inner.input_features[OBS_ENV_STATE] = PolicyFeature(type=FeatureType.ENV, shape=(RELATIVE_ENV_DIM,))
-    inner.output_features = {ACTION: PolicyFeature(type=FeatureType.ACTION, shape=(ACTION_DIM,))}
+    inner.output_features = {ACTION: PolicyFeature(type=FeatureType.ACTION, shape=(config.action_dim,))}
     return inner
 
 
@@ -73,8 +78,18 @@ class EmbodiSteerPolicy(DiffusionPolicy):
         PreTrainedPolicy.__init__(self, config)
         config.validate_features()
         self.config = config
-        self.action_codec = RelativeActionCodec()
-        self.state_codec = StateCodec()
+        if config.is_absolute:
+            if dataset_meta is not None:
+                raise ValueError(
+                    f"policy.action_layout={config.action_layout!r} (a wrapped stock checkpoint) is inference-only: "
+                    "train with --policy.type=diffusion and wrap the result with `embodisteer wrap`, or train this "
+                    "type with policy.action_layout=umi_relative"
+                )
+            self.action_codec = AbsoluteActionCodec(config.action_layout, config.stock_action_norm)
+            self.state_codec = StockNormalizer(config.robot_state_feature.shape[0], config.stock_state_norm)
+        else:
+            self.action_codec = RelativeActionCodec()
+            self.state_codec = StateCodec()
         # Only policies that condition on relative object poses carry env_codec.* buffers (older checkpoints load).
         self.env_codec = EnvStateCodec() if config.env_state_conditioning == "relative" else None
         self.diffusion = DiffusionModel(_inner_config(config))
@@ -92,6 +107,14 @@ class EmbodiSteerPolicy(DiffusionPolicy):
         self.reset()
 
     # ----- set-up -------------------------------------------------------------------------------------------
+    @classmethod
+    def from_diffusion(cls, path_or_repo: str | Path, action_layout: str = "auto") -> EmbodiSteerPolicy:
+        """A stock LeRobot `diffusion` checkpoint as this type, sharing its weights (no retraining); its
+        processors come from `policy.wrap.wrap_diffusion`, or write both with `embodisteer wrap`."""
+        from lerobot_embodisteer.policy.wrap import wrap_diffusion
+
+        return wrap_diffusion(path_or_repo, action_layout)[0]
+
     def fit_relative_stats(self, dataset_root: Path) -> None:
         """Compute the relative-action and observation ranges from a LeRobotDataset folder."""
         c = self.config
@@ -167,8 +190,11 @@ class EmbodiSteerPolicy(DiffusionPolicy):
             self.env_codec.check_ready()
 
     def _inner_obs(self, batch: dict[str, Tensor], n_obs: int) -> dict[str, Tensor]:
-        absolute = self.config.resolved_state_conditioning == "relative_absolute"
-        inner = {OBS_STATE: self.state_codec.encode(batch[OBS_STATE][:, :n_obs], absolute)}
+        if self.config.is_absolute:  # as the stock pipeline normalised it
+            inner = {OBS_STATE: self.state_codec.normalize(batch[OBS_STATE][:, :n_obs])}
+        else:
+            absolute = self.config.resolved_state_conditioning == "relative_absolute"
+            inner = {OBS_STATE: self.state_codec.encode(batch[OBS_STATE][:, :n_obs], absolute)}
         if self.config.image_features and OBS_IMAGES in batch:
             # Inference: the observation queue holds the cameras already stacked, (B, T, N cameras, C, H, W).
             inner[OBS_IMAGES] = batch[OBS_IMAGES][:, :n_obs]
@@ -190,6 +216,8 @@ class EmbodiSteerPolicy(DiffusionPolicy):
         self._check_ready()
         n_obs, h = self.config.n_obs_steps, self.config.horizon
         states = batch[OBS_STATE]
+        if self.config.is_absolute:
+            raise RuntimeError("a wrapped stock checkpoint (absolute action layout) is inference-only")
         if self.config.action_source == "future_state":
             target = states[:, n_obs : n_obs + h]
             pad = batch[f"{OBS_STATE}_is_pad"][:, n_obs : n_obs + h]
@@ -237,10 +265,13 @@ class EmbodiSteerPolicy(DiffusionPolicy):
                 "guidance cannot move it away (policy.last_info)"
             )
 
-    def _arm_problem(self, batch: dict[str, Tensor], base_pos: Tensor, base_rot: Tensor) -> ArmProblem:
+    def _arm_problem(
+        self, batch: dict[str, Tensor], base_pos: Tensor | None, base_rot: Tensor | None
+    ) -> ArmProblem:
+        """The arm and world of one call; without base_pos (absolute actions) the chunk frame is FK(q)."""
         steering = self.config.steering
         emb = self.embodiment()
-        device, dtype = base_pos.device, base_pos.dtype
+        device, dtype = self._device_dtype()
         # (B, D), checked by validate_observation
         q = joint_positions(batch, steering.joint_state_key).to(device=device, dtype=dtype)
         scene_d_safe: float | Tensor = DEFAULT_D_SAFE
@@ -264,6 +295,9 @@ class EmbodiSteerPolicy(DiffusionPolicy):
         if steering.points_key in batch:
             obstacles = with_points(steering, batch[steering.points_key], obstacles, kin, q)
         lower, upper = emb.limit_tensors(dtype, device)
+        if base_pos is None:
+            st = kin(q)
+            base_pos, base_rot = st.tcp_pos, st.tcp_rot
         # The user's steering.d_safe wins over the scene's.
         d_safe = torch.as_tensor(
             scene_d_safe if steering.d_safe is None else steering.d_safe, dtype=dtype, device=device
@@ -283,16 +317,17 @@ class EmbodiSteerPolicy(DiffusionPolicy):
         device, dtype = self._device_dtype()
         states = batch[OBS_STATE].to(dtype)
         b = states.shape[0]
-        base_pos, base_rot, _ = state_pose(states[:, -1])
+        # Relative actions are relative to the latest observed pose; absolute ones need no base (chunk frame: FK).
+        base_pos, base_rot = (None, None) if self.config.is_absolute else state_pose(states[:, -1])[:2]
         dm = self.diffusion
         cond = dm._prepare_global_conditioning(self._inner_obs(batch, self.config.n_obs_steps))
         n_rows = b * (steering.n_candidates if steering.method == "ee_sampling" else 1)
+        shape = (n_rows, self.config.horizon, self.config.action_dim)
         if noise is None:
-            noise = torch.randn(n_rows, self.config.horizon, ACTION_DIM, device=device, dtype=dtype)
-        elif noise.shape != (n_rows, self.config.horizon, ACTION_DIM):
-            raise ValueError(
-                f"noise has shape {tuple(noise.shape)}, expected {(n_rows, self.config.horizon, ACTION_DIM)}"
-            )
+            noise = torch.randn(*shape, device=device, dtype=dtype)
+        elif noise.shape != shape:
+            raise ValueError(f"noise has shape {tuple(noise.shape)}, expected {shape}")
+        noise = noise.to(device=device, dtype=dtype)
         self.last_noise = noise  # the initial noise of this chunk (a recorder replays it unsteered)
         if n_rows != b:
             cond = cond.repeat_interleave(n_rows // b, dim=0)
@@ -330,8 +365,13 @@ class EmbodiSteerPolicy(DiffusionPolicy):
         self.last_result = res
         self.last_info = res.info
         self._warn_on(res.info)
-        if res.q is None:
-            out = torch.cat([res.ee_pos, matrix_to_axis_angle(res.ee_rot), res.grip], -1)
-        else:
+        if res.q is not None:
             out = torch.cat([res.q, res.grip], -1)
-        return out[:, : self.config.n_action_steps]
+        elif (
+            self.config.is_absolute
+        ):  # the stock policy's own action vectors, unnormalised as its pipeline did
+            out = self.action_codec.unnormalize(res.sample)
+        else:
+            out = torch.cat([res.ee_pos, matrix_to_axis_angle(res.ee_rot), res.grip], -1)
+        start = self.config.action_chunk_start
+        return out[:, start : start + self.config.n_action_steps]

@@ -10,8 +10,9 @@ import torch
 from torch import nn
 
 from lerobot_embodisteer.geometry.poses import relative_decode, relative_encode
+from lerobot_embodisteer.steering.absolute_codec import AbsoluteActionCodec
 
-__all__ = ["MinMaxCodec", "RelativeActionCodec", "ACTION_DIM", "POS", "ROT6D", "GRIP"]
+__all__ = ["ActionCodec", "MinMaxCodec", "RelativeActionCodec", "ACTION_DIM", "POS", "ROT6D", "GRIP"]
 
 ACTION_DIM = 10
 # The channels of a 10-D action: relative position, rot6d (two rotation columns), gripper.
@@ -85,6 +86,11 @@ class RelativeActionCodec(MinMaxCodec):
         dp, r6 = relative_encode(p0, rot0, pos, rot)
         return torch.cat([self.to_unit("pos", dp), r6], -1)
 
+    @property
+    def grip_slice(self) -> slice:
+        """The gripper channel of an action."""
+        return GRIP
+
     def grip_unnormalize(self, g: torch.Tensor) -> torch.Tensor:
         """Normalised gripper channel (..., 1) -> gripper command."""
         return self.from_unit("grip", g)
@@ -99,3 +105,37 @@ class RelativeActionCodec(MinMaxCodec):
         dp, r6, grip = self.unnormalize(x)
         pos, rot = relative_decode(p0, rot0, dp, r6)
         return pos, rot, grip
+
+    def chunk_rows(self, p0: torch.Tensor | None = None, r0: torch.Tensor | None = None) -> _RelativeRows:
+        """Per-row maps between normalised actions and chunk-frame poses: relative actions *are* chunk-frame poses,
+        so p0 / r0 are not needed (kept for the sampler's one interface with the absolute codec)."""
+        return _RelativeRows(self)
+
+
+class _RelativeRows:
+    """decode / encode of N flat rows in their chunk's frame, as affine maps prepared once per inference call."""
+
+    def __init__(self, codec: RelativeActionCodec) -> None:
+        # unit -> relative position, relative position -> unit.
+        scale = 0.5 * (codec.pos_max - codec.pos_min)
+        self.pos_scale, self.pos_offset = scale, scale + codec.pos_min
+        self.unit_scale = 2.0 / (codec.pos_max - codec.pos_min)
+        self.unit_offset = -codec.pos_min * self.unit_scale - 1.0
+
+    def decode(self, x: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """Normalised actions (N, 10) -> chunk-frame tool positions and rotations (6D Gram-Schmidt)."""
+        pos = torch.addcmul(self.pos_offset, x[:, POS], self.pos_scale)
+        a1, a2 = x[:, 3:6], x[:, 6:9]
+        b1 = a1 / torch.linalg.vector_norm(a1, dim=-1, keepdim=True).clamp_min(1e-12)
+        b2 = torch.addcmul(a2, torch.linalg.vecdot(b1, a2).unsqueeze(-1), b1, value=-1.0)
+        b2 = b2 / torch.linalg.vector_norm(b2, dim=-1, keepdim=True).clamp_min(1e-12)
+        return pos, torch.stack([b1, b2, torch.linalg.cross(b1, b2)], 1)
+
+    def encode(self, fs, x_prev: torch.Tensor) -> torch.Tensor:
+        """A_t = encode(FK(Q_t)) in the chunk frame (N, 10), the gripper channel carried from x_prev."""
+        pos = torch.addcmul(self.unit_offset, fs.tcp_pos, self.unit_scale)
+        return torch.cat([pos, fs.tcp_rot[:, :2].reshape(-1, 6), x_prev[:, GRIP]], -1)
+
+
+# What the sampler drives: this policy type's relative actions, or a wrapped stock checkpoint's absolute ones.
+ActionCodec = RelativeActionCodec | AbsoluteActionCodec

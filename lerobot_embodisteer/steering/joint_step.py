@@ -25,7 +25,7 @@ from lerobot_embodisteer.geometry.clearance import FAR_M, topk_soft_min
 from lerobot_embodisteer.geometry.distance import _EPS, _EPS_SQRT, Obstacles, box_local_normal
 from lerobot_embodisteer.geometry.kinematics import ArmKinematics, KinematicsState
 from lerobot_embodisteer.steering.arm_constants import ArmConstants
-from lerobot_embodisteer.steering.codec import POS, RelativeActionCodec
+from lerobot_embodisteer.steering.codec import ActionCodec
 
 __all__ = ["ChunkFrameKinematics", "FrameState"]
 
@@ -74,7 +74,7 @@ class ChunkFrameKinematics:
         base_pos: torch.Tensor | None = None,
         base_rot: torch.Tensor | None = None,
         horizon: int = 1,
-        codec: RelativeActionCodec | None = None,
+        codec: ActionCodec | None = None,
         obstacles: Obstacles | None = None,
     ) -> None:
         self.kin, self.lower, self.upper, self.horizon = kin, lower, upper, horizon
@@ -101,12 +101,8 @@ class ChunkFrameKinematics:
             self.p0, self.r0 = _rows(base_pos, horizon), _rows(base_rot, horizon)  # (N, 3), (N, 3, 3)
         self.c0, self.c_sin, self.c_cos, self.c_lin = coef.unbind(0)
         self.prismatic = not kin._all_revolute
-        if codec is not None:
-            # The codec as affine maps: unit -> relative position, relative position -> unit.
-            scale = 0.5 * (codec.pos_max - codec.pos_min)
-            self.pos_scale, self.pos_offset = scale, scale + codec.pos_min
-            self.unit_scale = 2.0 / (codec.pos_max - codec.pos_min)
-            self.unit_offset = -codec.pos_min * self.unit_scale - 1.0
+        # The codec's maps between normalised actions and chunk-frame poses (decode / encode).
+        self.rows = codec.chunk_rows(self.p0, self.r0) if codec is not None else None
         self.boxes_only, self.n_box = True, 0
         if obstacles is not None:
             self._prepare_obstacles(obstacles)
@@ -192,18 +188,12 @@ class ChunkFrameKinematics:
 
     # -- codec ---------------------------------------------------------------------------------------------------
     def decode(self, x: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-        """Normalised actions (N, 10) -> chunk-frame tool positions and rotations (6D Gram-Schmidt)."""
-        pos = torch.addcmul(self.pos_offset, x[:, POS], self.pos_scale)
-        a1, a2 = x[:, 3:6], x[:, 6:9]
-        b1 = a1 / torch.linalg.vector_norm(a1, dim=-1, keepdim=True).clamp_min(1e-12)
-        b2 = torch.addcmul(a2, torch.linalg.vecdot(b1, a2).unsqueeze(-1), b1, value=-1.0)
-        b2 = b2 / torch.linalg.vector_norm(b2, dim=-1, keepdim=True).clamp_min(1e-12)
-        return pos, torch.stack([b1, b2, torch.linalg.cross(b1, b2)], 1)
+        """Normalised actions (N, A) -> chunk-frame tool positions and rotations."""
+        return self.rows.decode(x)
 
-    def encode(self, fs: FrameState, grip: torch.Tensor) -> torch.Tensor:
-        """A_t = encode(FK(Q_t)) in the chunk frame (N, 10), the gripper channel carried as is."""
-        pos = torch.addcmul(self.unit_offset, fs.tcp_pos, self.unit_scale)
-        return torch.cat([pos, fs.tcp_rot[:, :2].reshape(-1, 6), grip], -1)
+    def encode(self, fs: FrameState, x_prev: torch.Tensor) -> torch.Tensor:
+        """A_t = encode(FK(Q_t)) in the chunk frame (N, A), the gripper channel carried from x_prev."""
+        return self.rows.encode(fs, x_prev)
 
     # -- lifting -------------------------------------------------------------------------------------------------
     def twist(self, fs: FrameState, pos: torch.Tensor, rot: torch.Tensor) -> torch.Tensor:

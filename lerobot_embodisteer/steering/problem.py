@@ -14,7 +14,7 @@ from lerobot_embodisteer.geometry.kinematics import ArmKinematics
 
 __all__ = ["ArmProblem", "DenoiseFn", "SteeringResult", "Timer"]
 
-# denoise(x_norm (B', H, 10), k) -> x_norm after reverse step k (U-Net + scheduler, conditioning baked in).
+# denoise(x_norm (B', H, A), k) -> x_norm after reverse step k (U-Net + scheduler, conditioning baked in).
 DenoiseFn = Callable[[torch.Tensor, int], torch.Tensor]
 
 
@@ -51,6 +51,8 @@ class SteeringResult:
     trace_ee_pos: torch.Tensor | None = None
     # steering.diagnostics: clearances, active / degenerate constraints, IK residual (steering.diagnostics module).
     info: dict = field(default_factory=dict)
+    # `none`: the final normalised sample itself (B, H, A), which a wrapped stock policy returns unnormalised.
+    sample: torch.Tensor | None = None
 
 
 class Timer:

@@ -24,7 +24,7 @@ from lerobot_embodisteer.geometry.clearance import (
     hinge_cost_and_grad,
     topk_hinge_cost_and_grad,
 )
-from lerobot_embodisteer.steering.codec import GRIP, RelativeActionCodec
+from lerobot_embodisteer.steering.codec import ActionCodec
 from lerobot_embodisteer.steering.config import SteeringConfig
 from lerobot_embodisteer.steering.diagnostics import chunk_diagnostics
 from lerobot_embodisteer.steering.ik import solve_ik
@@ -85,7 +85,7 @@ class _JointStep:
     """
 
     def __init__(
-        self, cfg: SteeringConfig, prob: ArmProblem, codec: RelativeActionCodec, timer: Timer, horizon: int
+        self, cfg: SteeringConfig, prob: ArmProblem, codec: ActionCodec, timer: Timer, horizon: int
     ) -> None:
         self.cfg, self.prob, self.timer = cfg, prob, timer
         self.ck = ChunkFrameKinematics(
@@ -171,7 +171,7 @@ class _JointStep:
             q = torch.clamp(q - step, ck.lower, ck.upper)
             lap("guidance")
         fs = ck.fk(q) if fs is None else fs
-        x = ck.encode(fs, x_prev[:, GRIP])
+        x = ck.encode(fs, x_prev)
         lap("kinematics")
         return q, fs.tcp_pos, fs.tcp_rot, fs.jac_t, x
 
@@ -192,7 +192,7 @@ def _joint_space(
     cfg: SteeringConfig,
     denoise: DenoiseFn,
     n_steps: int,
-    codec: RelativeActionCodec,
+    codec: ActionCodec,
     prob: ArmProblem,
     noise: torch.Tensor,
     timer: Timer,
@@ -212,7 +212,7 @@ def _joint_space(
     fs0 = ck.fk(q0)
     q = ck.lift(q0, fs0, ck.twist(fs0, noise_pos, noise_rot), cfg.lambda_pinv, cfg.dq_max, cfg.alpha)
     fs = ck.fk(q)
-    x = ck.encode(fs, x[:, GRIP])
+    x = ck.encode(fs, x)
     tcp_pos, tcp_rot, jac_t = fs.tcp_pos, fs.tcp_rot, fs.jac_t
     timer.lap("kinematics")
     chunk_trace = [tcp_pos] if trace is not None else None
@@ -229,7 +229,7 @@ def _joint_space(
     if trace is not None:
         trace.extend(ck.to_world(p)[0].view(b, h, 3) for p in chunk_trace)
     pos_w, rot_w = ck.to_world(tcp_pos, tcp_rot)
-    return q.view(b, h, -1), x[:, GRIP].view(b, h, 1), pos_w.view(b, h, 3), rot_w.view(b, h, 3, 3)
+    return q.view(b, h, -1), x[:, codec.grip_slice].view(b, h, 1), pos_w.view(b, h, 3), rot_w.view(b, h, 3, 3)
 
 
 @torch.no_grad()
@@ -237,7 +237,7 @@ def steer_chunk(
     cfg: SteeringConfig,
     denoise: DenoiseFn,
     n_steps: int,
-    codec: RelativeActionCodec,
+    codec: ActionCodec,
     noise: torch.Tensor,
     prob: ArmProblem | None = None,
     *,
@@ -254,11 +254,12 @@ def steer_chunk(
     timer = Timer(timings, noise.device)
     steps: list | None = [] if trace else None
 
-    def cartesian_trace(p0: torch.Tensor, r0: torch.Tensor) -> torch.Tensor | None:
+    def cartesian_trace(p0: torch.Tensor | None, r0: torch.Tensor | None) -> torch.Tensor | None:
         if steps is None:
             return None
-        rep = noise.shape[0] // p0.shape[0]  # ee_sampling: C candidates per row
-        p0, r0 = p0.repeat_interleave(rep, 0), r0.repeat_interleave(rep, 0)
+        if p0 is not None:
+            rep = noise.shape[0] // p0.shape[0]  # ee_sampling: C candidates per row
+            p0, r0 = p0.repeat_interleave(rep, 0), r0.repeat_interleave(rep, 0)
         return torch.stack([codec.decode(p0, r0, x)[0] for x in [noise, *steps]])
 
     if cfg.method == "none" or prob is None:
@@ -267,8 +268,11 @@ def steer_chunk(
                 f"steering.method={cfg.method!r} needs an arm problem (robot, joints, obstacles)"
             )
         x0 = _cartesian_sample(denoise, noise, n_steps, timer, steps)
-        pos, rot, grip = codec.decode(_bh(base_pos), _bh(base_rot), x0)
-        return SteeringResult(None, pos, rot, grip, timer.ms, cartesian_trace(_bh(base_pos), _bh(base_rot)))
+        if base_pos is not None:
+            base_pos, base_rot = _bh(base_pos), _bh(base_rot)
+        pos, rot, grip = codec.decode(base_pos, base_rot, x0)
+        tr = cartesian_trace(base_pos, base_rot)
+        return SteeringResult(None, pos, rot, grip, timer.ms, tr, sample=x0)
     p0, r0 = _bh(prob.base_pos), _bh(prob.base_rot)
     b = prob.q_start.shape[0]
 

@@ -304,7 +304,7 @@ def test_eager_step_op_budget(case):
     q = q0.expand(H, 7) + 0.01 * torch.randn(H, 7)
     fs = stepper.ck.fk(q)
     # A late reverse step: the denoiser's output is near the current chunk (no rotation near pi, the common case).
-    x_prev = stepper.ck.encode(fs, torch.zeros(H, 1)) + 0.05 * torch.randn(H, 10)
+    x_prev = stepper.ck.encode(fs, torch.zeros(H, 10)) + 0.05 * torch.randn(H, 10)
     gamma_t = torch.tensor(0.5)
     h, _ = stepper.ck.clearance(stepper.ck.fk(q), cfg.top_k, cfg.tau, cfg.soft_min)
     assert bool((h < 0.05).any()) == active  # the case is what its name says
