@@ -111,9 +111,12 @@ class EmbodiSteerPolicy(DiffusionPolicy):
     def from_diffusion(cls, path_or_repo: str | Path, action_layout: str = "auto") -> EmbodiSteerPolicy:
         """A stock LeRobot `diffusion` checkpoint as this type, sharing its weights (no retraining); its
         processors come from `policy.wrap.wrap_diffusion`, or write both with `embodisteer wrap`."""
-        from lerobot_embodisteer.policy.wrap import wrap_diffusion
+        from lerobot_embodisteer.policy.stock_diffusion import load_stock_weights, read_stock
 
-        return wrap_diffusion(path_or_repo, action_layout)[0]
+        config, stats = read_stock(path_or_repo, action_layout)
+        policy = cls(config)
+        load_stock_weights(policy, path_or_repo, stats)
+        return policy
 
     def fit_relative_stats(self, dataset_root: Path) -> None:
         """Compute the relative-action and observation ranges from a LeRobotDataset folder."""

@@ -15,7 +15,8 @@ from lerobot.utils.constants import ACTION, OBS_ENV_STATE, OBS_STATE
 
 from lerobot_embodisteer.geometry.poses import so3_exp
 from lerobot_embodisteer.policy.modeling_embodisteer import EmbodiSteerPolicy
-from lerobot_embodisteer.policy.wrap import WrapError, layout_from_names, wrap_diffusion, write_wrapped
+from lerobot_embodisteer.policy.stock_diffusion import layout_from_names
+from lerobot_embodisteer.policy.wrap import WrapError, wrap_diffusion, write_wrapped
 from lerobot_embodisteer.steering.absolute_codec import ROTATION_DIMS, AbsoluteActionCodec
 
 H, N_OBS = 8, 2
