@@ -102,7 +102,7 @@ def cmd_reproduce(args) -> int:
         episodes=args.episodes, seed=args.seed, eval_seed=args.eval_seed, demos=args.demos, images=args.images, preset=args.preset,
         env_state_conditioning=args.env_state_conditioning,
         steps=args.steps, batch_size=args.batch_size, lr=args.lr, ema=args.ema, n_action_steps=args.n_action_steps,
-        device=args.policy.device, jobs=args.jobs, checkpoints=ckpts,
+        device=args.policy.device, jobs=args.jobs, backend=args.backend, ray=args.ray, checkpoints=ckpts,
         ablations=[a.strip() for a in args.ablations.split(";") if a.strip()],
         ablation_robots=split_list(args.ablation_robots) if args.ablation_robots else [],
         ablation_episodes=args.ablation_episodes, eval_batch=args.eval_batch,
@@ -141,10 +141,11 @@ def cmd_demo(args) -> int:
     res = run_demo(
         args.out, split_list(args.robots), task, obstacles, args.episodes, args.seed, args.policy.path,
         args.policy.device, record=args.rrd, overrides=args.overrides, protocol=args.protocol,
+        side_by_side=args.side_by_side,
     )  # fmt: skip
     print(format_table(res["rows"]))
     print(
-        f"\nvideos: {len(res['videos'])} in {args.out}/videos"
+        f"\nvideos: {len(res['videos'])} in {args.out}/videos (side by side: {len(res.get('side_by_side', []))})"
         + (f"; rerun: {res['rrd']}" if "rrd" in res else "")
     )
     print(json.dumps({k: res[k] for k in ("robots", "ee", "embodisteer")}))

@@ -17,6 +17,10 @@ EVAL_SEED = 10_000
 # = lerobot_embodisteer.sim.protocol.DEFAULT_PROTOCOL / PROTOCOL_LAYOUT (kept equal by a test).
 PROTOCOL = "paper"
 PROTOCOL_LAYOUT = "protocol"
+# Choices as types, so draccus lists them in --help and refuses others.
+Protocol = Literal["paper", "legacy"]
+ObstacleSource = Literal["known", "depth"]
+Backend = Literal["local", "ray"]
 
 __all__ = [
     "COMMANDS",
@@ -31,6 +35,7 @@ __all__ = [
     "PolicyArgs",
     "RecordCmd",
     "ReproduceCmd",
+    "RayArgs",
     "RobotsCmd",
     "StartPoseCmd",
     "WrapCmd",
@@ -66,9 +71,8 @@ class CheckPhysicsCmd:
 
     robots: str = ""  # comma-separated registered arms or descriptor YAML paths (empty: every registered arm)
     json: bool = False  # print only the JSON result lines
-    speeds: str = (
-        "0.5,2,5"  # comma-separated pan sweep speeds (rad/s; the servo caps them at the rated speed)
-    )
+    # comma-separated pan sweep speeds (rad/s; the servo caps them at the rated speed)
+    speeds: str = "0.5,2,5"
 
 
 @dataclass
@@ -103,7 +107,7 @@ class CollectCmd:
 class EvalCmd:
     """Roll a checkpoint out over tasks x robots x methods x obstacle settings x seeds: TSR, RWD, COR, SSR."""
 
-    policy: PolicyArgs = field(default_factory=PolicyArgs)
+    policy: PolicyArgs = field(default_factory=PolicyArgs)  # the checkpoint (path, device)
     tasks: str = "place"  # comma-separated: place | lever | mug
     robots: str = "ur5"  # comma-separated registered arms, descriptor YAML paths or floating
     # comma-separated: none | ee | joint | ee_sampling | ee_cbf | joint_cg | embodisteer
@@ -111,7 +115,7 @@ class EvalCmd:
     # comma-separated: protocol (the protocol's layout per task) | none | random | a layout name | a scene name or
     # YAML path
     obstacles: str = PROTOCOL_LAYOUT
-    protocol: Literal["paper", "legacy"] = PROTOCOL  # paper (no-contact success, 25 s) | legacy
+    protocol: Protocol = PROTOCOL  # paper (no-contact success, 25 s) | legacy
     episodes: int = 10  # episodes (seeds) per combination
     seed: int = EVAL_SEED  # first seed (held out: `collect` writes demos from seed 0)
     videos: int = 0  # episodes per combination to record as MP4
@@ -120,7 +124,18 @@ class EvalCmd:
     # the first contact ends the episode; legacy: on)
     protective_stop: bool | None = None
     # known = the policy reads the cuboids; depth = the depth cameras' point cloud (rows labelled <obstacles>-depth)
-    obstacle_source: Literal["known", "depth"] = "known"
+    obstacle_source: ObstacleSource = "known"
+
+
+@dataclass
+class RayArgs:
+    """Where and how wide the Ray backend runs."""
+
+    # unset: start a local Ray instance with `workers` CPUs; `auto`: join the running cluster (`ray start --head`);
+    # or a head node's address (`ray://host:10001`, `host:6379`)
+    address: str | None = None
+    workers: int = 2  # actors evaluating units at once (one CPU and one torch thread each)
+    max_retries: int = 2  # times a unit is retried after its worker died
 
 
 @dataclass
@@ -133,7 +148,7 @@ class ReproduceCmd:
     robots: str = ""  # comma-separated arms (empty: every registered arm)
     methods: str = ""  # comma-separated methods (empty: the six of the paper)
     obstacles: str = f"none,{PROTOCOL_LAYOUT}"  # comma-separated obstacle settings
-    protocol: Literal["paper", "legacy"] = PROTOCOL  # benchmark rules (see `embodisteer eval --help`)
+    protocol: Protocol = PROTOCOL  # benchmark rules (see `embodisteer eval --help`)
     episodes: int = 20  # episodes (seeds) per task x arm x method x setting
     seed: int = 0  # first demo seed (and lerobot-train's seed)
     eval_seed: int = EVAL_SEED  # first evaluation seed (must not overlap the demo seeds)
@@ -148,7 +163,11 @@ class ReproduceCmd:
     lr: float = 1e-3  # lerobot-train learning rate
     ema: bool = True  # keep LeRobot's EMA of the weights (--ema.type=warmup) and evaluate the EMA checkpoint
     n_action_steps: int = 4  # actions executed per chunk
-    jobs: int = 1  # parallel evaluation processes
+    jobs: int = 1  # parallel evaluation processes (local backend)
+    backend: Backend = "local"  # local (a process pool of --jobs) | ray (Ray actors: --ray.*)
+    ray: RayArgs = field(
+        default_factory=RayArgs
+    )  # the Ray backend: --ray.address, --ray.workers, --ray.max_retries
     checkpoints: str = ""  # TASK=PATH,...: evaluate these checkpoints instead of training
     ablations: str = ""  # semicolon-separated: gamma | lambda_cbf | schedule | rho, optionally NAME=v1,v2
     ablation_robots: str = ""  # arms for the ablations (empty: --robots)
@@ -163,16 +182,18 @@ class ReproduceCmd:
 class DemoCmd:
     """The main job: the embedded checkpoint, ee vs embodisteer on three arms with obstacles, in about a minute."""
 
-    policy: PolicyArgs = field(
-        default_factory=PolicyArgs
-    )  # path: another checkpoint instead of the embedded one
+    # policy.path: another checkpoint instead of the embedded one
+    policy: PolicyArgs = field(default_factory=PolicyArgs)
     tasks: str = "place"  # one task: place | lever | mug
     robots: str = "ur5,panda,xarm6"  # comma-separated arms or descriptor YAML paths
     obstacles: str = PROTOCOL_LAYOUT  # protocol | random | a layout name | a scene name or YAML path
-    protocol: Literal["paper", "legacy"] = PROTOCOL  # benchmark rules (see `embodisteer eval --help`)
+    protocol: Protocol = PROTOCOL  # benchmark rules (see `embodisteer eval --help`)
     episodes: int = 20  # episodes (seeds) per arm and method
     seed: int = EVAL_SEED  # first seed (held out from the embedded policy's demos, seeds 0-399)
     rrd: bool = True  # also write a rerun recording of one episode
+    side_by_side: bool = (
+        True  # also write one EE | EmbodiSteer video per arm (640 x 480 views, labelled) + GIF
+    )
     out: str = "embodisteer_demo"  # output folder (videos, .rrd, summary)
 
 
@@ -180,12 +201,12 @@ class DemoCmd:
 class RecordCmd:
     """Record one episode as a rerun .rrd file (headless): spheres by clearance, base vs steered chunks, denoising."""
 
-    policy: PolicyArgs = field(default_factory=PolicyArgs)
+    policy: PolicyArgs = field(default_factory=PolicyArgs)  # the checkpoint (path, device)
     tasks: str = "place"  # one task
     robots: str = "ur5"  # one arm
     methods: str = "embodisteer"  # one method
     obstacles: str = PROTOCOL_LAYOUT  # protocol | random | a layout name | a scene name or YAML path
-    protocol: Literal["paper", "legacy"] = PROTOCOL  # benchmark rules (see `embodisteer eval --help`)
+    protocol: Protocol = PROTOCOL  # benchmark rules (see `embodisteer eval --help`)
     seed: int = EVAL_SEED  # the episode's seed (default: `embodisteer demo`'s first, held out)
     out: str = "episode.rrd"  # the .rrd file to write
 
@@ -197,7 +218,7 @@ class ExportSceneCmd:
     tasks: str = "place"  # one task
     robots: str = "ur5"  # one arm
     obstacles: str = PROTOCOL_LAYOUT  # protocol | random | a layout name | a scene name or YAML path
-    protocol: Literal["paper", "legacy"] = PROTOCOL  # whose layout `protocol` means
+    protocol: Protocol = PROTOCOL  # whose layout `protocol` means
     seed: int = EVAL_SEED  # the episode's seed (default: `embodisteer demo`'s first, held out)
     out: str = "scene.yaml"  # the YAML file to write
 
@@ -220,9 +241,8 @@ class BenchCmd:
 class WrapCmd:
     """Wrap a stock LeRobot `diffusion` checkpoint (absolute EE actions) as an `embodisteer` one, weights shared."""
 
-    policy: PolicyArgs = field(
-        default_factory=PolicyArgs
-    )  # --policy.path: the stock checkpoint folder or repo id
+    # --policy.path: the stock checkpoint folder or Hub repo id
+    policy: PolicyArgs = field(default_factory=PolicyArgs)
     out: str = "outputs/wrapped"  # folder of the wrapped checkpoint (lerobot-eval --policy.path=OUT)
     # The stock action's layout: auto (read from the training dataset's action names) | absolute_axis_angle |
     # absolute_quat_wxyz | absolute_quat_xyzw | absolute_rot6d | absolute_rpy ([xyz, rotation, gripper]).

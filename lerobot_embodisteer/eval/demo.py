@@ -2,8 +2,9 @@
 
 No training and no download: the checkpoint under `lerobot_embodisteer/assets/policies/TASK` was produced by
 `embodisteer reproduce` (its README.md says how) and ships inside the wheel. Writes into the output folder
-episodes.jsonl / summary.json per method, one MP4 per arm and method, and one rerun `.rrd` of an embodisteer
-episode; the last line printed is one JSON object with the robots and the TSR / COR of both methods.
+episodes.jsonl / summary.json per method, one MP4 per arm and method, one side-by-side MP4 per arm (EE | EmbodiSteer
+on the same seed, 640 x 480 views, labelled, with a GIF and a still) and one rerun `.rrd` of an embodisteer episode;
+the last line printed is one JSON object with the robots and the TSR / COR of both methods.
 """
 
 from __future__ import annotations
@@ -36,6 +37,19 @@ def embedded_checkpoint(task: str = DEFAULT_TASK) -> Path:
     return path
 
 
+def _showcase_seed(episodes: list[dict], robot: str, first: int) -> int:
+    """The seed that shows the difference: EE touched an obstacle and EmbodiSteer succeeded (else EE touched, else
+    the first seed)."""
+    by = {(e["method"], e["seed"]): e for e in episodes if e["robot"] == robot}
+    seeds = sorted({s for _, s in by})
+    for want in (lambda g: g["success"], lambda g: not g["collision"]):
+        for s in seeds:
+            ee, es = by.get(("ee", s)), by.get(("embodisteer", s))
+            if ee and es and ee["collision"] and want(es):
+                return s
+    return first
+
+
 def run_demo(
     out: str | Path,
     robots: Sequence[str] = DEFAULT_ROBOTS,
@@ -49,6 +63,7 @@ def run_demo(
     progress: bool = True,
     overrides: Sequence[str] = (),
     protocol: str = DEFAULT_PROTOCOL,
+    side_by_side: bool = True,
 ) -> dict:
     """Evaluate ee and embodisteer on the same seeds; returns {"robots", "ee", "embodisteer", "rows", ...}."""
     from lerobot_embodisteer.eval.report import average
@@ -73,12 +88,30 @@ def run_demo(
     extra = {"obstacles_per_episode": per_episode, "task": task, "obstacles": obstacles, "protocol": protocol,
              "episodes": episodes, "seeds": [seed, seed + episodes - 1],
              "checkpoint": str(ckpt), "rows": rows}  # fmt: skip
+    if side_by_side:
+        from lerobot_embodisteer.viz.side_by_side import record_pair
+
+        episodes_log = [json.loads(x) for x in (out / "episodes.jsonl").read_text().splitlines()]
+        extra["side_by_side"] = [
+            record_pair(
+                runner,
+                task,
+                r,
+                obstacles,
+                _showcase_seed(episodes_log, robot_name(r), seed),
+                out / "videos",
+                protocol,
+            )  # fmt: skip
+            for r in robots
+        ]
     if record:
         from lerobot_embodisteer.viz.recording import record_episode
 
         rrd = out / f"{task}_{result['robots'][0]}_embodisteer_{Path(obstacles).stem}_{seed}.rrd"
         extra["rrd"] = record_episode(runner, task, robots[0], "embodisteer", obstacles, seed, rrd,
                                       protocol=protocol)["rrd"]  # fmt: skip
-    extra["videos"] = sorted(str(p) for p in (out / "videos").glob("*.mp4"))
+    extra["videos"] = sorted(
+        str(p) for p in (out / "videos").glob("*.mp4") if not p.name.startswith("side_by_side_")
+    )
     (out / "demo.json").write_text(json.dumps({**result, **extra}, indent=2))
     return {**result, **extra}

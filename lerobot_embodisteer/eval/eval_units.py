@@ -13,7 +13,7 @@ from tqdm import tqdm
 
 from lerobot_embodisteer.eval.atomic_files import read_json, write_json_atomic
 
-__all__ = ["EvalUnit", "run_unit", "run_units", "NO_OBSTACLE_METHODS"]
+__all__ = ["EvalUnit", "evaluate_unit", "run_unit", "run_units", "NO_OBSTACLE_METHODS"]
 
 # Without obstacles the paper reports EE and Joint only (the guided methods reduce to Joint there).
 NO_OBSTACLE_METHODS = ("ee", "joint")
@@ -63,15 +63,22 @@ class EvalUnit:
 
 
 def run_unit(unit: EvalUnit) -> list[dict]:
-    """Evaluate one unit (in a worker process when jobs > 1); returns its rows."""
+    """Evaluate one unit (in a worker process when jobs > 1), write its summary.json; returns its rows."""
     import torch
 
     from lerobot_embodisteer.eval.rollout import PolicyRunner
-    from lerobot_embodisteer.eval.runner import evaluate
 
     if os.environ.get("EMBODISTEER_WORKER"):
         torch.set_num_threads(1)  # parallel workers share the cores
-    runner = PolicyRunner(unit.checkpoint, unit.device, unit.overrides)
+    rows = evaluate_unit(unit, PolicyRunner(unit.checkpoint, unit.device, unit.overrides))
+    write_json_atomic(unit.summary_path, rows)
+    return rows
+
+
+def evaluate_unit(unit: EvalUnit, runner) -> list[dict]:
+    """The unit's episodes with a loaded PolicyRunner (its episode logs resume an interrupted run); its rows."""
+    from lerobot_embodisteer.eval.runner import evaluate
+
     rows: list[dict] = []
     tmp = Path(unit.out_dir)
     # Episodes left by an interrupted run of the same unit are kept (whole lockstep batches, so the seeded noise
@@ -86,7 +93,6 @@ def run_unit(unit: EvalUnit) -> list[dict]:
                 unit.device, progress=False, runner=runner, batch_size=unit.batch_size, resume=resume,
                 protocol=unit.protocol,
             )  # fmt: skip
-    write_json_atomic(unit.summary_path, rows)
     return rows
 
 

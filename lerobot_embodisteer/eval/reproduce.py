@@ -26,9 +26,11 @@ from pathlib import Path
 
 from tqdm import tqdm
 
+from lerobot_embodisteer.cli_configs import RayArgs
 from lerobot_embodisteer.embodiment.registry import FLOATING
 from lerobot_embodisteer.eval.ablations import Ablation, parse_ablation
 from lerobot_embodisteer.eval.eval_units import EvalUnit, run_units
+from lerobot_embodisteer.eval.ray_backend import backend_info, run_units_ray
 from lerobot_embodisteer.eval.report import check_targets
 from lerobot_embodisteer.eval.results_files import checkpoint_recipe, machine_info, recipe_text, write_reports
 from lerobot_embodisteer.sim.protocol import DEFAULT_PROTOCOL, PROTOCOL_LAYOUT, get_protocol
@@ -48,33 +50,38 @@ def _all_robots() -> list[str]:
     return list_robots()
 
 
+BACKENDS = ("local", "ray")
+
+
 @dataclass
 class ReproduceConfig:
     """What to run; the defaults are the full benchmark with a CPU-sized policy."""
 
-    out: Path
-    tasks: list[str] = field(default_factory=lambda: list(ALL_TASKS))
-    robots: list[str] = field(default_factory=_all_robots)
-    methods: list[str] = field(default_factory=lambda: list(ALL_METHODS))
-    obstacles: list[str] = field(default_factory=lambda: ["none", PROTOCOL_LAYOUT])
+    out: Path  # output folder: demos, training runs, evaluations, tables (a run to resume, or new)
+    tasks: list[str] = field(default_factory=lambda: list(ALL_TASKS))  # place | lever | mug
+    robots: list[str] = field(default_factory=_all_robots)  # registered arms (default: all nine)
+    methods: list[str] = field(default_factory=lambda: list(ALL_METHODS))  # the six methods by default
+    obstacles: list[str] = field(default_factory=lambda: ["none", PROTOCOL_LAYOUT])  # obstacle settings
     protocol: str = DEFAULT_PROTOCOL  # the benchmark rules (sim.protocol): paper | legacy
-    episodes: int = 20
+    episodes: int = 20  # episodes (seeds) per row
     seed: int = 0  # first demo seed, and lerobot-train's seed
     eval_seed: int = EVAL_SEED  # first evaluation seed: held out from the demos' layouts
-    demos: int = 400
-    images: bool = False
+    demos: int = 400  # scripted demos per task
+    images: bool = False  # train on the wrist camera + EE state instead of the object poses
     # How the state policies see the object poses: relative (gripper frame, results/training.md) | absolute.
     env_state_conditioning: str = "relative"
-    preset: str = "cpu"
-    steps: int = 12000
-    batch_size: int = 64
-    lr: float = 1e-3
+    preset: str = "cpu"  # U-Net size: tiny | cpu | paper
+    steps: int = 12000  # lerobot-train steps per task
+    batch_size: int = 64  # lerobot-train batch size
+    lr: float = 1e-3  # peak learning rate (cosine schedule)
     ema: bool = True  # LeRobot's EMA of the weights; the evaluated (and embedded) checkpoint is the EMA one
-    n_action_steps: int = 4
-    device: str = "cpu"
-    jobs: int = 1
+    n_action_steps: int = 4  # actions executed per sampled chunk
+    device: str = "cpu"  # cpu | cuda, for training and evaluation
+    jobs: int = 1  # evaluation units run in parallel processes (local backend)
+    backend: str = "local"  # local (a process pool of `jobs`) | ray (Ray actors, `ray` settings)
+    ray: RayArgs = field(default_factory=RayArgs)  # the Ray backend's address, workers and retries
     checkpoints: dict[str, str] = field(default_factory=dict)  # task -> existing checkpoint (skips training)
-    ablations: list[str] = field(default_factory=list)
+    ablations: list[str] = field(default_factory=list)  # ablation specs (eval.ablations), each a table row
     ablation_robots: list[str] = field(default_factory=list)  # default: the evaluated robots
     ablation_episodes: int | None = None  # default: episodes
     ablation_tasks: list[str] = field(default_factory=list)  # default: the evaluated tasks
@@ -82,7 +89,7 @@ class ReproduceConfig:
     overrides: list[str] = field(default_factory=list)  # extra --policy.* overrides for every evaluation
     floating: bool = True  # also run the base policy on the floating gripper it was trained on
     embed_task: str | None = "place"  # export this task's checkpoint compactly to OUT/embedded/TASK
-    progress: bool = True
+    progress: bool = True  # progress bars on the console
 
     def validate(self) -> None:
         """Name the bad field and the allowed values."""
@@ -112,6 +119,10 @@ class ReproduceConfig:
             raise ValueError(
                 f"env_state_conditioning={self.env_state_conditioning!r} is not one of {list(ENV_STATE_CONDITIONINGS)}"
             )
+        if self.backend not in BACKENDS:
+            raise ValueError(f"backend={self.backend!r} is not one of {list(BACKENDS)}")
+        if self.ray.workers < 1 or self.ray.max_retries < 0:
+            raise ValueError("ray.workers must be >= 1 and ray.max_retries >= 0")
         for name in ("episodes", "demos", "steps", "batch_size", "jobs", "eval_batch"):
             if getattr(self, name) < 1:
                 raise ValueError(f"{name} must be >= 1, got {getattr(self, name)}")
@@ -316,6 +327,13 @@ def embed_stage(cfg: ReproduceConfig, ckpts: dict[str, Path], rows: list[dict]) 
 
 
 # ----- the whole pipeline ------------------------------------------------------------------------------------
+def _run_units(cfg: ReproduceConfig, units: list[EvalUnit], desc: str) -> list[dict]:
+    """The units on the configured backend (the same rows either way)."""
+    if cfg.backend == "ray":
+        return run_units_ray(units, cfg.ray, desc, cfg.progress)
+    return run_units(units, cfg.jobs, desc, cfg.progress)
+
+
 def reproduce(cfg: ReproduceConfig) -> dict:
     """Run (or resume) every stage and write results.json, results.md and the plots; returns results.json."""
     cfg.validate()
@@ -326,20 +344,21 @@ def reproduce(cfg: ReproduceConfig) -> dict:
     for task in cfg.tasks:
         data = collect_stage(cfg, task) if task not in cfg.checkpoints else None
         ckpts[task] = train_stage(cfg, task, data)
-    rows = run_units(eval_units(cfg, ckpts), cfg.jobs, "evaluate", cfg.progress)
+    rows = _run_units(cfg, eval_units(cfg, ckpts), "evaluate")
     embedded = embed_stage(cfg, ckpts, rows) if cfg.embed_task else None
     ablation_rows: list[dict] = []
     for spec in cfg.ablations:
         ab = parse_ablation(spec)
         pairs = ablation_units(cfg, ckpts, ab)
-        run_units([u for _, u in pairs], cfg.jobs, f"ablation {ab.name}", cfg.progress)
+        _run_units(cfg, [u for _, u in pairs], f"ablation {ab.name}")
         for value, u in pairs:
             for row in json.loads(u.summary_path.read_text()):
                 ablation_rows.append({"ablation": ab.name, "value": value, **row})
     results = {
         "meta": {
             "created": datetime.now(UTC).isoformat(timespec="seconds"),
-            "machine": machine_info(cfg.device, cfg.jobs),
+            "machine": machine_info(cfg.device, cfg.jobs, cfg.backend),
+            "backend": backend_info(cfg.backend, cfg.ray),
             "seeds": [cfg.eval_seed, cfg.eval_seed + cfg.episodes - 1],
             "episodes_per_row": cfg.episodes,
             "config": {

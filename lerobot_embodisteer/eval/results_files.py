@@ -27,8 +27,8 @@ __all__ = [
 ]
 
 
-def machine_info(device: str, jobs: int = 1) -> dict:
-    """Where the numbers come from (jobs: the evaluation's worker processes)."""
+def machine_info(device: str, jobs: int = 1, backend: str = "local") -> dict:
+    """Where the numbers come from (jobs: the evaluation's worker processes; backend: local or ray)."""
     import torch
 
     info = {
@@ -38,8 +38,8 @@ def machine_info(device: str, jobs: int = 1) -> dict:
         "python": platform.python_version(),
         "torch": torch.__version__,
         # Actions are bitwise identical per seed only at the same thread count (1 vs 2 differ by ~5e-7 rad);
-        # evaluation worker processes (--jobs > 1) use 1 thread each, whatever this process has.
-        "torch_threads": 1 if jobs > 1 else torch.get_num_threads(),
+        # evaluation worker processes (--jobs > 1, Ray actors) use 1 thread each, whatever this process has.
+        "torch_threads": 1 if jobs > 1 or backend == "ray" else torch.get_num_threads(),
         "device": device,
     }
     if device.startswith("cuda") and torch.cuda.is_available():

@@ -51,13 +51,14 @@ class EmbodiSteerConfig(DiffusionConfig):
 
     # Paper Table 2 defaults.
     n_obs_steps: int = 2
-    horizon: int = 16
+    horizon: int = 16  # steps per sampled action chunk
     n_action_steps: int = 16  # executed per chunk: 16 in simulation, 6 on real robots
-    noise_scheduler_type: str = "DDIM"
-    num_train_timesteps: int = 50
-    beta_schedule: str = "squaredcos_cap_v2"
-    prediction_type: str = "epsilon"
-    num_inference_steps: int | None = 16
+    noise_scheduler_type: str = "DDIM"  # DDIM | DDPM (LeRobot's diffusers schedulers)
+    num_train_timesteps: int = 50  # diffusion steps of training
+    beta_schedule: str = "squaredcos_cap_v2"  # noise schedule (diffusers name)
+    prediction_type: str = "epsilon"  # the U-Net predicts the noise (epsilon) or the sample
+    num_inference_steps: int | None = 16  # reverse (denoising) steps per chunk; None = num_train_timesteps
+    # Frames at each episode's end not used as chunk starts (the chunk starts now)
     drop_n_last_frames: int = 0
     # Offline by default: torchvision would download ImageNet weights.
     pretrained_backbone_weights: str | None = None
@@ -102,7 +103,8 @@ class EmbodiSteerConfig(DiffusionConfig):
     # MEAN_STD | IDENTITY). The policy applies them itself, with the stats it carries as buffers: its processors
     # pass both unchanged, since the steering needs the raw EE targets.
     stock_state_norm: str = "MIN_MAX"
-    stock_action_norm: str = "MIN_MAX"
+    stock_action_norm: str = "MIN_MAX"  # absolute layouts: the stock normalisation of the action
+    # Deployment on an arm (`--policy.steering.*`)
     steering: SteeringConfig = field(default_factory=SteeringConfig)
 
     def __post_init__(self) -> None:

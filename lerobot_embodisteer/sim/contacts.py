@@ -67,6 +67,16 @@ def sphere_min_clearance(kin: ArmKinematics, q: np.ndarray, obstacles: Obstacles
     return float(d.min())
 
 
+def closest_sphere(
+    kin: ArmKinematics, q: np.ndarray, obstacles: Obstacles
+) -> tuple[np.ndarray, float, float]:
+    """The collision sphere nearest the obstacles at joints q: (centre xyz, radius, signed clearance in m)."""
+    st = kin(torch.as_tensor(q, dtype=kin.sphere_radius.dtype))
+    d, _ = sphere_clearance(st.sphere_centers, kin.sphere_radius, obstacles, normals=False)
+    i = int(d.argmin())
+    return st.sphere_centers[i].numpy(), float(kin.sphere_radius[i]), float(d[i])
+
+
 def cuboids_inside_margin(kin: ArmKinematics, q: np.ndarray, scene: Scene) -> set[int]:
     """Indices of the scene's cuboids closer than its d_safe to a movable collision sphere of the arm at q."""
     if not scene.cuboids:

@@ -45,6 +45,7 @@ from lerobot_embodisteer.sim.arm import (
 )
 from lerobot_embodisteer.sim.cameras import Cameras
 from lerobot_embodisteer.sim.contacts import (
+    closest_sphere,
     cuboids_inside_margin,
     finger_contacts,
     protective_stop_reason,
@@ -226,6 +227,17 @@ class EmbodiSteerEnv(gym.Env):
         if self._clearance_obstacles[0] is not self.scene:
             self._clearance_obstacles = (self.scene, self.scene.obstacles(torch.float64))
         return sphere_min_clearance(self._kin, self.joint_pos(), self._clearance_obstacles[1])
+
+    def closest_sphere(self) -> tuple[np.ndarray, float, float] | None:
+        """The arm's collision sphere nearest the cuboids: (centre, radius, clearance m); None without arm or cuboids."""
+        if self.embodiment is None or not self.scene.cuboids:
+            return None
+        self.min_clearance()  # builds the episode's obstacle tensors once
+        return closest_sphere(self._kin, self.joint_pos(), self._clearance_obstacles[1])
+
+    def render_frame(self, height: int, width: int, markers=()) -> np.ndarray:
+        """A frame of the scene camera at any size, with marker spheres (`sim.cameras.Marker`) drawn in."""
+        return self._cameras.image(self.data, SCENE_CAM, height, width, markers)
 
     def finger_contacts(self, *geom_ids: int) -> tuple[bool, bool]:
         """Whether the left / right finger touches any of the given geoms."""

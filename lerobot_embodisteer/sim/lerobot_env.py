@@ -44,7 +44,7 @@ class EmbodiSteerEnvConfig(EnvConfig):
     """The EmbodiSteer MuJoCo benchmark: task x robot x obstacles."""
 
     task: str | None = "place"  # place | lever | mug (or Place-v0, ...)
-    fps: int = 10
+    fps: int = 10  # control rate (Hz) the benchmark's actions run at
     robot: str = FLOATING  # floating | a registered arm name | a robot YAML path
     # none | protocol (the protocol's layout for the task) | random | a layout name | a scene name or YAML path
     obstacles: str = "none"
@@ -55,15 +55,16 @@ class EmbodiSteerEnvConfig(EnvConfig):
     image_size: int = 0  # wrist camera HxW; 0 = no image
     scene_image_size: int = 128  # scene camera HxW in the observation (lerobot-eval's videos); 0 = none
     episode_length: int | None = None  # None = the protocol's horizon for the task
-    max_cuboids: int = 8
-    render_mode: str = "rgb_array"
+    max_cuboids: int = 8  # rows of observation.obstacles (unused rows are zero)
+    render_mode: str = "rgb_array"  # gymnasium render mode (rgb_array: frames for videos)
     # Arms stop (episode ends) on contact force > 150 N or a jam in contact; None = the protocol's (legacy: on;
     # paper: off, its first contact ends the episode).
     protective_stop: bool | None = None
     # known = observation.obstacles holds the cuboids; depth = the depth cameras' cloud in
     # observation.obstacle_points (max_points x 4) and all-zero cuboid slots (sim.depth)
     obstacle_source: str = "known"
-    max_points: int = 512
+    max_points: int = 512  # rows of observation.obstacle_points with obstacle_source=depth
+    # Set from the task and robot, not by users
     features: dict[str, PolicyFeature] = field(default_factory=dict)
 
     def __post_init__(self):

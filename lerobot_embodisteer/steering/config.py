@@ -52,7 +52,8 @@ class SteeringConfig:
     # ball of point_radius (m). point_self_inflate (m): drop the points inside the arm's own spheres grown by this
     # much, for clouds that still hold the robot (None = the cloud is already self-filtered, as the simulator's).
     points_key: str = "observation.obstacle_points"
-    point_radius: float = 0.01
+    point_radius: float = 0.01  # m, the radius of the ball each perceived point stands for
+    # M, grow the arm's spheres by this to drop its own points (None: off)
     point_self_inflate: float | None = None
     # A scene name (configs/scenes) or YAML path, used when the batch carries no obstacles.
     scene: str | None = None
@@ -65,29 +66,31 @@ class SteeringConfig:
     # Whole-body clearance. d_safe (m): None = the scene's (the d_safe_key observation, else steering.scene's
     # `d_safe:`, else 0.05); a number overrides every scene.
     d_safe: float | None = None
-    top_k: int = 4
-    tau: float = 20.0
+    top_k: int = 4  # spheres aggregated into the clearance h (the k closest)
+    tau: float = 20.0  # 1/m, sharpness of the soft minimum over those k spheres
     soft_min: SoftMin = "topk_exact"  # topk (the paper) | topk_exact | lse
     # Swept safety: each waypoint's constraint takes the worst clearance over configurations interpolated from the
     # previous waypoint (the current joints for the first), as many as keep every sphere's gap under d_safe, at
     # most swept_max_samples; off = the paper (waypoints only).
     swept: bool = False
-    swept_max_samples: int = 8
+    swept_max_samples: int = 8  # most interpolated configurations per waypoint move (steering.swept)
     # CBF-QP guidance.
-    gamma: float = 1.0
+    gamma: float = 1.0  # guidance strength: the CBF bound's gain at full schedule (0 = off)
+    # Schedule gamma_t = gamma sigmoid(beta (c - s / (T - 1))): steepness (s counts down to 0)
     beta: float = 50.0
+    # Schedule: where the sigmoid is centred (guidance switches on for the last ~c of the steps)
     c: float = 0.7
     constant_gamma: bool = False  # ablation: gamma_t = gamma at every step
-    lambda_cbf: float = 0.01
-    w_pos: float = 1.0
-    w_rot: float = 0.1
+    lambda_cbf: float = 0.01  # damping of the QP metric H = J^T W J + lambda_cbf I
+    w_pos: float = 1.0  # task-metric weight of tool translation (W's position block)
+    w_rot: float = 0.1  # task-metric weight of tool rotation (W's rotation block)
     # Weight of the tool's rotation about its own approach axis (TCP z) in the task metric; None = w_rot (the
     # paper's isotropic W). A small value lets the correction turn the tool about that axis, which a symmetric
     # grasp or a pushing contact does not constrain, so a 6-DoF arm (no null space) can move its body without
     # moving or tilting the tool.
     w_rot_axis: float | None = None
     dq_cbf_max: float = 0.1  # rad, per-joint clip of each guidance correction
-    cbf_eps: float = 1e-8
+    cbf_eps: float = 1e-8  # added to a^T H^-1 a so a vanishing clearance gradient gives a zero step
     # Bound on the tool displacement one correction may cause (m, predicted |J_pos dq|; 0 = unbounded, the paper):
     # a larger correction is scaled down and the remaining violation is accepted for this reverse step.
     max_ee_shift: float = 0.0
@@ -98,9 +101,9 @@ class SteeringConfig:
     n_candidates: int = 16
     # Damped-least-squares IK for the EE baselines.
     ik_iters: int = 30
-    ik_damping: float = 1e-2
+    ik_damping: float = 1e-2  # damping of the IK's least-squares step
     ik_max_step: float = 0.2  # rad per iteration
-    ik_rot_weight: float = 0.5
+    ik_rot_weight: float = 0.5  # weight of the rotation error against the position error (m per rad)
     # Early exit: stop once no joint of any waypoint moves more than this in an iteration (rad; 0 = always ik_iters).
     ik_tol: float = 1e-4
     # Deployment on a robot that reports only its motors (lerobot-rollout): observation.state is then
@@ -111,10 +114,11 @@ class SteeringConfig:
     # How observation.state is read: auto = the motors when the observation has neither joint_state_key nor
     # obstacles_key (what a LeRobot robot sends), else the EE state; ee | joints force one reading.
     state_input: StateInput = "auto"
-    gripper_motor: str = "gripper"
+    gripper_motor: str = "gripper"  # the robot motor name of the gripper (`<name>.pos`)
     # Real-arm guards of that path: targets inside the joint limits, at most this joint step per control tick
     # (rad; 0 = no limit), and the last measured position held when an observation is NaN/inf.
     guards: bool = True
+    # Rad, the real-arm guard's largest joint step per control tick (0 = no limit)
     max_joint_step: float = 0.2
     # Per-call diagnostics of the returned chunk (policy.last_info): clearances, active / degenerate constraints,
     # IK residual; one extra clearance query per chunk, never a change of the actions.

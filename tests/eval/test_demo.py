@@ -33,6 +33,12 @@ def test_demo_runs_and_reports(sim_checkpoint, tmp_path):
         and set(res["embodisteer"]) == {"tsr", "cor"}
     )
     assert len(res["videos"]) == 2 and res["rrd"].endswith(".rrd")
+    # One EE | EmbodiSteer video per arm, two labelled 640 x 480 views side by side, with its GIF and still.
+    from PIL import Image
+
+    (pair,) = res["side_by_side"]
+    assert set(pair) >= {"mp4", "png", "gif", "ee", "embodisteer"}
+    assert Image.open(pair["png"]).size == (2 * 640 + 8, 480)
     assert json.loads((tmp_path / "demo" / "demo.json").read_text())["robots"] == ["ur5"]
 
 

@@ -70,7 +70,7 @@ def test_benchmark_and_demo_slices_regenerate_identically(tmp_path):
              n_episodes=2, seed=0, batch_size=2, progress=False, protocol="legacy")  # fmt: skip
     episodes = [json.loads(line) for line in (tmp_path / "bench" / "episodes.jsonl").read_text().splitlines()]
     demo = run_demo(tmp_path / "demo", ["ur5"], obstacles="random", episodes=2, seed=0, record=False, progress=False,
-                    protocol="legacy")  # fmt: skip
+                    protocol="legacy", side_by_side=False)  # fmt: skip
     got = {
         "benchmark": {"|".join(map(str, _episode_key(e))): _outcome(e) for e in episodes},
         "demo": {k: demo[k] for k in ("robots", "ee", "embodisteer")},
