@@ -30,6 +30,7 @@ nav:
   - Deploy with lerobot-rollout: deploy.md
   - Arms and scenes: arms.md
   - Simulation benchmark and protocol: benchmark.md
+  - The benchmark on a Ray cluster: ray.md
   - Beyond the paper: beyond.md
   - Reference:
       - Settings: settings.md

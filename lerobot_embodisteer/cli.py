@@ -72,14 +72,43 @@ def cmd_eval(args) -> int:
     check(check_eval, tasks, robots, methods, obstacles, args.episodes, args.seed, args.policy.path)
     if args.videos < 0:
         raise UsageError(f"--videos must be >= 0, got {args.videos}")
-    rows = evaluate(
-        args.policy.path, args.out, tasks, robots, methods, obstacles,
-        args.episodes, args.seed, args.policy.device, args.videos, args.overrides,
-        protective_stop=args.protective_stop, obstacle_source=args.obstacle_source, protocol=args.protocol,
-    )  # fmt: skip
+    if args.backend == "ray":
+        from lerobot_embodisteer.eval.ray_backend import evaluate_ray
+
+        if args.videos or args.protective_stop is not None or args.obstacle_source != "known":
+            raise UsageError("--backend=ray runs known obstacles with the protocol's stop rule and no videos; "
+                             "drop --videos / --protective_stop / --obstacle_source or use --backend=local")  # fmt: skip
+        rows = evaluate_ray(args.policy.path, args.out, tasks, robots, methods, obstacles, args.episodes, args.seed,
+                            args.policy.device, args.overrides, args.protocol, args.ray)  # fmt: skip
+    else:
+        rows = evaluate(
+            args.policy.path, args.out, tasks, robots, methods, obstacles,
+            args.episodes, args.seed, args.policy.device, args.videos, args.overrides,
+            protective_stop=args.protective_stop, obstacle_source=args.obstacle_source, protocol=args.protocol,
+        )  # fmt: skip
+    if args.card:
+        _attach_card(args, rows)
     print(format_table(rows))
     print(json.dumps(rows))
     return 0
+
+
+def _attach_card(args, rows: list[dict]) -> None:
+    """--card: the rows into the checkpoint folder's evaluation.json and model card."""
+    from pathlib import Path
+
+    from lerobot_embodisteer.eval.results_files import machine_info
+    from lerobot_embodisteer.policy.model_card import attach_evaluation
+
+    if not Path(args.policy.path).is_dir():
+        raise UsageError(
+            f"--card=true writes into the checkpoint folder; {args.policy.path} is not a local folder"
+        )
+    command = (
+        "embodisteer eval " + " ".join(sys.argv[2:]) if sys.argv[1:2] == ["eval"] else "embodisteer eval"
+    )
+    path = attach_evaluation(args.policy.path, rows, args.protocol, command, machine_info(args.policy.device))
+    print(f"wrote {path} and its model card", file=sys.stderr)
 
 
 def cmd_reproduce(args) -> int:

@@ -51,6 +51,17 @@ class PolicyArgs:
 
 
 @dataclass
+class RayArgs:
+    """Where and how wide the Ray backend runs."""
+
+    # unset: start a local Ray instance with `workers` CPUs; `auto`: join the running cluster (`ray start --head`);
+    # or a head node's address (`ray://host:10001`, `host:6379`)
+    address: str | None = None
+    workers: int = 2  # actors evaluating units at once (one CPU and one torch thread each)
+    max_retries: int = 2  # times a unit is retried after its worker died
+
+
+@dataclass
 class RobotsCmd:
     """List the registered arms (name, joints, model source, licence, collision spheres)."""
 
@@ -125,17 +136,13 @@ class EvalCmd:
     protective_stop: bool | None = None
     # known = the policy reads the cuboids; depth = the depth cameras' point cloud (rows labelled <obstacles>-depth)
     obstacle_source: ObstacleSource = "known"
-
-
-@dataclass
-class RayArgs:
-    """Where and how wide the Ray backend runs."""
-
-    # unset: start a local Ray instance with `workers` CPUs; `auto`: join the running cluster (`ray start --head`);
-    # or a head node's address (`ray://host:10001`, `host:6379`)
-    address: str | None = None
-    workers: int = 2  # actors evaluating units at once (one CPU and one torch thread each)
-    max_retries: int = 2  # times a unit is retried after its worker died
+    # write the rows into the checkpoint folder (evaluation.json) and its model card's Evaluation section
+    card: bool = False
+    # local = this process | ray = one Ray unit per task x arm (OUT/units/...; --ray.*; known obstacles, no videos)
+    backend: Backend = "local"
+    ray: RayArgs = field(
+        default_factory=RayArgs
+    )  # the Ray backend: --ray.address, --ray.workers, --ray.max_retries
 
 
 @dataclass

@@ -101,7 +101,10 @@ LAYERS = [
     {"policy"},
     {"viz"},
     {"eval"},
-    {"cli_args"},  # the shared pieces of the subcommands
+    {
+        "cli_args",
+        "config_reference",
+    },  # the shared pieces of the subcommands, the generated settings reference
     {"cli_robots"},  # the arm and scene subcommands
     {"cli", "__main__", "(root)"},
 ]

@@ -23,7 +23,7 @@ from lerobot_embodisteer.cli_configs import RayArgs
 from lerobot_embodisteer.eval.atomic_files import read_json, write_json_atomic
 from lerobot_embodisteer.eval.eval_units import EvalUnit, evaluate_unit
 
-__all__ = ["RayArgs", "backend_info", "require_ray", "run_units_ray"]
+__all__ = ["RayArgs", "backend_info", "evaluate_ray", "require_ray", "run_units_ray"]
 
 
 def require_ray():
@@ -121,6 +121,37 @@ def _run(ray, todo: list[EvalUnit], ray_args: RayArgs, bar: tqdm) -> None:
         bar.update(1)
         if queue:
             submit(actor)
+
+
+def evaluate_ray(
+    checkpoint: str, out: str | Path, tasks: Sequence[str], robots: Sequence[str], methods: Sequence[str],
+    obstacles: Sequence[str], episodes: int, seed: int, device: str, overrides: Sequence[str], protocol: str,
+    ray_args: RayArgs, batch_size: int = 1, progress: bool = True,
+) -> list[dict]:  # fmt: skip
+    """`embodisteer eval --backend=ray`: one unit per (task, robot) under OUT/units/, all rows in OUT/summary.json
+    (one episode per policy call, as the local `embodisteer eval`: the same rows)."""
+    out = Path(out)
+    units = [
+        EvalUnit(
+            str(Path(checkpoint).resolve()) if Path(checkpoint).exists() else checkpoint,
+            str(out / "units" / t / r),
+            t,
+            r,
+            list(methods),
+            list(obstacles),
+            episodes,
+            seed,
+            device,
+            list(overrides),
+            min(batch_size, episodes),
+            protocol,
+        )  # fmt: skip
+        for t in tasks
+        for r in robots
+    ]
+    rows = run_units_ray(units, ray_args, "evaluate", progress)
+    write_json_atomic(out / "summary.json", rows)
+    return rows
 
 
 def backend_info(backend: str, ray_args: RayArgs | None) -> dict:

@@ -3,16 +3,35 @@ used) followed by how this checkpoint deploys with EmbodiSteer, and an install l
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from importlib import metadata
 from importlib.resources import files
+from pathlib import Path
 
 from huggingface_hub import ModelCard, ModelCardData
 from lerobot.common.train_utils import build_card_context
 
 from lerobot_embodisteer.policy.configuration_embodisteer import EmbodiSteerConfig
+from lerobot_embodisteer.steering.config import SteeringConfig
 
-__all__ = ["install_line", "render_model_card"]
+__all__ = ["EVALUATION_FILE", "attach_evaluation", "install_line", "read_evaluation", "render_model_card"]
+
+# Beside config.json: the benchmark rows a checkpoint was measured with (its card's Evaluation section).
+EVALUATION_FILE = "evaluation.json"
+
+_LIMITS = [
+    "- Guidance does **not** guarantee collision-free motion. It corrects the sampled chunk's waypoints (not the",
+    "  motion between them unless `steering.swept=true`) with one linearised constraint per step, on collision",
+    "  spheres that approximate the arm's meshes (`embodisteer check-robot` reports how much of each mesh lies",
+    "  outside them); a correction the tool cannot absorb is accepted as a remaining violation.",
+    "- Only obstacles the policy is told about are avoided: a scene YAML, `observation.obstacles`, or a perceived",
+    "  point cloud. Anything else in the cell is invisible to it.",
+    "- Keeping the margin can cost the task: where obstacles sit closer to a required hand pose than `d_safe`,",
+    "  the guided arm stops short (measured on the benchmark; see the Evaluation section).",
+    "- On a real arm keep the guards on (joint limits, `steering.max_joint_step` per tick, hold on NaN) and the",
+    "  robot's own protective stop; validate a new arm with `embodisteer check-robot` first.",
+]
 
 
 def install_line() -> str:
@@ -31,7 +50,67 @@ def install_line() -> str:
     return f"pip install lerobot_policy_embodisteer=={dist.version}"
 
 
-def render_model_card(config: EmbodiSteerConfig, dataset_repo_id: str | None = None) -> str:
+def read_evaluation(folder: str | Path | None) -> dict | None:
+    """A checkpoint folder's evaluation.json, if it has one."""
+    path = Path(folder) / EVALUATION_FILE if folder else None
+    return json.loads(path.read_text()) if path is not None and path.is_file() else None
+
+
+def attach_evaluation(
+    folder: str | Path, rows: list[dict], protocol: str, command: str, machine: dict
+) -> Path:
+    """Write evaluation.json into a checkpoint folder and re-render its README.md with the Evaluation section."""
+    from lerobot.configs.policies import PreTrainedConfig
+
+    folder = Path(folder)
+    evaluation = {"protocol": protocol, "command": command, "machine": machine, "rows": rows}
+    (folder / EVALUATION_FILE).write_text(json.dumps(evaluation, indent=1))
+    config = PreTrainedConfig.from_pretrained(folder)
+    (folder / "README.md").write_text(render_model_card(config, evaluation=evaluation))
+    return folder / EVALUATION_FILE
+
+
+def _evaluation_section(evaluation: dict | None, config: EmbodiSteerConfig) -> list[str]:
+    if not evaluation:
+        return [
+            "## Evaluation",
+            "",
+            "Not evaluated yet: `embodisteer eval --policy.path=THIS --robots=ur5,panda --methods=ee,embodisteer "
+            "--card=true` measures TSR / COR on the benchmark and adds them here.",
+        ]
+    rows = evaluation["rows"]
+    lines = [
+        "## Evaluation",
+        "",
+        f"Measured with `{evaluation['command']}` on the `{evaluation['protocol']}` benchmark protocol "
+        f"({evaluation['machine'].get('processor', '?')}, torch {evaluation['machine'].get('torch', '?')}). "
+        "TSR: task success (under `paper`, only without obstacle contact); COR: episodes with an obstacle contact.",
+        "",
+        "| task | arm | method | obstacles | episodes | TSR % | COR % |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for r in rows:
+        lines.append(
+            f"| {r['task']} | {r['robot']} | {r['method']} | {r['obstacles']} | {r['n_episodes']} | "
+            f"{r['tsr']:.1f} | {r['cor']:.1f} |"
+        )
+    arms = sorted({r["robot"] for r in rows if r["robot"] != "floating"})
+    st = dataclasses.asdict(config.steering)
+    changed = {
+        k: v for k, v in st.items() if v != getattr(SteeringConfig(), k) and k not in ("method", "robot")
+    }
+    lines += [
+        "",
+        f"- **Arms validated on the benchmark:** {', '.join(arms) or 'none'}",
+        f"- **Steering settings saved with this checkpoint (non-default):** {changed or 'the paper defaults'}"
+        " (the protocol adds its per-task guidance settings unless a flag sets them)",
+    ]
+    return lines
+
+
+def render_model_card(
+    config: EmbodiSteerConfig, dataset_repo_id: str | None = None, evaluation: dict | None = None
+) -> str:
     """The card's Markdown (rendered without the Hub's online YAML validation, so saving works offline)."""
     c, st = config, config.steering
     meta = getattr(c, "_runtime_dataset_meta", None)  # set by lerobot-train's make_policy
@@ -58,7 +137,13 @@ def render_model_card(config: EmbodiSteerConfig, dataset_repo_id: str | None = N
             "",
             "## EmbodiSteer deployment",
             "",
-            "A diffusion policy over UMI-relative end-effector actions that deploys zero-shot on any arm with",
+            "A diffusion policy over end-effector actions "
+            + (
+                "(UMI-relative) "
+                if not c.is_absolute
+                else f"(`{c.action_layout}`, a wrapped stock checkpoint) "
+            )
+            + "that deploys zero-shot on any arm with",
             "whole-body collision guidance (lerobot-embodisteer).",
             "",
             f"- **Base checkpoint:** {base}",
@@ -74,6 +159,12 @@ def render_model_card(config: EmbodiSteerConfig, dataset_repo_id: str | None = N
             f"lerobot-rollout --strategy.type=base --policy.path=REPO_ID --policy.steering.method={method} "
             f"--policy.steering.robot={st.robot or 'ur5'} --policy.steering.scene=CELL.yaml --robot.type=...",
             "```",
+            "",
+            *_evaluation_section(evaluation, c),
+            "",
+            "## Safety and limits",
+            "",
+            *_LIMITS,
             "",
         ]
     )

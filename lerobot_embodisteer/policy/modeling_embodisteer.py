@@ -9,6 +9,7 @@ The guidance is closed form, so it runs under lerobot-eval's `torch.inference_mo
 from __future__ import annotations
 
 import copy
+import json
 import logging
 from collections import deque
 from pathlib import Path
@@ -42,14 +43,12 @@ from lerobot_embodisteer.scene.obstacles import (
 )
 from lerobot_embodisteer.steering.absolute_codec import AbsoluteActionCodec, StockNormalizer
 from lerobot_embodisteer.steering.codec import RelativeActionCodec
-from lerobot_embodisteer.steering.config import GUIDED_METHODS
+from lerobot_embodisteer.steering.methods import get_method
 from lerobot_embodisteer.steering.sampler import ArmProblem, SteeringResult, steer_chunk
 
 __all__ = ["EmbodiSteerPolicy"]
 
 logger = logging.getLogger(__name__)
-
-_GUIDED = GUIDED_METHODS  # methods whose result depends on the obstacles
 
 
 def _inner_config(config: EmbodiSteerConfig) -> EmbodiSteerConfig:
@@ -175,14 +174,21 @@ class EmbodiSteerPolicy(DiffusionPolicy):
 
     # ----- sharing ------------------------------------------------------------------------------------------
     def model_card(self, dataset_repo_id: str | None = None) -> str:
-        """README.md for the Hub: LeRobot's policy card (features, dataset) plus how this checkpoint deploys."""
-        from lerobot_embodisteer.policy.model_card import render_model_card
+        """README.md for the Hub: LeRobot's policy card (features, dataset), how this checkpoint deploys, its
+        benchmark evaluation (the evaluation.json it was loaded with) and its safety limits."""
+        from lerobot_embodisteer.policy.model_card import read_evaluation, render_model_card
 
-        return render_model_card(self.config, dataset_repo_id)
+        evaluation = read_evaluation(self.config.pretrained_path)
+        return render_model_card(self.config, dataset_repo_id, evaluation)
 
     def _save_pretrained(self, save_directory: Path, **kwargs) -> None:
-        """config.json + model.safetensors (LeRobot's), plus the model card."""
+        """config.json + model.safetensors (LeRobot's), the model card, and the evaluation it was loaded with."""
+        from lerobot_embodisteer.policy.model_card import EVALUATION_FILE, read_evaluation
+
         super()._save_pretrained(save_directory, **kwargs)
+        evaluation = read_evaluation(self.config.pretrained_path)
+        if evaluation is not None:
+            (Path(save_directory) / EVALUATION_FILE).write_text(json.dumps(evaluation, indent=1))
         (Path(save_directory) / "README.md").write_text(self.model_card())
 
     # ----- training -----------------------------------------------------------------------------------------
@@ -252,7 +258,7 @@ class EmbodiSteerPolicy(DiffusionPolicy):
 
     def _warn_on(self, info: dict) -> None:
         # Guidance that cannot act is otherwise silent: the output equals the unguided one. Say so once.
-        if self.config.steering.method not in _GUIDED:
+        if not get_method(self.config.steering.method).guided:
             return
         if any(info.get("qp_degenerate", [])) and "degenerate" not in self._warned:
             self._warned.add("degenerate")
@@ -287,7 +293,7 @@ class EmbodiSteerPolicy(DiffusionPolicy):
                 self.set_scene(steering.scene)
             obstacles = self._scene_obstacles.to(device=device, dtype=dtype)
             scene_d_safe = self._scene_d_safe
-        elif steering.method in _GUIDED and steering.points_key not in batch:
+        elif get_method(steering.method).guided and steering.points_key not in batch:
             raise KeyError(
                 f"steering.method={steering.method!r} needs obstacles: an observation key {steering.obstacles_key!r} "
                 "(steering.obstacles_key) or steering.scene"
@@ -324,7 +330,7 @@ class EmbodiSteerPolicy(DiffusionPolicy):
         base_pos, base_rot = (None, None) if self.config.is_absolute else state_pose(states[:, -1])[:2]
         dm = self.diffusion
         cond = dm._prepare_global_conditioning(self._inner_obs(batch, self.config.n_obs_steps))
-        n_rows = b * (steering.n_candidates if steering.method == "ee_sampling" else 1)
+        n_rows = b * get_method(steering.method).rows_per_chunk(steering)
         shape = (n_rows, self.config.horizon, self.config.action_dim)
         if noise is None:
             noise = torch.randn(*shape, device=device, dtype=dtype)

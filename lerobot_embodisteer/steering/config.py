@@ -12,7 +12,6 @@ __all__ = [
     "METHODS",
     "ARM_METHODS",
     "PAPER_METHODS",
-    "GUIDED_METHODS",
     "STATE_INPUTS",
     "SOFT_MINS",
     "CG_FORMS",
@@ -23,7 +22,6 @@ __all__ = [
 METHODS = ("none", "ee", "joint", "ee_sampling", "ee_cbf", "joint_cg", "embodisteer")
 ARM_METHODS = METHODS[1:]
 PAPER_METHODS = ("ee", "ee_sampling", "ee_cbf", "joint", "joint_cg", "embodisteer")  # the six compared
-GUIDED_METHODS = ("ee_sampling", "ee_cbf", "joint_cg", "embodisteer")  # those that need obstacles
 STATE_INPUTS = ("auto", "ee", "joints")
 # Joint w/ CG: the authors' code (hinge on the aggregated top-k h, gradient clipped before scaling by rho_t) or
 # the hinge summed over every sphere with the scaled step clipped.

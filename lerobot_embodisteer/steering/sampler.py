@@ -21,14 +21,12 @@ import torch
 
 from lerobot_embodisteer.geometry.clearance import (
     clearance_and_grad,
-    hinge_cost_and_grad,
-    topk_hinge_cost_and_grad,
 )
 from lerobot_embodisteer.steering.codec import ActionCodec
 from lerobot_embodisteer.steering.config import SteeringConfig
 from lerobot_embodisteer.steering.diagnostics import chunk_diagnostics
-from lerobot_embodisteer.steering.ik import solve_ik
 from lerobot_embodisteer.steering.joint_step import ChunkFrameKinematics, FrameState
+from lerobot_embodisteer.steering.methods import get_method
 from lerobot_embodisteer.steering.problem import ArmProblem, DenoiseFn, SteeringResult, Timer
 from lerobot_embodisteer.steering.schedule import gamma_schedule
 from lerobot_embodisteer.steering.swept import segment_samples, swept_clearance_and_grad
@@ -52,14 +50,6 @@ def _cartesian_sample(
         if trace is not None:
             trace.append(x)
     return x
-
-
-def _ik(
-    cfg: SteeringConfig, prob: ArmProblem, pos: torch.Tensor, rot: torch.Tensor, seed: torch.Tensor
-) -> torch.Tensor:
-    """The EE baselines' tracker: IK of the targets from the current joints."""
-    return solve_ik(prob.kin, pos, rot, seed, prob.lower, prob.upper, cfg.ik_iters, cfg.ik_damping,
-                    cfg.ik_max_step, cfg.ik_rot_weight, cfg.ik_tol)  # fmt: skip
 
 
 def _bounded(cfg: SteeringConfig, dq: torch.Tensor, jac_pos: Callable[[], torch.Tensor]) -> torch.Tensor:
@@ -88,6 +78,7 @@ class _JointStep:
         self, cfg: SteeringConfig, prob: ArmProblem, codec: ActionCodec, timer: Timer, horizon: int
     ) -> None:
         self.cfg, self.prob, self.timer = cfg, prob, timer
+        self.method = get_method(cfg.method)
         self.ck = ChunkFrameKinematics(
             prob.kin, prob.lower, prob.upper, prob.base_pos, prob.base_rot, horizon, codec, prob.obstacles
         )
@@ -147,29 +138,15 @@ class _JointStep:
 
     def step(self, q, tcp_pos, tcp_rot, jac_t, x_prev, gamma_t, guide: bool):
         """(N, ...) rows -> (Q_{t-1}, its chunk-frame TCP pose and J^T, and its encoding for the next denoiser call)."""
-        cfg, ck, kin = self.cfg, self.ck, self.prob.kin
+        cfg, ck = self.cfg, self.ck
         lap = self.timer.lap if self.eager else (lambda name: None)
         fs = FrameState(tcp_pos, tcp_rot, jac_t)
         pos, rot = ck.decode(x_prev)
         q = ck.lift(q, fs, ck.twist(fs, pos, rot), cfg.lambda_pinv, cfg.dq_max)
         lap("kinematics")
         fs = None
-        if guide and cfg.method == "embodisteer":
-            q, fs = self.guide(q, gamma_t)
-        elif guide and cfg.method == "joint_cg":
-            st = ck.state(ck.fk(q))
-            if cfg.cg_form == "authors":
-                # The authors' form: hinge on the aggregated clearance, gradient clipped, then scaled by rho_t.
-                _, grad, _ = topk_hinge_cost_and_grad(
-                    kin, None, ck.obstacles, self.margin, cfg.top_k, cfg.tau, state=st, form=cfg.soft_min
-                )
-                step = gamma_t * grad.clamp(-cfg.dq_cbf_max, cfg.dq_cbf_max)
-            else:
-                _, grad, _ = hinge_cost_and_grad(kin, None, ck.obstacles, self.sphere_margin, state=st)
-                step = (gamma_t * grad).clamp(-cfg.dq_cbf_max, cfg.dq_cbf_max)
-            lap("clearance")
-            q = torch.clamp(q - step, ck.lower, ck.upper)
-            lap("guidance")
+        if guide:
+            q, fs = self.method.guide(self, q, gamma_t)
         fs = ck.fk(q) if fs is None else fs
         x = ck.encode(fs, x_prev)
         lap("kinematics")
@@ -199,7 +176,7 @@ def _joint_space(
     trace: list | None = None,
 ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor]:
     """-> final joints (B, H, D), normalised gripper (B, H, 1), world TCP positions and rotations of the chunk."""
-    strength = cfg.gamma if cfg.method == "embodisteer" else cfg.rho if cfg.method == "joint_cg" else 0.0
+    strength = get_method(cfg.method).strength(cfg)
     schedule = [strength * g for g in gamma_schedule(n_steps, 1.0, cfg.beta, cfg.c, cfg.constant_gamma)]
     b, h = noise.shape[:2]
     timer.start()
@@ -262,8 +239,9 @@ def steer_chunk(
             p0, r0 = p0.repeat_interleave(rep, 0), r0.repeat_interleave(rep, 0)
         return torch.stack([codec.decode(p0, r0, x)[0] for x in [noise, *steps]])
 
-    if cfg.method == "none" or prob is None:
-        if cfg.method != "none":
+    method = get_method(cfg.method)
+    if not method.uses_arm or prob is None:
+        if method.uses_arm:
             raise ValueError(
                 f"steering.method={cfg.method!r} needs an arm problem (robot, joints, obstacles)"
             )
@@ -274,48 +252,25 @@ def steer_chunk(
         tr = cartesian_trace(base_pos, base_rot)
         return SteeringResult(None, pos, rot, grip, timer.ms, tr, sample=x0)
     p0, r0 = _bh(prob.base_pos), _bh(prob.base_rot)
-    b = prob.q_start.shape[0]
 
     def diagnose(q: torch.Tensor, target=None) -> dict:
         if not cfg.diagnostics:
             return {}
         return chunk_diagnostics(cfg, prob.kin, prob.q_start, q, prob.obstacles, target, prob.d_safe)
 
-    if cfg.method in ("joint", "joint_cg", "embodisteer"):
+    if method.joint_space:
         q, grip_norm, pos, rot = _joint_space(cfg, denoise, n_steps, codec, prob, noise, timer, steps)
         tr = torch.stack(steps) if steps is not None else None
         grip = codec.grip_unnormalize(grip_norm)
         return SteeringResult(q, pos, rot, grip, timer.ms, tr, diagnose(q))
 
-    # Cartesian methods: sample, then realise with IK.
+    # Cartesian methods: sample, then realise on the arm (IK, candidates, a post-hoc correction).
     x0 = _cartesian_sample(denoise, noise, n_steps, timer, steps)
     tr = cartesian_trace(p0, r0)
-    if cfg.method == "ee_sampling":
-        c = noise.shape[0] // b
-        x0 = x0.reshape(b, c, *x0.shape[1:])
-        pos, rot, grip = codec.decode(p0.unsqueeze(1), r0.unsqueeze(1), x0)
-        timer.start()
-        q = _ik(cfg, prob, pos, rot, prob.q_start[:, None, None])
-        timer.lap("ik")
-        obs = prob.obstacles.insert_dims(2) if prob.obstacles.box_center.dim() == 3 else prob.obstacles
-        h, _, _ = clearance_and_grad(prob.kin, q, obs, cfg.top_k, cfg.tau, form=cfg.soft_min)  # (B, C, H)
-        timer.lap("clearance")
-        best = h.min(-1).values.argmax(-1)  # the candidate whose worst step is safest
-        idx = torch.arange(b, device=noise.device)
-        q, grip, pos, rot = q[idx, best], grip[idx, best], pos[idx, best], rot[idx, best]
-        timer.lap("guidance")
-    else:
-        pos, rot, grip = codec.decode(p0, r0, x0)
-        timer.start()
-        q = _ik(cfg, prob, pos, rot, _bh(prob.q_start))
-        timer.lap("ik")
-        if (
-            cfg.method == "ee_cbf" and cfg.gamma > 0
-        ):  # one CBF-QP correction of the IK solution per horizon step
-            stepper = _JointStep(cfg, prob, codec, timer, q.shape[1])
-            gamma = torch.tensor(cfg.gamma, dtype=q.dtype, device=q.device)
-            q = stepper.guide(q.reshape(-1, q.shape[-1]), gamma)[0].view(q.shape)
+    q, grip, target = method.realise(
+        cfg, prob, codec, x0, p0, r0, timer, lambda h: _JointStep(cfg, prob, codec, timer, h)
+    )
     timer.start()
     st = prob.kin(q)
     timer.lap("kinematics")
-    return SteeringResult(q, st.tcp_pos, st.tcp_rot, grip, timer.ms, tr, diagnose(q, (pos, rot)))
+    return SteeringResult(q, st.tcp_pos, st.tcp_rot, grip, timer.ms, tr, diagnose(q, target))

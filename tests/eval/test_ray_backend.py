@@ -63,3 +63,19 @@ def test_ray_backend_names_its_extra_when_missing(monkeypatch):
 def test_backend_is_checked():
     with pytest.raises(ValueError, match="backend='slurm' is not one of"):
         _cfg("/tmp/x", "slurm").validate()
+
+
+@pytest.mark.slow  # a local Ray instance behind `embodisteer eval --backend=ray`
+def test_eval_cli_on_ray_matches_local(tmp_path, capsys):
+    pytest.importorskip("ray", reason="the Ray backend needs the `ray` extra: pip install '.[ray]'")
+    from lerobot_embodisteer.cli import main
+
+    args = [f"--policy.path={embedded_checkpoint()}", "--tasks=place", "--robots=ur5", "--methods=ee",
+            "--obstacles=none", "--protocol=legacy", "--episodes=1"]  # fmt: skip
+    assert main(["eval", *args, f"--out={tmp_path / 'local'}"]) == 0
+    local = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert main(["eval", *args, f"--out={tmp_path / 'ray'}", "--backend=ray", "--ray.workers=1"]) == 0
+    ray_rows = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    strip = lambda rows: [{k: v for k, v in r.items() if k != "wall_s"} for r in rows]  # noqa: E731
+    assert strip(ray_rows) == strip(local)
+    assert main(["eval", *args, f"--out={tmp_path / 'x'}", "--backend=ray", "--videos=1"]) == 2
