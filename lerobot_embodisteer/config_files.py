@@ -23,6 +23,8 @@ __all__ = [
     "check_keys",
     "configs_dir",
     "finite_floats",
+    "metres",
+    "MAX_MAGNITUDE",
     "is_plain_name",
     "load_yaml_mapping",
     "resolve_config_file",
@@ -96,15 +98,39 @@ def check_keys(data: dict[str, Any], cls: type, where: str, optional: set[str] =
         raise DescriptorError(f"{where}: missing required field(s) {missing}")
 
 
+# Metres, radians, Nm and rad/s of an arm or a cell stay far below this; a larger number is a unit or typing error.
+MAX_MAGNITUDE = 1e3
+
+
+def _number(value: Any) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float, str)):
+        raise TypeError
+    return float(value)
+
+
 def finite_floats(value: Any, n: int, where: str) -> list[float]:
-    """Exactly n finite numbers, or an error naming the field."""
+    """Exactly n finite numbers of magnitude <= MAX_MAGNITUDE, or an error naming the field."""
     try:
-        out = [float(v) for v in value]
+        out = [_number(v) for v in value]
     except (TypeError, ValueError):
         raise DescriptorError(f"{where}: expected {n} numbers, got {value!r}") from None
-    if len(out) != n or not all(math.isfinite(v) for v in out):
-        raise DescriptorError(f"{where}: expected {n} finite numbers, got {value!r}")
+    if len(out) != n or not all(math.isfinite(v) and abs(v) <= MAX_MAGNITUDE for v in out):
+        raise DescriptorError(
+            f"{where}: expected {n} finite numbers within +-{MAX_MAGNITUDE:g}, got {value!r}"
+        )
     return out
+
+
+def metres(value: Any, where: str, positive: bool) -> float:
+    """One length in metres: finite, <= MAX_MAGNITUDE, and > 0 (positive) or >= 0; else an error naming the field."""
+    try:
+        v = _number(value)
+    except (TypeError, ValueError):
+        v = math.nan
+    if not (math.isfinite(v) and v <= MAX_MAGNITUDE and (v > 0 if positive else v >= 0)):
+        need = "a positive number" if positive else "a number >= 0"
+        raise DescriptorError(f"{where}: expected {need} of metres (<= {MAX_MAGNITUDE:g}), got {value!r}")
+    return v
 
 
 @dataclass(frozen=True)

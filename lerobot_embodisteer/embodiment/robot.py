@@ -183,4 +183,7 @@ def load_embodiment(
         if GRIPPER_LINK not in spheres.links and gpath.is_file():
             g = read_spheres(gpath)
             spheres.links[GRIPPER_LINK] = g.links[GRIPPER_LINK]
-    return Embodiment(desc, grip, path, chain, folded, lower, upper, cont, spheres)
+    emb = Embodiment(desc, grip, path, chain, folded, lower, upper, cont, spheres)
+    if spheres is not None:
+        emb.sphere_table()  # a sphere file of another arm is refused now, naming its links
+    return emb

@@ -27,11 +27,27 @@ __all__ = [
 ]
 
 
+def load_policy_config(path: str | Path, overrides: list[str] | None = None) -> PreTrainedConfig:
+    """A checkpoint's config.json with overrides; a bad value is one error naming the file and the setting (draccus
+    would say only that the class could not be instantiated)."""
+    try:
+        return PreTrainedConfig.from_pretrained(path, cli_overrides=list(overrides or []))
+    except Exception as err:  # draccus wraps the config's own ValueError; report the innermost cause
+        cause = err
+        while cause.__cause__ is not None or cause.__context__ is not None:
+            cause = cause.__cause__ or cause.__context__
+        if cause is err:
+            raise
+        raise ValueError(
+            f"{Path(path) / 'config.json'}{' with ' + ' '.join(overrides) if overrides else ''}: {cause}"
+        ) from err
+
+
 class PolicyRunner:
     """A loaded checkpoint with its processors; steering method and arm can be switched between episodes."""
 
     def __init__(self, path: str | Path, device: str = "cpu", overrides: list[str] | None = None) -> None:
-        cfg = PreTrainedConfig.from_pretrained(path, cli_overrides=list(overrides or []))
+        cfg = load_policy_config(path, overrides)
         cfg.device = device
         self.policy: EmbodiSteerPolicy = EmbodiSteerPolicy.from_pretrained(path, config=cfg).eval()
         self.pre, self.post = make_pre_post_processors(

@@ -19,6 +19,7 @@ from lerobot_embodisteer.config_files import (
     configs_dir,
     finite_floats,
     load_yaml_mapping,
+    metres,
     resolve_config_file,
 )
 from lerobot_embodisteer.geometry.distance import Obstacles
@@ -157,10 +158,7 @@ class Scene:
             return tuple(finite_floats(v, n, w))
 
         def pos(v, w):
-            r = float(v)
-            if not r > 0:
-                raise DescriptorError(f"{w}: must be a positive number of metres, got {v!r}")
-            return r
+            return metres(v, w, positive=True)
 
         def items(key, keys):
             out = data.get(key) or []
@@ -198,14 +196,7 @@ class Scene:
         ]
         d_safe = data.get("d_safe")
         if d_safe is not None:
-            try:
-                d_safe = float(d_safe)
-            except (TypeError, ValueError):
-                raise DescriptorError(
-                    f"{where}.d_safe: expected metres (a number >= 0), got {d_safe!r}"
-                ) from None
-            if not (np.isfinite(d_safe) and d_safe >= 0):
-                raise DescriptorError(f"{where}.d_safe: expected metres (a number >= 0), got {d_safe!r}")
+            d_safe = metres(d_safe, f"{where}.d_safe", positive=False)
         return Scene(str(data["name"]), tuple(cuboids), tuple(spheres), tuple(capsules),
                      str(data.get("description", "")), source_file, d_safe)  # fmt: skip
 

@@ -156,12 +156,12 @@ def layout_names() -> list[str]:
 
 
 def check_layout_name(name: str) -> None:
-    """Raise a ValueError naming the options when `name` is not a layout, a scene name or a scene YAML."""
+    """Raise a ValueError naming the options when `name` is not a layout, a scene name or a scene YAML (a scene
+    is read now, so a bad file is refused before any work, naming the file and the field)."""
     if name in ("none", "random", PROTOCOL_LAYOUT) or name in LAYOUTS or name in TASK_LAYOUTS:
         return
-    if Path(name).suffix in (".yaml", ".yml") and Path(name).is_file():
-        return
-    if name in list_scenes():
+    if (Path(name).suffix in (".yaml", ".yml") and Path(name).is_file()) or name in list_scenes():
+        load_scene(name)  # DescriptorError (a ValueError) naming the file and the field
         return
     raise ValueError(f"unknown obstacles {name!r}; use one of {layout_names()} or a scene YAML path")
 

@@ -136,13 +136,28 @@ class StockNormalizer(nn.Module):
         d = self.max - self.min
         return torch.where(d == 0, torch.tensor(self.eps, device=x.device, dtype=x.dtype), d)
 
+    def degenerate(self) -> torch.Tensor:
+        """Channels the training data never varied (min = max, or std = 0): LeRobot's epsilon would turn a 1e-6
+        deviation from the constant into a normalised value of 1e2."""
+        if self.mode == "IDENTITY":
+            return torch.zeros_like(self.min, dtype=torch.bool)
+        return (self.std == 0) if self.mode == "MEAN_STD" else (self.max == self.min)
+
     def normalize(self, x: torch.Tensor) -> torch.Tensor:
-        """Raw values -> the stock policy's normalised values."""
+        """Raw values -> the stock policy's normalised values; a degenerate channel reads as its constant (what
+        every training sample had), so an arm's FK that deviates from it by rounding stays in distribution."""
         if self.mode == "IDENTITY":
             return x
         if self.mode == "MEAN_STD":
-            return (x - self.mean) / self._denom(x)
-        return 2 * (x - self.min) / self._denom(x) - 1
+            out = (x - self.mean) / self._denom(x)
+        else:
+            out = 2 * (x - self.min) / self._denom(x) - 1
+        deg = self.degenerate()
+        if bool(deg.any()):
+            out = torch.where(
+                deg, torch.zeros_like(out) if self.mode == "MEAN_STD" else -torch.ones_like(out), out
+            )
+        return out
 
     def unnormalize(self, x: torch.Tensor) -> torch.Tensor:
         """Normalised values -> raw values (LeRobot's inverse)."""
@@ -167,6 +182,13 @@ class AbsoluteActionCodec(nn.Module):
     def check_ready(self) -> None:
         """Raise when the stock action stats are missing."""
         self.norm.check_ready()
+
+    @property
+    def carried(self) -> torch.Tensor:
+        """(A,) channels encode() carries from the previous sample: the gripper and the degenerate ones."""
+        mask = self.norm.degenerate().clone()
+        mask[self.grip_slice] = True
+        return mask
 
     def unnormalize(self, x: torch.Tensor) -> torch.Tensor:
         """Normalised actions -> the stock policy's raw action vectors."""
@@ -212,5 +234,6 @@ class _AbsoluteRows:
         ref = c.norm.unnormalize(x_prev)[:, c.rot]
         rot = _from_matrix(c.rotation, self.r0 @ fs.tcp_rot, ref)
         raw = torch.cat([pos, rot, x_prev[:, c.grip_slice]], -1)
-        out = c.norm.normalize(raw)
-        return torch.cat([out[:, : c.grip_slice.start], x_prev[:, c.grip_slice]], -1)
+        # The gripper, and channels the data never varied, are the sample's own (carried from x_prev).
+        out = torch.where(c.carried, x_prev, c.norm.normalize(raw))
+        return out

@@ -130,8 +130,8 @@ def record_pair(
     # The still: the first contact of the left (EE) episode if it has one, else its last frame.
     still = min(views[0].contact_steps[0] + 1, len(frames) - 1) if views[0].contact_steps else len(frames) - 1
     Image.fromarray(frames[still]).save(stem.with_suffix(".png"))
-    small = [Image.fromarray(f).resize((f.shape[1] // 2, f.shape[0] // 2)) for f in frames[::2]]
-    small[0].save(stem.with_suffix(".gif"), save_all=True, append_images=small[1:], duration=200, loop=0)
+    small = [Image.fromarray(f).resize((f.shape[1] // 3, f.shape[0] // 3)) for f in frames[::5]]
+    small[0].save(stem.with_suffix(".gif"), save_all=True, append_images=small[1:], duration=500, loop=0)
     return {
         "mp4": str(stem.with_suffix(".mp4")), "png": str(stem.with_suffix(".png")), "gif": str(stem.with_suffix(".gif")),
         "seed": seed, **{m: {"success": v.record.success, "collision": v.record.collision} for m, v in zip(methods, views, strict=True)},

@@ -184,3 +184,16 @@ def test_axis_angle_branch_follows_the_previous_sample():
     near = _from_matrix("axis_angle", rot, torch.tensor([[3.1, 0.0, 0.0]], dtype=torch.float64))
     assert torch.allclose(near, torch.tensor([[math.pi + 0.01, 0.0, 0.0]], dtype=torch.float64), atol=1e-9)
     assert torch.allclose(so3_exp(near), rot, atol=1e-9)
+
+
+def test_a_channel_the_data_never_varied_stays_in_distribution():
+    """min = max (a demo set whose rotation vectors never have a z part): LeRobot's epsilon would make an FK
+    deviation of 1e-6 a normalised 1e2; the codec reads such a channel as its constant and carries the sample's own."""
+    codec = AbsoluteActionCodec("absolute_axis_angle", "MIN_MAX")
+    lo = torch.tensor([0.3, -0.2, 0.0, -2.3, -2.3, 0.0, 0.0])
+    hi = torch.tensor([0.6, 0.2, 0.3, 3.2, 3.2, 0.0, 0.08])
+    codec.norm.set_stats({"min": lo, "max": hi})
+    assert codec.norm.degenerate().tolist() == [False] * 5 + [True, False]
+    raw = torch.tensor([[0.45, 0.0, 0.2, 2.2, -2.2, 1e-6, 0.04]])
+    assert codec.norm.normalize(raw)[0, 5] == -1.0  # the constant's normalised value, not 199
+    assert codec.carried.tolist() == [False] * 5 + [True, True]

@@ -51,11 +51,12 @@ def test_stock_diffusion_train_wrap_eval(tmp_path, capsys):
     )  # fmt: skip
     info = json.loads((tmp_path / "eval" / "eval_info.json").read_text())
     assert info["overall"]["n_episodes"] == 1
-    code = main(["eval", f"--policy.path={wrapped}", "--tasks=place", "--robots=ur5,floating",
-                 "--methods=none,ee,embodisteer", "--episodes=1", f"--out={tmp_path / 'ours'}"])  # fmt: skip
+    # The legacy protocol's shorter episodes keep the test short (an untrained policy never finishes early).
+    code = main(["eval", f"--policy.path={wrapped}", "--tasks=place", "--robots=ur5", "--methods=embodisteer",
+                 "--protocol=legacy", "--obstacles=random", "--episodes=1", f"--out={tmp_path / 'ours'}"])  # fmt: skip
     assert code == 0
     rows = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
-    assert {(r["robot"], r["method"]) for r in rows} >= {("ur5", "ee"), ("ur5", "embodisteer")}
+    assert [(r["robot"], r["method"], r["n_episodes"]) for r in rows] == [("ur5", "embodisteer", 1)]
 
 
 def test_wrap_refuses_a_non_diffusion_checkpoint(tmp_path, capsys):
