@@ -140,9 +140,8 @@ class EvalCmd:
     card: bool = False
     # local = this process | ray = one Ray unit per task x arm (OUT/units/...; --ray.*; known obstacles, no videos)
     backend: Backend = "local"
-    ray: RayArgs = field(
-        default_factory=RayArgs
-    )  # the Ray backend: --ray.address, --ray.workers, --ray.max_retries
+    # the Ray backend: --ray.address, --ray.workers, --ray.max_retries
+    ray: RayArgs = field(default_factory=RayArgs)
 
 
 @dataclass
@@ -172,9 +171,8 @@ class ReproduceCmd:
     n_action_steps: int = 4  # actions executed per chunk
     jobs: int = 1  # parallel evaluation processes (local backend)
     backend: Backend = "local"  # local (a process pool of --jobs) | ray (Ray actors: --ray.*)
-    ray: RayArgs = field(
-        default_factory=RayArgs
-    )  # the Ray backend: --ray.address, --ray.workers, --ray.max_retries
+    # the Ray backend: --ray.address, --ray.workers, --ray.max_retries
+    ray: RayArgs = field(default_factory=RayArgs)
     checkpoints: str = ""  # TASK=PATH,...: evaluate these checkpoints instead of training
     ablations: str = ""  # semicolon-separated: gamma | lambda_cbf | schedule | rho, optionally NAME=v1,v2
     ablation_robots: str = ""  # arms for the ablations (empty: --robots)
@@ -198,9 +196,8 @@ class DemoCmd:
     episodes: int = 20  # episodes (seeds) per arm and method
     seed: int = EVAL_SEED  # first seed (held out from the embedded policy's demos, seeds 0-399)
     rrd: bool = True  # also write a rerun recording of one episode
-    side_by_side: bool = (
-        True  # also write one EE | EmbodiSteer video per arm (640 x 480 views, labelled) + GIF
-    )
+    # Also write one EE | EmbodiSteer video per arm (640 x 480 views, labelled) + GIF
+    side_by_side: bool = True
     out: str = "embodisteer_demo"  # output folder (videos, .rrd, summary)
 
 
