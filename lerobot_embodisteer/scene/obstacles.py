@@ -127,19 +127,27 @@ class Scene:
             out["cuboids"] = [
                 {
                     "name": c.name,
-                    "xyz": list(c.pose.xyz),
-                    "rpy": list(c.pose.rpy),
-                    "half_extents": list(c.half_extents),
+                    # Plain floats: layouts compute numpy scalars, which YAML cannot write.
+                    "xyz": [float(v) for v in c.pose.xyz],
+                    "rpy": [float(v) for v in c.pose.rpy],
+                    "half_extents": [float(v) for v in c.half_extents],
                 }
                 for c in self.cuboids
             ]
         if self.spheres:
             out["spheres"] = [
-                {"name": s.name, "center": list(s.center), "radius": s.radius} for s in self.spheres
+                {"name": s.name, "center": [float(v) for v in s.center], "radius": float(s.radius)}
+                for s in self.spheres
             ]
         if self.capsules:
             out["capsules"] = [
-                {"name": c.name, "a": list(c.a), "b": list(c.b), "radius": c.radius} for c in self.capsules
+                {
+                    "name": c.name,
+                    "a": [float(v) for v in c.a],
+                    "b": [float(v) for v in c.b],
+                    "radius": float(c.radius),
+                }
+                for c in self.capsules
             ]
         return out
 

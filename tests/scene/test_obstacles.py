@@ -41,3 +41,14 @@ def test_bad_scenes_and_observations_are_named():
         obstacles_from_flat(torch.zeros(2, 15))
     with pytest.raises(ValueError, match="NaN"):
         obstacles_from_flat(torch.full((10,), float("nan")))
+
+
+def test_export_scene_of_the_protocol_layout_round_trips(tmp_path, capsys):
+    """The README's rollout example: the protocol's layout (numpy-computed boxes) written as a scene and read back."""
+    from lerobot_embodisteer.cli import main
+    from lerobot_embodisteer.scene.obstacles import load_scene
+
+    out = tmp_path / "cell.yaml"
+    assert main(["export-scene", "--tasks=place", "--robots=ur5", "--seed=1", f"--out={out}"]) == 0
+    scene = load_scene(out)
+    assert len(scene.cuboids) == 3 and scene.safety_margin == 0.05
