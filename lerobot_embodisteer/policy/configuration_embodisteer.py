@@ -7,6 +7,7 @@ Train with `lerobot-train --policy.type=embodisteer ...`; deploy the same checkp
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Literal
 
 from lerobot.configs.policies import PreTrainedConfig
 from lerobot.configs.types import FeatureType, NormalizationMode, PolicyFeature
@@ -40,6 +41,13 @@ STATE_CONDITIONINGS = ("auto", "relative", "relative_absolute")
 ENV_STATE_CONDITIONINGS = ("absolute", "relative")
 # The U-Net's action space: this type's UMI-relative actions, or a wrapped stock checkpoint's absolute ones.
 ACTION_LAYOUTS = ("umi_relative", *ABSOLUTE_LAYOUTS)
+# As types, so draccus (lerobot-train / lerobot-eval) lists the choices in --help and refuses others.
+Preset = Literal[(*PRESETS, "custom")]
+ActionSource = Literal[ACTION_SOURCES]
+StateConditioning = Literal[STATE_CONDITIONINGS]
+EnvStateConditioning = Literal[ENV_STATE_CONDITIONINGS]
+ActionLayout = Literal[ACTION_LAYOUTS]
+NormMode = Literal[NORM_MODES]
 # observation.environment_state of the simulator's tasks: object pose then target pose, [xyz, quaternion wxyz] each.
 ENV_STATE_DIM = 14
 
@@ -66,20 +74,20 @@ class EmbodiSteerConfig(DiffusionConfig):
     # not average well into EMA weights, and its dry run fails on small crops whose feature map is 1 x 1).
     use_group_norm: bool = True
     # U-Net size: paper | cpu | tiny set down_dims and the step embedding; `custom` keeps the fields as given.
-    preset: str = "paper"
+    preset: Preset = "paper"
     # Where the action chunk comes from: the dataset's `action` column (absolute EE targets, 7-D) or, for
     # datasets without one (UMI's), the future `observation.state` frames.
-    action_source: str = "action"
+    action_source: ActionSource = "action"
     # What the U-Net sees of the pose history: `relative` (poses relative to the latest one, UMI's choice: nothing
     # depends on the frame poses are measured in, e.g. a per-session SLAM frame) or `relative_absolute` (plus the
     # absolute pose in the base frame). auto = relative for datasets without an action column (UMI's schema,
     # action_source=future_state), relative_absolute otherwise (the simulator's demos, the shipped checkpoint).
-    state_conditioning: str = "auto"
+    state_conditioning: StateConditioning = "auto"
     # What the U-Net sees of observation.environment_state (the task's object and target poses): `absolute`
     # (min-max normalised world-frame values, LeRobot's DiffusionPolicy) or `relative` (both poses in the frame of
     # the latest EE pose, rot6d instead of quaternions: where the object is *from the gripper*, the quantity the
     # UMI-relative actions are expressed in, and the same on every arm base).
-    env_state_conditioning: str = "absolute"
+    env_state_conditioning: EnvStateConditioning = "absolute"
     # Poses and actions are made relative inside the policy (UMI), so the LeRobot normaliser leaves them alone.
     normalization_mapping: dict[str, NormalizationMode] = field(
         default_factory=lambda: {
@@ -98,12 +106,12 @@ class EmbodiSteerConfig(DiffusionConfig):
     # (rotation: axis_angle | quat_wxyz | quat_xyzw | rot6d | rpy): a stock LeRobot `diffusion` checkpoint wrapped by
     # `embodisteer wrap`, whose actions are [xyz, rotation, gripper] EE targets in the arm's base frame, normalised
     # as the stock policy did (inference only: train the stock policy, then wrap it).
-    action_layout: str = "umi_relative"
+    action_layout: ActionLayout = "umi_relative"
     # Absolute layouts: the stock policy's normalisation of observation.state and of the action (MIN_MAX |
     # MEAN_STD | IDENTITY). The policy applies them itself, with the stats it carries as buffers: its processors
     # pass both unchanged, since the steering needs the raw EE targets.
-    stock_state_norm: str = "MIN_MAX"
-    stock_action_norm: str = "MIN_MAX"  # absolute layouts: the stock normalisation of the action
+    stock_state_norm: NormMode = "MIN_MAX"
+    stock_action_norm: NormMode = "MIN_MAX"  # absolute layouts: the stock normalisation of the action
     # Deployment on an arm (`--policy.steering.*`)
     steering: SteeringConfig = field(default_factory=SteeringConfig)
 
