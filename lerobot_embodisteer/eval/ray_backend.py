@@ -55,23 +55,26 @@ class _Worker:
         self.local: dict[str, str] = {}
         self.runners: dict[tuple, object] = {}
 
-    def _checkpoint(self, name: str, files: dict[str, bytes]) -> str:
+    def _checkpoint(self, name: str, ref: list) -> str:
         if name not in self.local:
+            import ray
+
             root = self.dir / str(len(self.local))
-            for rel, data in files.items():
+            for rel, data in ray.get(ref[0]).items():  # fetched only the first time this worker meets it
                 (root / rel).parent.mkdir(parents=True, exist_ok=True)
                 (root / rel).write_bytes(data)
             self.local[name] = str(root)
         return self.local[name]
 
-    def run(self, unit: dict, files: dict[str, bytes]) -> tuple[dict, list[dict], str]:
-        """Evaluate one unit; returns (the unit, its rows, this worker's host)."""
+    def run(self, unit: dict, ref: list) -> tuple[dict, list[dict], str]:
+        """Evaluate one unit (ref: [the checkpoint's object ref], wrapped so Ray does not resolve it per call);
+        returns (the unit, its rows, this worker's host)."""
         from lerobot_embodisteer.eval.rollout import PolicyRunner
 
         u = EvalUnit(**unit)
         key = (u.checkpoint, u.device, tuple(u.overrides))
         if key not in self.runners:
-            self.runners[key] = PolicyRunner(self._checkpoint(u.checkpoint, files), u.device, u.overrides)
+            self.runners[key] = PolicyRunner(self._checkpoint(u.checkpoint, ref), u.device, u.overrides)
         return unit, evaluate_unit(u, self.runners[key]), socket.gethostname()
 
 
@@ -106,7 +109,7 @@ def _run(ray, todo: list[EvalUnit], ray_args: RayArgs, bar: tqdm) -> None:
 
     def submit(actor) -> None:
         u = queue.pop(0)
-        pending[actor.run.remote(asdict(u), refs[u.checkpoint])] = actor
+        pending[actor.run.remote(asdict(u), [refs[u.checkpoint]])] = actor
 
     for actor in actors[: len(queue)]:
         submit(actor)

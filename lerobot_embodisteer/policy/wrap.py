@@ -14,7 +14,7 @@ from pathlib import Path
 from lerobot.processor import PolicyProcessorPipeline, make_default_pre_post_processors
 
 from lerobot_embodisteer.policy.modeling_embodisteer import EmbodiSteerPolicy
-from lerobot_embodisteer.policy.stock_diffusion import WrapError, read_stock
+from lerobot_embodisteer.policy.stock_diffusion import WrapError, load_stock_weights, read_stock
 
 __all__ = ["WrapError", "wrap_diffusion", "write_wrapped"]
 
@@ -24,8 +24,9 @@ def wrap_diffusion(
 ) -> tuple[EmbodiSteerPolicy, PolicyProcessorPipeline, PolicyProcessorPipeline]:
     """A stock `diffusion` checkpoint (folder or Hub repo id) -> (policy, preprocessor, postprocessor) of type
     `embodisteer`, sharing its weights and statistics."""
-    cfg, stats = read_stock(path_or_repo, action_layout)
-    policy = EmbodiSteerPolicy.from_diffusion(path_or_repo, cfg.action_layout)
+    cfg, stats = read_stock(path_or_repo, action_layout)  # read once: the policy and the processors share it
+    policy = EmbodiSteerPolicy(cfg)
+    load_stock_weights(policy, path_or_repo, stats)
     pre, post = make_default_pre_post_processors(policy.config, dataset_stats=stats)
     return policy, pre, post
 

@@ -143,15 +143,18 @@ class StockNormalizer(nn.Module):
             return torch.zeros_like(self.min, dtype=torch.bool)
         return (self.std == 0) if self.mode == "MEAN_STD" else (self.max == self.min)
 
-    def normalize(self, x: torch.Tensor) -> torch.Tensor:
+    def normalize(self, x: torch.Tensor, pin_degenerate: bool = True) -> torch.Tensor:
         """Raw values -> the stock policy's normalised values; a degenerate channel reads as its constant (what
-        every training sample had), so an arm's FK that deviates from it by rounding stays in distribution."""
+        every training sample had), so an arm's FK that deviates from it by rounding stays in distribution
+        (pin_degenerate=False: the caller overwrites those channels itself)."""
         if self.mode == "IDENTITY":
             return x
         if self.mode == "MEAN_STD":
             out = (x - self.mean) / self._denom(x)
         else:
             out = 2 * (x - self.min) / self._denom(x) - 1
+        if not pin_degenerate:
+            return out
         deg = self.degenerate()
         if bool(deg.any()):
             out = torch.where(
@@ -159,13 +162,13 @@ class StockNormalizer(nn.Module):
             )
         return out
 
-    def unnormalize(self, x: torch.Tensor) -> torch.Tensor:
-        """Normalised values -> raw values (LeRobot's inverse)."""
+    def unnormalize(self, x: torch.Tensor, channels: slice = slice(None)) -> torch.Tensor:
+        """Normalised values -> raw values (LeRobot's inverse), of all channels or of a slice of them."""
         if self.mode == "IDENTITY":
             return x
         if self.mode == "MEAN_STD":
-            return x * self.std + self.mean
-        return (x + 1) / 2 * self._denom(x) + self.min
+            return x * self.std[channels] + self.mean[channels]
+        return (x + 1) / 2 * self._denom(x)[channels] + self.min[channels]
 
 
 class AbsoluteActionCodec(nn.Module):
@@ -202,12 +205,7 @@ class AbsoluteActionCodec(nn.Module):
 
     def grip_unnormalize(self, g: torch.Tensor) -> torch.Tensor:
         """Normalised gripper channel (..., 1) -> gripper command."""
-        if self.norm.mode == "IDENTITY":
-            return g
-        i = self.grip_slice
-        if self.norm.mode == "MEAN_STD":
-            return g * self.norm.std[i] + self.norm.mean[i]
-        return (g + 1) / 2 * self.norm._denom(g)[i] + self.norm.min[i]
+        return self.norm.unnormalize(g, self.grip_slice)
 
     def chunk_rows(self, p0: torch.Tensor, r0: torch.Tensor) -> _AbsoluteRows:
         """Per-row maps between normalised actions and chunk-frame poses (rows N with chunk poses p0, r0)."""
@@ -219,6 +217,7 @@ class _AbsoluteRows:
 
     def __init__(self, codec: AbsoluteActionCodec, p0: torch.Tensor, r0: torch.Tensor) -> None:
         self.codec, self.p0, self.r0 = codec, p0, r0
+        self.carried = codec.carried  # once per inference call, not per reverse step
 
     def decode(self, x: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """Normalised actions (N, A) -> chunk-frame tool positions and rotations."""
@@ -235,5 +234,4 @@ class _AbsoluteRows:
         rot = _from_matrix(c.rotation, self.r0 @ fs.tcp_rot, ref)
         raw = torch.cat([pos, rot, x_prev[:, c.grip_slice]], -1)
         # The gripper, and channels the data never varied, are the sample's own (carried from x_prev).
-        out = torch.where(c.carried, x_prev, c.norm.normalize(raw))
-        return out
+        return torch.where(self.carried, x_prev, c.norm.normalize(raw, pin_degenerate=False))
