@@ -12,6 +12,7 @@ import sys
 from collections.abc import Sequence
 
 import draccus
+from draccus.utils import DecodingError
 
 from lerobot_embodisteer import cli_configs as C
 from lerobot_embodisteer.cli_args import (
@@ -111,38 +112,17 @@ def _attach_card(args, rows: list[dict]) -> None:
     print(f"wrote {path} and its model card", file=sys.stderr)
 
 
-def cmd_reproduce(args) -> int:
+def cmd_reproduce(cfg: C.ReproduceConfig) -> int:
     """Demos -> lerobot-train -> six methods on the arms -> results.json / results.md / plots (resumable)."""
-    from lerobot_embodisteer.eval.reproduce import ReproduceConfig, reproduce
-
-    ckpts = {}
-    for spec in split_list(args.checkpoints):
-        task, sep, path = spec.partition("=")
-        if not sep:
-            raise UsageError(f"--checkpoints expects TASK=PATH,..., got {spec!r}")
-        ckpts[task] = path
-    defaults = ReproduceConfig(out=args.out)
-    cfg = ReproduceConfig(
-        out=args.out,
-        tasks=split_list(args.tasks) if args.tasks else defaults.tasks,
-        robots=split_list(args.robots) if args.robots else defaults.robots,
-        methods=split_list(args.methods) if args.methods else defaults.methods,
-        obstacles=split_list(args.obstacles), protocol=args.protocol,
-        episodes=args.episodes, seed=args.seed, eval_seed=args.eval_seed, demos=args.demos, images=args.images, preset=args.preset,
-        env_state_conditioning=args.env_state_conditioning,
-        steps=args.steps, batch_size=args.batch_size, lr=args.lr, ema=args.ema, n_action_steps=args.n_action_steps,
-        device=args.policy.device, jobs=args.jobs, backend=args.backend, ray=args.ray, checkpoints=ckpts,
-        ablations=[a.strip() for a in args.ablations.split(";") if a.strip()],
-        ablation_robots=split_list(args.ablation_robots) if args.ablation_robots else [],
-        ablation_episodes=args.ablation_episodes, eval_batch=args.eval_batch,
-        ablation_tasks=split_list(args.ablation_tasks) if args.ablation_tasks else [],
-        overrides=list(args.overrides), floating=args.floating,
-        embed_task=None if args.embed_task in ("", "none") else args.embed_task,
-    )  # fmt: skip
+    from lerobot_embodisteer.eval.reproduce import reproduce, resolved
     from lerobot_embodisteer.eval.runner import check_eval_args
 
+    try:
+        cfg = resolved(cfg)
+    except ValueError as err:
+        raise UsageError(str(err)) from None
     check(check_eval_args, cfg.tasks, cfg.robots, cfg.methods, cfg.obstacles, cfg.episodes, cfg.eval_seed)
-    for path in ckpts.values():
+    for path in cfg.checkpoints.values():
         check(check_policy_path, path)
     try:
         res = reproduce(cfg)
@@ -272,11 +252,18 @@ def parse(argv: Sequence[str]) -> tuple[str, object]:
         )
         raise SystemExit(2)
     overrides = ["--" + a.removeprefix("--policy.") for a in rest if a.startswith(STEERING_FLAG)]
-    cfg = draccus.parse(C.COMMANDS[command], args=[a for a in rest if not a.startswith(STEERING_FLAG)],
-                        prog=f"embodisteer {command}")  # fmt: skip
+    try:
+        cfg = draccus.parse(
+            C.COMMANDS[command],
+            args=[a for a in rest if not a.startswith(STEERING_FLAG)],
+            prog=f"embodisteer {command}",
+        )
+    except DecodingError as err:
+        raise UsageError(str(err)) from None
     if overrides and not hasattr(cfg, "policy"):
         raise UsageError(f"embodisteer {command} has no policy to steer; drop {overrides}")
-    cfg.overrides = overrides  # the checkpoint's steering overrides, as lerobot-eval takes them
+    # the checkpoint's steering overrides, as lerobot-eval takes them (after any the config itself lists)
+    cfg.overrides = [*getattr(cfg, "overrides", []), *overrides]
     return command, cfg
 
 

@@ -9,7 +9,11 @@ its default and choices. One name per concept in every subcommand: `--policy.pat
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Literal
+
+import draccus
+from draccus.utils import DecodingError
 
 # = lerobot_embodisteer.sim.seeds.EVAL_SEED (this module imports nothing of the package; a test keeps them equal):
 # evaluations start here, demos (`collect`) at 0, so no evaluated scene is a demo's layout.
@@ -17,10 +21,13 @@ EVAL_SEED = 10_000
 # = lerobot_embodisteer.sim.protocol.DEFAULT_PROTOCOL / PROTOCOL_LAYOUT (kept equal by a test).
 PROTOCOL = "paper"
 PROTOCOL_LAYOUT = "protocol"
-# Choices as types, so draccus lists them in --help and refuses others.
+# Choices as types, so draccus lists them in --help and refuses others (the policy config's own are kept equal by a
+# test: configuration_embodisteer.PRESETS / ENV_STATE_CONDITIONINGS).
 Protocol = Literal["paper", "legacy"]
 ObstacleSource = Literal["known", "depth"]
 Backend = Literal["local", "ray"]
+Preset = Literal["paper", "cpu", "tiny"]
+EnvStateConditioning = Literal["absolute", "relative"]
 
 __all__ = [
     "COMMANDS",
@@ -28,18 +35,62 @@ __all__ = [
     "CheckRobotCmd",
     "CheckPhysicsCmd",
     "CollectCmd",
+    "CommaList",
     "DemoCmd",
     "EvalCmd",
     "ExportSceneCmd",
     "FitSpheresCmd",
     "PolicyArgs",
     "RecordCmd",
-    "ReproduceCmd",
+    "ReproduceConfig",
     "RayArgs",
     "RobotsCmd",
+    "SemicolonList",
     "StartPoseCmd",
+    "TaskPaths",
     "WrapCmd",
 ]
+
+
+class CommaList(list):
+    """A list of names: comma-separated on the command line (`--tasks=place,lever`), a list in a YAML file."""
+
+
+class SemicolonList(list):
+    """A list of specs that contain commas: semicolon-separated on the command line (`--ablations="gamma;rho=1,5"`)."""
+
+
+class TaskPaths(dict):
+    """task -> path: `TASK=PATH,...` on the command line, a mapping in a YAML file."""
+
+
+def _items(raw: str, sep: str) -> list[str]:
+    return [x.strip() for x in raw.split(sep) if x.strip()]
+
+
+def _decode_task_paths(raw: object, path: tuple[str, ...]) -> TaskPaths:
+    if isinstance(raw, dict):
+        return TaskPaths(raw)
+    out = TaskPaths()
+    for spec in _items(str(raw), ","):
+        task, sep, value = spec.partition("=")
+        if not sep:
+            raise DecodingError(path, f"expects TASK=PATH,..., got {spec!r}")
+        out[task] = value
+    return out
+
+
+# A flag's string is split; a YAML file's list or mapping is taken as is.
+draccus.decode.register(
+    CommaList, lambda raw, path: CommaList(_items(raw, ",") if isinstance(raw, str) else raw)
+)
+draccus.decode.register(
+    SemicolonList, lambda raw, path: SemicolonList(_items(raw, ";") if isinstance(raw, str) else raw)
+)
+draccus.decode.register(TaskPaths, _decode_task_paths)
+draccus.encode.register(CommaList, list)
+draccus.encode.register(SemicolonList, list)
+draccus.encode.register(TaskPaths, dict)
 
 
 @dataclass
@@ -99,7 +150,10 @@ class FitSpheresCmd:
 
     robots: str = "all"  # comma-separated arms or descriptor YAML paths; all = every arm and the gripper
     gripper: bool = False  # also fit the shared gripper
-    seed: int = 0  # seed of the fit
+    seed: int = 0  # seed of the fit (and of the surface sample the pads are computed on)
+    # keep the spheres as they are and only (re)compute each sphere's pad (the growth that makes the set enclose
+    # the collision mesh) in the arm's and the gripper's sphere files
+    pads_only: bool = False
 
 
 @dataclass
@@ -145,15 +199,23 @@ class EvalCmd:
 
 
 @dataclass
-class ReproduceCmd:
-    """The paper end to end: demos -> lerobot-train -> six methods x arms x tasks -> tables and plots (resumable)."""
+class ReproduceConfig:
+    """The paper end to end: demos -> lerobot-train -> six methods x arms x tasks -> tables and plots (resumable).
+
+    `embodisteer reproduce`'s options and the config of `eval.reproduce.reproduce(cfg)`, one dataclass; the defaults
+    are the full benchmark with a CPU-sized policy. Empty task / arm / method lists mean all of them
+    (`eval.reproduce.resolved` fills them in and names a bad field).
+    """
 
     policy: PolicyArgs = field(default_factory=PolicyArgs)  # policy.device trains and evaluates; path unused
-    out: str = "outputs/repro"  # output folder; stages whose outputs exist are skipped
-    tasks: str = ""  # comma-separated tasks (empty: place,lever,mug)
-    robots: str = ""  # comma-separated arms (empty: every registered arm)
-    methods: str = ""  # comma-separated methods (empty: the six of the paper)
-    obstacles: str = f"none,{PROTOCOL_LAYOUT}"  # comma-separated obstacle settings
+    # output folder: demos, training runs, evaluations, tables; stages whose outputs exist are skipped (resume)
+    out: Path = Path("outputs/repro")
+    tasks: CommaList = field(default_factory=CommaList)  # place | lever | mug (empty: all three)
+    # registered arms or descriptor YAML paths (empty: every registered arm)
+    robots: CommaList = field(default_factory=CommaList)
+    methods: CommaList = field(default_factory=CommaList)  # methods (empty: the six of the paper)
+    # obstacle settings (see `embodisteer eval --help`)
+    obstacles: CommaList = field(default_factory=lambda: CommaList(["none", PROTOCOL_LAYOUT]))
     protocol: Protocol = PROTOCOL  # benchmark rules (see `embodisteer eval --help`)
     episodes: int = 20  # episodes (seeds) per task x arm x method x setting
     seed: int = 0  # first demo seed (and lerobot-train's seed)
@@ -161,26 +223,33 @@ class ReproduceCmd:
     demos: int = 400  # scripted demos per task
     # Record the wrist camera and train on it and the EE state only (the paper's observations)
     images: bool = False
-    # The state policies' object poses: relative (in the gripper frame) | absolute (world frame)
-    env_state_conditioning: str = "relative"
-    preset: str = "cpu"  # U-Net size: paper | cpu | tiny
+    # The state policies' object poses: relative (in the gripper frame, results/training.md) | absolute (world frame)
+    env_state_conditioning: EnvStateConditioning = "relative"
+    preset: Preset = "cpu"  # U-Net size: paper | cpu | tiny
     steps: int = 12000  # lerobot-train steps per task
     batch_size: int = 64  # lerobot-train batch size
-    lr: float = 1e-3  # lerobot-train learning rate
+    lr: float = 1e-3  # lerobot-train peak learning rate (cosine schedule)
     ema: bool = True  # keep LeRobot's EMA of the weights (--ema.type=warmup) and evaluate the EMA checkpoint
     n_action_steps: int = 4  # actions executed per chunk
     jobs: int = 1  # parallel evaluation processes (local backend)
     backend: Backend = "local"  # local (a process pool of --jobs) | ray (Ray actors: --ray.*)
     # the Ray backend: --ray.address, --ray.workers, --ray.max_retries
     ray: RayArgs = field(default_factory=RayArgs)
-    checkpoints: str = ""  # TASK=PATH,...: evaluate these checkpoints instead of training
-    ablations: str = ""  # semicolon-separated: gamma | lambda_cbf | schedule | rho, optionally NAME=v1,v2
-    ablation_robots: str = ""  # arms for the ablations (empty: --robots)
-    ablation_tasks: str = ""  # tasks for the ablations (empty: --tasks)
+    # TASK=PATH,...: evaluate these checkpoints instead of training
+    checkpoints: TaskPaths = field(default_factory=TaskPaths)
+    # semicolon-separated: gamma | lambda_cbf | schedule | rho, optionally NAME=v1,v2 (eval.ablations)
+    ablations: SemicolonList = field(default_factory=SemicolonList)
+    ablation_robots: CommaList = field(default_factory=CommaList)  # arms for the ablations (empty: --robots)
+    ablation_tasks: CommaList = field(default_factory=CommaList)  # tasks for the ablations (empty: --tasks)
     ablation_episodes: int | None = None  # episodes per ablation row (empty: --episodes)
     eval_batch: int = 10  # episodes run in lockstep (batched policy calls)
     floating: bool = True  # also the base policy on the floating gripper
-    embed_task: str = "place"  # export this task's checkpoint (float16) to OUT/embedded/ (none: skip)
+    # export this task's checkpoint (float16) to OUT/embedded/ (none: skip)
+    embed_task: str | None = "place"
+    # steering overrides for every evaluation as lerobot-eval takes them (`--steering.gamma=2`); the command line's
+    # `--policy.steering.FIELD=VALUE` flags are added here
+    overrides: list[str] = field(default_factory=list)
+    progress: bool = True  # progress bars on the console
 
 
 @dataclass
@@ -261,7 +330,7 @@ COMMANDS = {
     "fit-spheres": FitSpheresCmd,
     "collect": CollectCmd,
     "eval": EvalCmd,
-    "reproduce": ReproduceCmd,
+    "reproduce": ReproduceConfig,
     "demo": DemoCmd,
     "record": RecordCmd,
     "export-scene": ExportSceneCmd,

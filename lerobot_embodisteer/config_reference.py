@@ -19,10 +19,9 @@ CONFIG_CLASSES = (
     "lerobot_embodisteer.steering.config.SteeringConfig",
     "lerobot_embodisteer.policy.configuration_embodisteer.EmbodiSteerConfig",
     "lerobot_embodisteer.sim.lerobot_env.EmbodiSteerEnvConfig",
-    "lerobot_embodisteer.eval.reproduce.ReproduceConfig",
     *(f"lerobot_embodisteer.cli_configs.{n}" for n in (
         "PolicyArgs", "RayArgs", "CheckRobotCmd", "CheckPhysicsCmd", "StartPoseCmd", "FitSpheresCmd", "CollectCmd", "EvalCmd",
-        "ReproduceCmd", "DemoCmd", "RecordCmd", "ExportSceneCmd", "BenchCmd", "WrapCmd",
+        "ReproduceConfig", "DemoCmd", "RecordCmd", "ExportSceneCmd", "BenchCmd", "WrapCmd",
     )),
 )  # fmt: skip
 

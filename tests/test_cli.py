@@ -46,3 +46,41 @@ def test_policy_flags_steering_overrides_and_config_files(tmp_path):
 def test_steering_overrides_need_a_policy(capsys):
     assert main(["robots", "--policy.steering.gamma=2"]) == 2
     assert "has no policy to steer" in capsys.readouterr().err
+
+
+def test_reproduce_is_parsed_into_the_python_api_config(tmp_path):
+    from typing import get_args
+
+    from lerobot_embodisteer.cli_configs import ReproduceConfig
+    from lerobot_embodisteer.eval.reproduce import ALL_METHODS, ALL_TASKS, resolved
+    from lerobot_embodisteer.policy.configuration_embodisteer import ENV_STATE_CONDITIONINGS, PRESETS
+
+    command, cfg = parse(["reproduce", "--tasks=place,lever", "--checkpoints=place=A,lever=B", "--embed_task=none",
+                          "--ablations=gamma;rho=0.1,1", "--policy.device=cuda", "--policy.steering.gamma=2",
+                          f"--out={tmp_path / 'run'}"])  # fmt: skip
+    assert isinstance(cfg, ReproduceConfig) and (cfg.tasks, cfg.checkpoints) == (
+        ["place", "lever"],
+        {"place": "A", "lever": "B"},
+    )
+    assert cfg.ablations == ["gamma", "rho=0.1,1"] and cfg.overrides == ["--steering.gamma=2"]
+    run = resolved(cfg)
+    assert run.embed_task is None and run.policy.device == "cuda" and run.out == (tmp_path / "run").resolve()
+    # empty lists are every task / arm / paper method, as the Python API's defaults
+    _, cfg = parse(["reproduce", "--robots="])
+    run = resolved(cfg)
+    assert run.tasks == list(ALL_TASKS) and run.methods == list(ALL_METHODS) and len(run.robots) >= 9
+    assert resolved(ReproduceConfig()).robots == run.robots
+    # the CLI's choices are the policy config's (cli_configs imports nothing of the package)
+    from lerobot_embodisteer import cli_configs
+
+    assert set(get_args(cli_configs.Preset)) == set(PRESETS)
+    assert set(get_args(cli_configs.EnvStateConditioning)) == set(ENV_STATE_CONDITIONINGS)
+
+
+def test_reproduce_flag_errors_exit_2(capsys, tmp_path):
+    assert main(["reproduce", "--checkpoints=place"]) == 2
+    assert "expects TASK=PATH" in capsys.readouterr().err
+    assert main(["reproduce", "--tasks=toast", f"--out={tmp_path}"]) == 2
+    assert "tasks ['toast'] unknown" in capsys.readouterr().err
+    assert main(["eval", "--episodes=many"]) == 2  # a value draccus cannot decode: one line, no traceback
+    assert "episodes" in capsys.readouterr().err

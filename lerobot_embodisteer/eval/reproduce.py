@@ -20,124 +20,95 @@ import re
 import subprocess
 import sys
 import time
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, replace
 from datetime import UTC, datetime
 from pathlib import Path
+from typing import get_args
 
 from tqdm import tqdm
 
-from lerobot_embodisteer.cli_configs import RayArgs
+from lerobot_embodisteer.cli_configs import Backend, ReproduceConfig
 from lerobot_embodisteer.embodiment.registry import FLOATING
 from lerobot_embodisteer.eval.ablations import Ablation, parse_ablation
 from lerobot_embodisteer.eval.eval_units import EvalUnit, run_units
 from lerobot_embodisteer.eval.ray_backend import backend_info, run_units_ray
 from lerobot_embodisteer.eval.report import check_targets
 from lerobot_embodisteer.eval.results_files import checkpoint_recipe, machine_info, recipe_text, write_reports
-from lerobot_embodisteer.sim.protocol import DEFAULT_PROTOCOL, PROTOCOL_LAYOUT, get_protocol
-from lerobot_embodisteer.sim.seeds import EVAL_SEED, check_held_out
+from lerobot_embodisteer.sim.protocol import PROTOCOL_LAYOUT, get_protocol
+from lerobot_embodisteer.sim.seeds import check_held_out
 from lerobot_embodisteer.sim.tasks import TASKS
-from lerobot_embodisteer.steering.config import PAPER_METHODS
+from lerobot_embodisteer.steering.config import METHODS, PAPER_METHODS
 
-__all__ = ["ReproduceConfig", "reproduce", "ALL_TASKS", "ALL_METHODS"]
+__all__ = ["ReproduceConfig", "reproduce", "resolved", "ALL_TASKS", "ALL_METHODS"]
 
 ALL_TASKS = tuple(TASKS)
 ALL_METHODS = PAPER_METHODS
+BACKENDS = get_args(Backend)
 
 
-def _all_robots() -> list[str]:
+def resolved(cfg: ReproduceConfig) -> ReproduceConfig:
+    """cfg with its empty lists filled in (every task, arm, paper method) and `out` absolute; a ValueError names
+    the bad field and the allowed values."""
     from lerobot_embodisteer.embodiment.registry import list_robots
 
-    return list_robots()
+    cfg = replace(
+        cfg,
+        out=Path(cfg.out).resolve(),
+        tasks=list(cfg.tasks or ALL_TASKS),
+        robots=list(cfg.robots or list_robots()),
+        methods=list(cfg.methods or ALL_METHODS),
+        embed_task=None if cfg.embed_task in ("", "none") else cfg.embed_task,
+    )
+    _check_names(cfg, list_robots())
+    _check_values(cfg)
+    if cfg.embed_task is not None and cfg.embed_task not in cfg.tasks:
+        cfg.embed_task = None  # the default task is not part of this run: nothing to embed
+    return cfg
 
 
-BACKENDS = ("local", "ray")
+def _check_names(cfg: ReproduceConfig, registered: list[str]) -> None:
+    """Tasks, arms, methods and the checkpoints' tasks are known and selected."""
+    bad = [t for t in [*cfg.tasks, *cfg.ablation_tasks] if t not in ALL_TASKS]
+    if bad:
+        raise ValueError(f"tasks {bad} unknown; choose from {list(ALL_TASKS)}")
+    bad = [r for r in [*cfg.robots, *cfg.ablation_robots] if r not in registered and not r.endswith(".yaml")]
+    if bad:
+        raise ValueError(f"robots {bad} unknown; choose from {sorted(registered)} or a descriptor YAML path")
+    bad = [m for m in cfg.methods if m not in METHODS or m == "none"]
+    if bad:
+        raise ValueError(f"methods {bad} unknown; choose from {[m for m in METHODS if m != 'none']}")
+    bad = [t for t in cfg.ablation_tasks if t not in cfg.tasks]
+    if bad:
+        raise ValueError(f"ablation_tasks {bad} are not among the evaluated tasks {cfg.tasks}")
+    bad = [t for t in cfg.checkpoints if t not in cfg.tasks]
+    if bad:
+        raise ValueError(f"checkpoints given for tasks {bad} that are not selected ({cfg.tasks})")
 
 
-@dataclass
-class ReproduceConfig:
-    """What to run; the defaults are the full benchmark with a CPU-sized policy."""
+def _check_values(cfg: ReproduceConfig) -> None:
+    """The output folder, the choices, the counts, the ablation specs and the held-out seeds."""
+    from lerobot_embodisteer.policy.configuration_embodisteer import ENV_STATE_CONDITIONINGS, PRESETS
 
-    out: Path  # output folder: demos, training runs, evaluations, tables (a run to resume, or new)
-    tasks: list[str] = field(default_factory=lambda: list(ALL_TASKS))  # place | lever | mug
-    robots: list[str] = field(default_factory=_all_robots)  # registered arms (default: all nine)
-    methods: list[str] = field(default_factory=lambda: list(ALL_METHODS))  # the six methods by default
-    obstacles: list[str] = field(default_factory=lambda: ["none", PROTOCOL_LAYOUT])  # obstacle settings
-    protocol: str = DEFAULT_PROTOCOL  # the benchmark rules (sim.protocol): paper | legacy
-    episodes: int = 20  # episodes (seeds) per row
-    seed: int = 0  # first demo seed, and lerobot-train's seed
-    eval_seed: int = EVAL_SEED  # first evaluation seed: held out from the demos' layouts
-    demos: int = 400  # scripted demos per task
-    images: bool = False  # train on the wrist camera + EE state instead of the object poses
-    # How the state policies see the object poses: relative (gripper frame, results/training.md) | absolute.
-    env_state_conditioning: str = "relative"
-    preset: str = "cpu"  # U-Net size: tiny | cpu | paper
-    steps: int = 12000  # lerobot-train steps per task
-    batch_size: int = 64  # lerobot-train batch size
-    lr: float = 1e-3  # peak learning rate (cosine schedule)
-    ema: bool = True  # LeRobot's EMA of the weights; the evaluated (and embedded) checkpoint is the EMA one
-    n_action_steps: int = 4  # actions executed per sampled chunk
-    device: str = "cpu"  # cpu | cuda, for training and evaluation
-    jobs: int = 1  # evaluation units run in parallel processes (local backend)
-    backend: str = "local"  # local (a process pool of `jobs`) | ray (Ray actors, `ray` settings)
-    ray: RayArgs = field(default_factory=RayArgs)  # the Ray backend's address, workers and retries
-    checkpoints: dict[str, str] = field(default_factory=dict)  # task -> existing checkpoint (skips training)
-    ablations: list[str] = field(default_factory=list)  # ablation specs (eval.ablations), each a table row
-    ablation_robots: list[str] = field(default_factory=list)  # default: the evaluated robots
-    ablation_episodes: int | None = None  # default: episodes
-    ablation_tasks: list[str] = field(default_factory=list)  # default: the evaluated tasks
-    eval_batch: int = 10  # episodes run in lockstep with batched policy calls
-    overrides: list[str] = field(default_factory=list)  # extra --policy.* overrides for every evaluation
-    floating: bool = True  # also run the base policy on the floating gripper it was trained on
-    embed_task: str | None = "place"  # export this task's checkpoint compactly to OUT/embedded/TASK
-    progress: bool = True  # progress bars on the console
-
-    def validate(self) -> None:
-        """Name the bad field and the allowed values."""
-        from lerobot_embodisteer.steering.config import METHODS
-
-        if Path(self.out).exists() and not Path(self.out).is_dir():
-            raise ValueError(f"out={str(self.out)!r} is a file; give a folder (new, or a run to resume)")
-        get_protocol(self.protocol)
-        bad = [t for t in [*self.tasks, *self.ablation_tasks] if t not in ALL_TASKS]
-        if bad:
-            raise ValueError(f"tasks {bad} unknown; choose from {list(ALL_TASKS)}")
-        robots = set(_all_robots())
-        bad = [
-            r for r in [*self.robots, *self.ablation_robots] if r not in robots and not r.endswith(".yaml")
-        ]
-        if bad:
-            raise ValueError(f"robots {bad} unknown; choose from {sorted(robots)} or a descriptor YAML path")
-        bad = [m for m in self.methods if m not in METHODS or m == "none"]
-        if bad:
-            raise ValueError(f"methods {bad} unknown; choose from {[m for m in METHODS if m != 'none']}")
-        bad = [t for t in self.ablation_tasks if t not in self.tasks]
-        if bad:
-            raise ValueError(f"ablation_tasks {bad} are not among the evaluated tasks {self.tasks}")
-        from lerobot_embodisteer.policy.configuration_embodisteer import ENV_STATE_CONDITIONINGS
-
-        if self.env_state_conditioning not in ENV_STATE_CONDITIONINGS:
-            raise ValueError(
-                f"env_state_conditioning={self.env_state_conditioning!r} is not one of {list(ENV_STATE_CONDITIONINGS)}"
-            )
-        if self.backend not in BACKENDS:
-            raise ValueError(f"backend={self.backend!r} is not one of {list(BACKENDS)}")
-        if self.ray.workers < 1 or self.ray.max_retries < 0:
-            raise ValueError("ray.workers must be >= 1 and ray.max_retries >= 0")
-        for name in ("episodes", "demos", "steps", "batch_size", "jobs", "eval_batch"):
-            if getattr(self, name) < 1:
-                raise ValueError(f"{name} must be >= 1, got {getattr(self, name)}")
-        if self.embed_task is not None and self.embed_task not in self.tasks:
-            self.embed_task = None  # the default task is not part of this run: nothing to embed
-        bad = [t for t in self.checkpoints if t not in self.tasks]
-        if bad:
-            raise ValueError(f"checkpoints given for tasks {bad} that are not selected ({self.tasks})")
-        for a in self.ablations:
-            parse_ablation(a)
-        # Also with --checkpoints: their demos were most likely collected as this run would (seeds from `seed`).
-        episodes = max(self.episodes, self.ablation_episodes or 0)
-        check_held_out(
-            self.seed, self.demos, self.eval_seed, episodes, "seed / demos vs eval_seed / episodes"
-        )
+    if cfg.out.exists() and not cfg.out.is_dir():
+        raise ValueError(f"out={str(cfg.out)!r} is a file; give a folder (new, or a run to resume)")
+    get_protocol(cfg.protocol)
+    for name, allowed in (
+        ("env_state_conditioning", ENV_STATE_CONDITIONINGS),
+        ("preset", PRESETS),
+        ("backend", BACKENDS),
+    ):
+        if getattr(cfg, name) not in allowed:
+            raise ValueError(f"{name}={getattr(cfg, name)!r} is not one of {list(allowed)}")
+    if cfg.ray.workers < 1 or cfg.ray.max_retries < 0:
+        raise ValueError("ray.workers must be >= 1 and ray.max_retries >= 0")
+    for name in ("episodes", "demos", "steps", "batch_size", "jobs", "eval_batch"):
+        if getattr(cfg, name) < 1:
+            raise ValueError(f"{name} must be >= 1, got {getattr(cfg, name)}")
+    for a in cfg.ablations:
+        parse_ablation(a)
+    # Also with --checkpoints: their demos were most likely collected as this run would (seeds from `seed`).
+    episodes = max(cfg.episodes, cfg.ablation_episodes or 0)
+    check_held_out(cfg.seed, cfg.demos, cfg.eval_seed, episodes, "seed / demos vs eval_seed / episodes")
 
 
 # ----- stages ------------------------------------------------------------------------------------------------
@@ -181,7 +152,7 @@ def train_command(
     """The `lerobot-train` command line for one task (saving once at the end unless save_freq is given)."""
     return [
         sys.executable, "-m", "lerobot.scripts.lerobot_train",
-        "--policy.type=embodisteer", f"--policy.preset={cfg.preset}", f"--policy.device={cfg.device}",
+        "--policy.type=embodisteer", f"--policy.preset={cfg.preset}", f"--policy.device={cfg.policy.device}",
         "--policy.push_to_hub=false", f"--policy.optimizer_lr={cfg.lr}",
         f"--policy.n_action_steps={cfg.n_action_steps}",
         *([] if cfg.images else [f"--policy.env_state_conditioning={cfg.env_state_conditioning}"]),
@@ -253,7 +224,7 @@ def eval_units(cfg: ReproduceConfig, ckpts: dict[str, Path]) -> list[EvalUnit]:
 def _unit(cfg, ckpt, out, task, robot, methods, obstacles, episodes=None, extra=()) -> EvalUnit:
     return EvalUnit(
         str(ckpt), str(out), task, robot, list(methods), list(obstacles), episodes or cfg.episodes, cfg.eval_seed,
-        cfg.device, [*cfg.overrides, *extra], cfg.eval_batch, cfg.protocol,
+        cfg.policy.device, [*cfg.overrides, *extra], cfg.eval_batch, cfg.protocol,
     )  # fmt: skip
 
 
@@ -336,8 +307,7 @@ def _run_units(cfg: ReproduceConfig, units: list[EvalUnit], desc: str) -> list[d
 
 def reproduce(cfg: ReproduceConfig) -> dict:
     """Run (or resume) every stage and write results.json, results.md and the plots; returns results.json."""
-    cfg.validate()
-    cfg.out = Path(cfg.out).resolve()
+    cfg = resolved(cfg)
     cfg.out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
     ckpts: dict[str, Path] = {}
@@ -357,7 +327,7 @@ def reproduce(cfg: ReproduceConfig) -> dict:
     results = {
         "meta": {
             "created": datetime.now(UTC).isoformat(timespec="seconds"),
-            "machine": machine_info(cfg.device, cfg.jobs, cfg.backend),
+            "machine": machine_info(cfg.policy.device, cfg.jobs, cfg.backend),
             "backend": backend_info(cfg.backend, cfg.ray),
             "seeds": [cfg.eval_seed, cfg.eval_seed + cfg.episodes - 1],
             "episodes_per_row": cfg.episodes,

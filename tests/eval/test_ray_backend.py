@@ -9,7 +9,7 @@ import pytest
 
 from lerobot_embodisteer.cli_configs import RayArgs
 from lerobot_embodisteer.eval.demo import embedded_checkpoint
-from lerobot_embodisteer.eval.reproduce import ReproduceConfig, reproduce
+from lerobot_embodisteer.eval.reproduce import ReproduceConfig, reproduce, resolved
 
 
 def _cfg(out, backend: str) -> ReproduceConfig:
@@ -62,7 +62,7 @@ def test_ray_backend_names_its_extra_when_missing(monkeypatch):
 
 def test_backend_is_checked():
     with pytest.raises(ValueError, match="backend='slurm' is not one of"):
-        _cfg("/tmp/x", "slurm").validate()
+        resolved(_cfg("/tmp/x", "slurm"))
 
 
 @pytest.mark.slow  # a local Ray instance behind `embodisteer eval --backend=ray`

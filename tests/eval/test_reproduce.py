@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from lerobot_embodisteer.eval.reproduce import ReproduceConfig, reproduce
+from lerobot_embodisteer.eval.reproduce import ReproduceConfig, reproduce, resolved
 from lerobot_embodisteer.sim.seeds import EVAL_SEED
 
 
@@ -83,23 +83,23 @@ def test_reproduce_pipeline_and_resume(tmp_path):
 
 def test_config_errors_name_the_field(tmp_path):
     with pytest.raises(ValueError, match="tasks"):
-        _cfg(tmp_path, tasks=["toast"]).validate()
+        resolved(_cfg(tmp_path, tasks=["toast"]))
     with pytest.raises(ValueError, match="robots"):
-        _cfg(tmp_path, robots=["r2d2"]).validate()
+        resolved(_cfg(tmp_path, robots=["r2d2"]))
     with pytest.raises(ValueError, match="methods"):
-        _cfg(tmp_path, methods=["ee", "magic"]).validate()
+        resolved(_cfg(tmp_path, methods=["ee", "magic"]))
     with pytest.raises(ValueError, match="episodes"):
-        _cfg(tmp_path, episodes=0).validate()
+        resolved(_cfg(tmp_path, episodes=0))
     with pytest.raises(ValueError, match="ablation"):
-        _cfg(tmp_path, ablations=["beta"]).validate()
+        resolved(_cfg(tmp_path, ablations=["beta"]))
     with pytest.raises(ValueError, match="checkpoints"):
-        _cfg(tmp_path, checkpoints={"mug": "x"}).validate()
+        resolved(_cfg(tmp_path, checkpoints={"mug": "x"}))
     # evaluation seeds that are demo layouts (demos 0-2 here), also through the ablations' episode count
     with pytest.raises(ValueError, match=r"eval_seed.*seeds 2-2 are training layouts"):
-        _cfg(tmp_path, eval_seed=2).validate()
+        resolved(_cfg(tmp_path, eval_seed=2))
     with pytest.raises(ValueError, match="eval_seed"):
-        _cfg(tmp_path, seed=5, eval_seed=0, ablation_episodes=6).validate()
-    _cfg(tmp_path, seed=5, eval_seed=0, episodes=5).validate()  # 0-4 vs demos 5-7: disjoint
+        resolved(_cfg(tmp_path, seed=5, eval_seed=0, ablation_episodes=6))
+    resolved(_cfg(tmp_path, seed=5, eval_seed=0, episodes=5))  # 0-4 vs demos 5-7: disjoint
     (tmp_path / "a_file").write_text("x")
     with pytest.raises(ValueError, match=r"out='.*a_file' is a file; give a folder"):
-        _cfg(tmp_path / "a_file").validate()
+        resolved(_cfg(tmp_path / "a_file"))

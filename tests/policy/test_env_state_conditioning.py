@@ -132,7 +132,7 @@ def test_reproduce_images_trains_on_the_wrist_camera_and_state_only():
 
     import draccus
 
-    from lerobot_embodisteer.eval.reproduce import ReproduceConfig, train_command
+    from lerobot_embodisteer.eval.reproduce import ReproduceConfig, resolved, train_command
     from lerobot_embodisteer.policy.configuration_embodisteer import EmbodiSteerConfig
 
     def policy_args(images: bool) -> list[str]:
@@ -154,4 +154,4 @@ def test_reproduce_images_trains_on_the_wrist_camera_and_state_only():
     with pytest.raises(
         ValueError, match=r"env_state_conditioning='world' is not one of \['absolute', 'relative'\]"
     ):
-        ReproduceConfig(out=Path("o"), env_state_conditioning="world").validate()
+        resolved(ReproduceConfig(out=Path("o"), env_state_conditioning="world"))

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from lerobot_embodisteer import cli_configs
-from lerobot_embodisteer.cli_configs import DemoCmd, EvalCmd, ExportSceneCmd, RecordCmd, ReproduceCmd
+from lerobot_embodisteer.cli_configs import DemoCmd, EvalCmd, ExportSceneCmd, RecordCmd, ReproduceConfig
 from lerobot_embodisteer.sim.seeds import EVAL_SEED, check_held_out
 
 
@@ -24,9 +24,9 @@ def test_a_seed_fixes_the_task_layout_on_every_embodiment():
 
 
 def test_every_evaluating_command_defaults_to_held_out_seeds():
-    demos = ReproduceCmd().demos
+    demos = ReproduceConfig().demos
     assert cli_configs.EVAL_SEED == EVAL_SEED  # the CLI's copy (its module imports nothing of the package)
-    assert ReproduceCmd().seed == 0 and ReproduceCmd().eval_seed == EVAL_SEED
+    assert ReproduceConfig().seed == 0 and ReproduceConfig().eval_seed == EVAL_SEED
     for cmd in (EvalCmd(), DemoCmd(), RecordCmd(), ExportSceneCmd()):
         assert cmd.seed == EVAL_SEED >= 4 * demos, type(cmd).__name__
 
