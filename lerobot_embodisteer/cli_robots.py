@@ -123,6 +123,13 @@ def cmd_fit_spheres(args) -> int:
 
     requested = split_list(args.robots)
     names = list_robots() if requested == ["all"] else requested
+    if args.pads_only:
+        from lerobot_embodisteer.embodiment.fitting import pad_robot_spheres
+
+        for name in names:
+            sph = pad_robot_spheres(load_embodiment(name), seed=args.seed)
+            print(f"{name}: overhang per link before padding (m) {sph.metadata['overhang_m']}")
+        return 0
     if args.gripper or requested == ["all"]:
         g = fit_gripper_spheres(seed=args.seed)
         print(f"gripper: {g.count} spheres, {g.metadata['coverage']}")

@@ -10,6 +10,7 @@ import trimesh
 from lerobot_embodisteer.embodiment.hull_coverage import coverage_report
 from lerobot_embodisteer.embodiment.link_geometry import compile_arm, gripper_mesh, link_meshes
 from lerobot_embodisteer.embodiment.robot import GRIPPER_LINK, Embodiment
+from lerobot_embodisteer.embodiment.sphere_pad import link_pads
 from lerobot_embodisteer.geometry.poses import pose_twist, so3_log
 
 __all__ = [
@@ -17,6 +18,7 @@ __all__ = [
     "fk_error_vs_mujoco",
     "jacobian_error",
     "posed_coverage",
+    "link_overhangs",
     "check_robot",
     "THRESHOLDS",
 ]
@@ -27,6 +29,8 @@ THRESHOLDS = {
     "jac_max_err": 1e-4,
     "gap_p95_m": 0.015,
     "protrusion_p95_m": 0.010,
+    # How far a collision mesh may reach outside its padded spheres (surface samples other than the pads').
+    "padded_overhang_max_m": 0.001,
 }
 
 
@@ -114,6 +118,21 @@ def posed_coverage(
     return worst
 
 
+def link_overhangs(
+    emb: Embodiment, meshes: dict[str, trimesh.Trimesh], seed: int = 1
+) -> tuple[dict[str, float], dict[str, float]]:
+    """Per link, how far its mesh reaches outside its own spheres: (bare spheres, padded spheres), in m."""
+    meshes = {**meshes, GRIPPER_LINK: gripper_mesh(emb.gripper)}
+    pads = emb.sphere_pads()
+    bare, padded, start = {}, {}, 0
+    for link, (centers, radii) in emb.spheres.links.items():
+        pad = pads[start : start + len(radii)]
+        start += len(radii)
+        bare[link] = link_pads(meshes[link], centers, radii, seed=seed)[0]
+        padded[link] = link_pads(meshes[link], centers, radii + pad, seed=seed)[0]
+    return bare, padded
+
+
 def check_robot(emb: Embodiment, n_configs: int = 50, n_coverage: int = 3, seed: int = 0) -> dict:
     """All checks of `embodisteer check-robot`, as one JSON-able dict with `ok`."""
     rng = np.random.default_rng(seed)
@@ -121,9 +140,10 @@ def check_robot(emb: Embodiment, n_configs: int = 50, n_coverage: int = 3, seed:
     model = compile_arm(emb)
     fk_m, fk_rad = fk_error_vs_mujoco(emb, qs, model)
     jac = jacobian_error(emb, qs)
-    cov = (
-        posed_coverage(emb, qs[:n_coverage], link_meshes(emb, model=model), seed=seed) if emb.spheres else {}
-    )
+    meshes = link_meshes(emb, model=model)
+    cov = posed_coverage(emb, qs[:n_coverage], meshes, seed=seed) if emb.spheres else {}
+    # A surface sample other than the one the pads were computed on (seed 0), so the check can fail.
+    bare, padded = link_overhangs(emb, meshes, seed=seed + 1) if emb.spheres else ({}, {})
     in_limits = bool(emb.within_limits(emb.q_start))
     out = {
         "robot": emb.name,
@@ -134,6 +154,12 @@ def check_robot(emb: Embodiment, n_configs: int = 50, n_coverage: int = 3, seed:
         "jac_max_err": jac,
         "n_spheres": emb.spheres.count if emb.spheres else 0,
         **{k: cov[k] for k in ("gap_p95_m", "protrusion_p95_m", "covered_frac") if k in cov},
+        **(
+            {"overhang_max_m": max(bare.values()), "padded_overhang_max_m": max(padded.values())}
+            if bare
+            else {}
+        ),
+        "overhang_m": {k: round(v, 5) for k, v in bare.items()},
         "q_start_within_limits": in_limits,
     }
     out["ok"] = bool(

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import logging
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -20,6 +21,8 @@ __all__ = ["Embodiment", "load_embodiment", "load_gripper", "GRIPPER_LINK"]
 
 # Key of the gripper's spheres in sphere files and in `Embodiment.sphere_links`.
 GRIPPER_LINK = "gripper"
+
+logger = logging.getLogger(__name__)
 
 
 @dataclass
@@ -80,14 +83,46 @@ class Embodiment:
             radii.append(r)
         return names, np.array(anchors, dtype=np.int64), np.concatenate(centers), np.concatenate(radii)
 
+    def set_spheres(self, spheres: LinkSpheres | None) -> None:
+        """Replace the collision spheres (the cached kinematics modules are rebuilt on next use)."""
+        self.spheres = spheres
+        self._kin_cache.clear()
+
+    def sphere_pads(self) -> np.ndarray:
+        """Each sphere's pad (m, `sphere_table` order) that makes the padded set enclose its link's mesh."""
+        missing = [link for link in self.spheres.links if link not in self.spheres.pads]
+        if missing:
+            # An older or hand-written file: pad now (a second or so) and say how to store the pads.
+            from lerobot_embodisteer.embodiment.link_geometry import gripper_mesh, link_meshes
+            from lerobot_embodisteer.embodiment.sphere_pad import pad_link_spheres
+
+            meshes = link_meshes(self, [link for link in missing if link != GRIPPER_LINK])
+            if GRIPPER_LINK in missing:
+                meshes[GRIPPER_LINK] = gripper_mesh(self.gripper)
+            sub = LinkSpheres({link: self.spheres.links[link] for link in missing})
+            pad_link_spheres(sub, meshes)
+            self.spheres.pads.update(sub.pads)
+            logger.warning(
+                "%s: sphere file %s has no pads for %s; computed them now (store them with `embodisteer "
+                "fit-spheres %s --pads_only=true`)",
+                self.name,
+                self.descriptor.spheres_path(),
+                missing,
+                self.name,
+            )
+        return np.concatenate([self.spheres.pads[link] for link in self.spheres.links])
+
     def kinematics(
-        self, dtype: torch.dtype = torch.float32, device: torch.device | str = "cpu"
+        self, dtype: torch.dtype = torch.float32, device: torch.device | str = "cpu", padded: bool = False
     ) -> ArmKinematics:
-        """The batched kinematics module (built once per dtype/device, then reused)."""
-        key = (dtype, str(device))
+        """The batched kinematics module (built once per dtype/device/padding, then reused); padded: each
+        sphere's radius grown by its pad, the enclosing set guidance keeps d_safe from."""
+        key = (dtype, str(device), bool(padded))
         if key not in self._kin_cache:
             if self.spheres is not None:
                 _, anchors, centers, radii = self.sphere_table()
+                if padded:
+                    radii = radii + self.sphere_pads()
             else:
                 anchors, centers, radii = np.zeros(0, np.int64), np.zeros((0, 3)), np.zeros(0)
             kin = ArmKinematics(
@@ -183,6 +218,8 @@ def load_embodiment(
         if GRIPPER_LINK not in spheres.links and gpath.is_file():
             g = read_spheres(gpath)
             spheres.links[GRIPPER_LINK] = g.links[GRIPPER_LINK]
+            if GRIPPER_LINK in g.pads:
+                spheres.pads[GRIPPER_LINK] = g.pads[GRIPPER_LINK]
     emb = Embodiment(desc, grip, path, chain, folded, lower, upper, cont, spheres)
     if spheres is not None:
         emb.sphere_table()  # a sphere file of another arm is refused now, naming its links

@@ -65,7 +65,9 @@ class PolicyRunner:
             if o.removeprefix("--policy.").startswith("--steering.")
         }
 
-    def configure(self, method: str, robot: str | None, guidance: dict[str, float] | None = None) -> None:
+    def configure(
+        self, method: str, robot: str | None, guidance: dict[str, float | bool] | None = None
+    ) -> None:
         """Deploy with `method` on `robot` ('floating' or None = Cartesian output); `guidance`: steering defaults
         of the task (a protocol's), used for the fields the user did not set."""
         st = self.policy.config.steering

@@ -300,7 +300,7 @@ class EmbodiSteerPolicy(DiffusionPolicy):
             )
         else:
             obstacles = Obstacles.create(dtype=dtype, device=device)
-        kin = emb.kinematics(dtype, device)
+        kin = emb.kinematics(dtype, device, padded=steering.pad_spheres)
         if steering.points_key in batch:
             obstacles = with_points(steering, batch[steering.points_key], obstacles, kin, q)
         lower, upper = emb.limit_tensors(dtype, device)

@@ -54,7 +54,7 @@ class Protocol:
     # Obstacles of `--obstacles=protocol` per task (a layout name of sim.layouts).
     layouts: dict[str, str] = field(default_factory=dict)
     # Steering settings per task (SteeringConfig field -> value) used unless the user sets that field.
-    guidance: dict[str, dict[str, float]] = field(default_factory=dict)
+    guidance: dict[str, dict[str, float | bool]] = field(default_factory=dict)
     # Obstacles of `embodisteer eval` / `reproduce` / `demo` when none are given.
     default_obstacles: str = PROTOCOL_LAYOUT
 
@@ -76,7 +76,7 @@ class Protocol:
         """`protocol` -> the task's layout; any other obstacles value as it is."""
         return self.layout(task) if obstacles == PROTOCOL_LAYOUT else obstacles
 
-    def task_guidance(self, task: str) -> dict[str, float]:
+    def task_guidance(self, task: str) -> dict[str, float | bool]:
         """The steering defaults this protocol sets for a task (empty: the paper's global defaults)."""
         return dict(self.guidance.get(task, {}))
 
@@ -109,6 +109,8 @@ PROTOCOLS: dict[str, Protocol] = {
         end_on_contact=False,
         protective_stop=True,
         layouts={"place": "random", "lever": "random", "mug": "random"},
+        # Recorded before guidance padded the spheres (`steering.pad_spheres`).
+        guidance={task: {"pad_spheres": False} for task in TASK_STEPS},
         default_obstacles="random",
     ),
 }

@@ -64,6 +64,10 @@ class SteeringConfig:
     # Whole-body clearance. d_safe (m): None = the scene's (the d_safe_key observation, else steering.scene's
     # `d_safe:`, else 0.05); a number overrides every scene.
     d_safe: float | None = None
+    # Keep d_safe from the padded spheres (each grown by its `pad`, so the set encloses the collision meshes:
+    # the mesh keeps d_safe); false = from the fitted spheres as they are (the paper's form; the mesh may reach
+    # up to the arm's per-link overhang, 1-3 cm, closer).
+    pad_spheres: bool = True
     top_k: int = 4  # spheres aggregated into the clearance h (the k closest)
     tau: float = 20.0  # 1/m, sharpness of the soft minimum over those k spheres
     soft_min: SoftMin = "topk_exact"  # topk (the paper) | topk_exact | lse

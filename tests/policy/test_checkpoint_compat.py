@@ -5,7 +5,7 @@ The reference file was written by `scripts/checkpoint_actions.py` under LeRobot 
 
 The simulator has changed since (stiff obstacle contacts, rated joint speeds, the protective stop, start poses kept
 outside d_safe) and the default clearance is no longer the paper's. The policy itself has not: with the reference's
-settings (`steering.soft_min=topk`, no protective stop), every case gives the reference's first chunk (computed
+settings (`steering.soft_min=topk`, bare spheres, no protective stop), every case gives the reference's first chunk (computed
 from the same reset observation), and the episodes that never touch an obstacle give all 20 actions.
 """
 
@@ -38,7 +38,7 @@ def test_lerobot_061_checkpoint_gives_its_actions():
     assert ref["lerobot"] == "0.6.1"
     now = _script().rollout_actions(
         CHECKPOINT,
-        overrides=["--steering.soft_min=topk"],
+        overrides=["--steering.soft_min=topk", "--steering.pad_spheres=false"],
         env_kwargs={"protective_stop": False, "protocol": "legacy"},
     )
     # The UR5 episodes reach obstacles, whose contacts are now stiffer: their later chunks start from other states.

@@ -77,3 +77,20 @@ def test_layouts_state_their_margin_and_the_start_pose_is_outside_it():
             # No movable sphere starts inside the margin guidance keeps.
             assert not env._obstacles_inside_margin(env.scene)
     env.close()
+
+
+def test_guidance_keeps_the_margin_from_the_padded_spheres_unless_told_not_to():
+    policy, _ = _policy()
+    st = policy.config.steering
+    batch = {**_obs(), "observation.obstacles": torch.tensor([[BOX]], dtype=torch.float32).reshape(1, -1)}
+    emb = policy.embodiment()
+    bare = emb.kinematics().sphere_radius
+
+    def radii() -> torch.Tensor:
+        return policy._arm_problem(batch, torch.zeros(1, 3), torch.eye(3)[None]).kin.sphere_radius
+
+    assert st.pad_spheres  # the default: the padded set encloses the collision meshes
+    grown = radii() - bare
+    assert torch.allclose(grown.double(), torch.as_tensor(emb.sphere_pads()), atol=1e-6) and (grown > 0).all()
+    st.pad_spheres = False  # --policy.steering.pad_spheres=false: the paper's bare spheres
+    assert torch.equal(radii(), bare)

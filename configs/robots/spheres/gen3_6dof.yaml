@@ -8,132 +8,194 @@ metadata:
     protrusion_max_m: 0.01198, n_spheres: 60.0}
   per_link_gap_p95_m: {base_link: 0.00786, shoulder_link: 0.00637, bicep_link: 0.01019, forearm_link: 0.0058, spherical_wrist_1_link: 0.00354,
     spherical_wrist_2_link: 0.00378, bracelet_link: 0.00566}
+  overhang_m: {base_link: 0.01567, shoulder_link: 0.01371, bicep_link: 0.01918, forearm_link: 0.01262, spherical_wrist_1_link: 0.00748,
+    spherical_wrist_2_link: 0.01071, bracelet_link: 0.01254, gripper: 0.01413}
 collision_spheres:
   base_link:
   - center: [-0.0012, -0.0003, 0.1327]
     radius: 0.0495
+    pad: 0.0126
   - center: [-0.0035, -0.0022, 0.0419]
     radius: 0.0422
+    pad: 0.0017
   - center: [-0.0132, -0.0078, 0.0628]
     radius: 0.0348
+    pad: 0.0072
   - center: [-0.0001, -0.0, 0.1019]
     radius: 0.0463
+    pad: 0.0059
   - center: [-0.0013, 0.0001, 0.0377]
     radius: 0.0496
+    pad: 0.0174
   - center: [-0.0017, 0.0002, 0.0776]
     radius: 0.0475
+    pad: 0.0093
   shoulder_link:
   - center: [0.0102, -0.0125, -0.1347]
     radius: 0.0366
+    pad: 0.0155
   - center: [-0.0096, -0.01, -0.0712]
     radius: 0.0379
+    pad: 0.0103
   - center: [0.0002, -0.0018, -0.0373]
     radius: 0.0471
+    pad: 0.0131
   - center: [0.0127, -0.0128, -0.0911]
     radius: 0.0358
+    pad: 0.015
   - center: [-0.0074, -0.0128, -0.1383]
     radius: 0.0368
+    pad: 0.0154
   - center: [-0.0133, -0.0128, -0.1135]
     radius: 0.0352
+    pad: 0.0153
   bicep_link:
   - center: [-0.0004, -0.2842, -0.0283]
     radius: 0.0295
+    pad: 0.0167
   - center: [0.0005, -0.0387, -0.0287]
     radius: 0.0319
+    pad: 0.0209
   - center: [0.0123, -0.3995, -0.0183]
     radius: 0.0365
+    pad: 0.0179
   - center: [0.0002, -0.1057, -0.0295]
     radius: 0.0304
+    pad: 0.0208
   - center: [-0.0123, -0.3972, -0.0193]
     radius: 0.0351
+    pad: 0.0185
   - center: [0.0, 0.0055, -0.0251]
     radius: 0.0374
+    pad: 0.0165
   - center: [0.0003, -0.229, -0.0268]
     radius: 0.0309
+    pad: 0.0165
   - center: [-0.0015, -0.4198, -0.0173]
     radius: 0.0379
+    pad: 0.0173
   - center: [0.0004, -0.3347, -0.0305]
     radius: 0.0282
+    pad: 0.0185
   - center: [-0.0003, -0.1675, -0.0271]
     radius: 0.0316
+    pad: 0.0173
   forearm_link:
   - center: [-0.0039, -0.0162, -0.0262]
     radius: 0.0303
+    pad: 0.0132
   - center: [0.0003, 0.1624, -0.0096]
     radius: 0.0349
+    pad: 0.0068
   - center: [0.0007, 0.1224, -0.0159]
     radius: 0.0331
+    pad: 0.0087
   - center: [-0.0158, 0.0075, -0.0261]
     radius: 0.0299
+    pad: 0.0144
   - center: [-0.0002, 0.1927, -0.0064]
     radius: 0.0352
+    pad: 0.0113
   - center: [0.0031, 0.0432, -0.0273]
     radius: 0.0313
+    pad: 0.0133
   - center: [0.0151, -0.0022, -0.0258]
     radius: 0.0309
+    pad: 0.013
   - center: [-0.0009, 0.0824, -0.0222]
     radius: 0.032
+    pad: 0.0121
   spherical_wrist_1_link:
   - center: [-0.0006, 0.0133, -0.0852]
     radius: 0.0366
+    pad: 0.0082
   - center: [0.0002, 0.0014, -0.0276]
     radius: 0.0357
+    pad: 0.0088
   - center: [-0.0003, 0.0152, -0.1052]
     radius: 0.0375
+    pad: 0.0092
   - center: [0.0003, 0.0075, -0.0569]
     radius: 0.0353
+    pad: 0.007
   - center: [0.0034, 0.0193, -0.1036]
     radius: 0.03
+    pad: 0.0017
   - center: [0.0011, 0.0011, -0.0358]
     radius: 0.0288
+    pad: 0.0017
   spherical_wrist_2_link:
   - center: [-0.0004, 0.0166, -0.0189]
     radius: 0.0335
+    pad: 0.0078
   - center: [0.0002, 0.0456, -0.0115]
     radius: 0.0349
+    pad: 0.0079
   - center: [0.0006, 0.0854, -0.0037]
     radius: 0.0369
+    pad: 0.0118
   - center: [0.0035, 0.0916, 0.0051]
     radius: 0.0309
+    pad: 0.0125
   - center: [-0.0003, -0.0022, -0.0221]
     radius: 0.0326
+    pad: 0.0079
   - center: [-0.0111, 0.0954, 0.0018]
     radius: 0.0255
+    pad: 0.0124
   bracelet_link:
   - center: [-0.0, 0.0, -0.0298]
     radius: 0.0372
+    pad: 0.0091
   - center: [0.0057, -0.0064, -0.0386]
     radius: 0.0316
+    pad: 0.0143
   - center: [-0.0144, -0.0011, -0.0428]
     radius: 0.0254
+    pad: 0.0139
   - center: [0.0019, 0.0097, -0.0389]
     radius: 0.0298
+    pad: 0.0136
   gripper:
   - center: [0.031, 0.0002, 0.0644]
     radius: 0.0331
+    pad: 0.0159
   - center: [-0.0151, -0.0081, 0.026]
     radius: 0.0295
+    pad: 0.0146
   - center: [-0.0477, -0.0001, 0.1257]
     radius: 0.013
+    pad: 0.0159
   - center: [0.0003, 0.0539, 0.0402]
     radius: 0.0198
+    pad: 0.012
   - center: [0.0136, 0.0132, 0.0229]
     radius: 0.0266
+    pad: 0.0133
   - center: [-0.029, -0.0044, 0.0429]
     radius: 0.0296
+    pad: 0.0128
   - center: [0.0475, 0.0001, 0.1269]
     radius: 0.0127
+    pad: 0.0158
   - center: [0.0003, -0.0005, 0.0571]
     radius: 0.0322
+    pad: 0.0115
   - center: [0.0273, 0.0001, 0.0443]
     radius: 0.0333
+    pad: 0.0137
   - center: [-0.0139, 0.0103, 0.0311]
     radius: 0.0346
+    pad: 0.0133
   - center: [0.0136, 0.0023, 0.0363]
     radius: 0.0286
+    pad: 0.0017
   - center: [0.0145, -0.0123, 0.0214]
     radius: 0.0253
+    pad: 0.0138
   - center: [0.0072, 0.0061, 0.0453]
     radius: 0.0299
+    pad: 0.0089
   - center: [-0.0298, 0.0003, 0.0626]
     radius: 0.0337
+    pad: 0.0157

@@ -8,145 +8,213 @@ metadata:
     protrusion_max_m: 0.01123, n_spheres: 66.0}
   per_link_gap_p95_m: {base_link: 0.00788, shoulder_link: 0.00662, half_arm_1_link: 0.00609, half_arm_2_link: 0.00565, forearm_link: 0.00583,
     spherical_wrist_1_link: 0.00409, spherical_wrist_2_link: 0.00383, bracelet_link: 0.00566}
+  overhang_m: {base_link: 0.01549, shoulder_link: 0.01333, half_arm_1_link: 0.01283, half_arm_2_link: 0.01343, forearm_link: 0.01267,
+    spherical_wrist_1_link: 0.01003, spherical_wrist_2_link: 0.011, bracelet_link: 0.01254, gripper: 0.01413}
 collision_spheres:
   base_link:
   - center: [-0.0045, 0.0002, 0.0769]
     radius: 0.0462
+    pad: 0.0092
   - center: [-0.0003, -0.0001, 0.1336]
     radius: 0.049
+    pad: 0.0119
   - center: [-0.0031, -0.0026, 0.042]
     radius: 0.0423
+    pad: 0.0017
   - center: [0.0, 0.0, 0.1001]
     radius: 0.0465
+    pad: 0.0034
   - center: [-0.0015, 0.0001, 0.0378]
     radius: 0.0497
+    pad: 0.0172
   - center: [0.0004, 0.0001, 0.0721]
     radius: 0.0462
+    pad: 0.0035
   shoulder_link:
   - center: [0.0132, -0.0123, -0.1264]
     radius: 0.0357
+    pad: 0.0147
   - center: [0.0013, -0.0126, -0.1407]
     radius: 0.0365
+    pad: 0.0151
   - center: [-0.011, -0.0117, -0.0896]
     radius: 0.0369
+    pad: 0.0141
   - center: [-0.0118, -0.013, -0.1317]
     radius: 0.0362
+    pad: 0.0145
   - center: [-0.0001, -0.0021, -0.0392]
     radius: 0.0474
+    pad: 0.0133
   - center: [0.0135, -0.013, -0.0847]
     radius: 0.0344
+    pad: 0.0124
   half_arm_1_link:
   - center: [0.0008, -0.0878, -0.0208]
     radius: 0.0359
+    pad: 0.011
   - center: [0.0003, -0.1381, -0.0141]
     radius: 0.0418
+    pad: 0.0105
   - center: [0.0179, 0.0024, -0.026]
     radius: 0.0273
+    pad: 0.0136
   - center: [-0.0177, 0.0019, -0.0261]
     radius: 0.0278
+    pad: 0.0143
   - center: [0.0006, 0.0184, -0.0265]
     radius: 0.0281
+    pad: 0.0146
   - center: [0.0135, -0.0371, -0.0263]
     radius: 0.0291
+    pad: 0.0125
   - center: [-0.0147, -0.0408, -0.0263]
     radius: 0.0287
+    pad: 0.0119
   - center: [0.0001, -0.1881, -0.007]
     radius: 0.0471
+    pad: 0.0136
   half_arm_2_link:
   - center: [0.0005, -0.0073, -0.1318]
     radius: 0.0428
+    pad: 0.0101
   - center: [0.0053, -0.0104, -0.2174]
     radius: 0.0401
+    pad: 0.0141
   - center: [0.0004, -0.004, -0.0818]
     radius: 0.0444
+    pad: 0.0074
   - center: [-0.0101, -0.0095, -0.2123]
     radius: 0.038
+    pad: 0.0139
   - center: [0.0012, -0.0099, -0.1777]
     radius: 0.0422
+    pad: 0.0143
   - center: [-0.008, 0.0151, -0.0287]
     radius: 0.0302
+    pad: 0.0145
   - center: [0.0094, 0.0006, -0.0357]
     radius: 0.0394
+    pad: 0.0152
   - center: [-0.0053, -0.0072, -0.0368]
     radius: 0.0407
+    pad: 0.0149
   forearm_link:
   - center: [0.0174, -0.0018, -0.0264]
     radius: 0.0283
+    pad: 0.0139
   - center: [-0.0002, -0.1458, -0.0124]
     radius: 0.0354
+    pad: 0.0106
   - center: [-0.0014, -0.0924, -0.0209]
     radius: 0.0332
+    pad: 0.0144
   - center: [-0.0153, 0.0071, -0.0266]
     radius: 0.0291
+    pad: 0.0144
   - center: [-0.0002, -0.1909, -0.0064]
     radius: 0.0361
+    pad: 0.0115
   - center: [-0.0134, -0.031, -0.0278]
     radius: 0.0284
+    pad: 0.0141
   - center: [0.0048, 0.0176, -0.0269]
     radius: 0.0284
+    pad: 0.0133
   - center: [0.0104, -0.0447, -0.0271]
     radius: 0.0286
+    pad: 0.0115
   spherical_wrist_1_link:
   - center: [-0.0004, -0.0132, -0.0854]
     radius: 0.0366
+    pad: 0.009
   - center: [0.0002, -0.0082, -0.0587]
     radius: 0.0352
+    pad: 0.0066
   - center: [-0.0002, -0.0154, -0.1057]
     radius: 0.0372
+    pad: 0.0093
   - center: [-0.0084, -0.0059, -0.0273]
     radius: 0.028
+    pad: 0.0107
   - center: [0.004, -0.0015, -0.0312]
     radius: 0.0338
+    pad: 0.0118
   - center: [-0.0065, 0.0118, -0.0218]
     radius: 0.0219
+    pad: 0.0113
   spherical_wrist_2_link:
   - center: [0.0, -0.0245, -0.0171]
     radius: 0.0341
+    pad: 0.0082
   - center: [0.0009, -0.0882, 0.0027]
     radius: 0.0341
+    pad: 0.0128
   - center: [-0.0001, -0.0555, -0.0092]
     radius: 0.0351
+    pad: 0.0068
   - center: [0.0056, -0.0915, -0.0082]
     radius: 0.0297
+    pad: 0.0123
   - center: [-0.0002, 0.0014, -0.0223]
     radius: 0.033
+    pad: 0.0082
   - center: [-0.01, -0.0936, -0.0042]
     radius: 0.0276
+    pad: 0.0124
   bracelet_link:
   - center: [-0.0, 0.0, -0.0298]
     radius: 0.0372
+    pad: 0.0091
   - center: [0.0057, -0.0064, -0.0386]
     radius: 0.0316
+    pad: 0.0143
   - center: [-0.0144, -0.0011, -0.0428]
     radius: 0.0254
+    pad: 0.0139
   - center: [0.0019, 0.0097, -0.0389]
     radius: 0.0298
+    pad: 0.0136
   gripper:
   - center: [0.031, 0.0002, 0.0644]
     radius: 0.0331
+    pad: 0.0159
   - center: [-0.0151, -0.0081, 0.026]
     radius: 0.0295
+    pad: 0.0146
   - center: [-0.0477, -0.0001, 0.1257]
     radius: 0.013
+    pad: 0.0159
   - center: [0.0003, 0.0539, 0.0402]
     radius: 0.0198
+    pad: 0.012
   - center: [0.0136, 0.0132, 0.0229]
     radius: 0.0266
+    pad: 0.0133
   - center: [-0.029, -0.0044, 0.0429]
     radius: 0.0296
+    pad: 0.0128
   - center: [0.0475, 0.0001, 0.1269]
     radius: 0.0127
+    pad: 0.0158
   - center: [0.0003, -0.0005, 0.0571]
     radius: 0.0322
+    pad: 0.0115
   - center: [0.0273, 0.0001, 0.0443]
     radius: 0.0333
+    pad: 0.0137
   - center: [-0.0139, 0.0103, 0.0311]
     radius: 0.0346
+    pad: 0.0133
   - center: [0.0136, 0.0023, 0.0363]
     radius: 0.0286
+    pad: 0.0017
   - center: [0.0145, -0.0123, 0.0214]
     radius: 0.0253
+    pad: 0.0138
   - center: [0.0072, 0.0061, 0.0453]
     radius: 0.0299
+    pad: 0.0089
   - center: [-0.0298, 0.0003, 0.0626]
     radius: 0.0337
+    pad: 0.0157

@@ -8,157 +8,231 @@ metadata:
     protrusion_max_m: 0.01201, n_spheres: 72.0}
   per_link_gap_p95_m: {iiwa_link_0: 0.01423, iiwa_link_1: 0.00836, iiwa_link_2: 0.00948, iiwa_link_3: 0.0086, iiwa_link_4: 0.00925,
     iiwa_link_5: 0.00953, iiwa_link_6: 0.00384, iiwa_link_7: 0.01015}
+  overhang_m: {iiwa_link_0: 0.02926, iiwa_link_1: 0.01762, iiwa_link_2: 0.02186, iiwa_link_3: 0.01731, iiwa_link_4: 0.02173,
+    iiwa_link_5: 0.01514, iiwa_link_6: 0.00765, iiwa_link_7: 0.01691, gripper: 0.01413}
 collision_spheres:
   iiwa_link_0:
   - center: [-0.0701, -0.032, 0.0398]
     radius: 0.0464
+    pad: 0.0288
   - center: [0.0553, -0.0079, 0.0379]
     radius: 0.0471
+    pad: 0.0304
   - center: [0.008, 0.0163, 0.1001]
     radius: 0.0664
+    pad: 0.0189
   - center: [-0.0604, 0.0277, 0.0462]
     radius: 0.0568
+    pad: 0.0306
   - center: [0.008, -0.0525, 0.0391]
     radius: 0.0504
+    pad: 0.031
   - center: [0.0058, -0.0123, 0.095]
     radius: 0.0725
+    pad: 0.0189
   - center: [-0.0556, 0.0004, 0.0985]
     radius: 0.0682
+    pad: 0.0189
   - center: [0.0174, 0.045, 0.0425]
     radius: 0.0553
+    pad: 0.0304
   iiwa_link_1:
   - center: [0.0005, -0.0358, 0.1597]
     radius: 0.0652
+    pad: 0.0146
   - center: [0.0001, -0.0375, 0.1938]
     radius: 0.0651
+    pad: 0.0145
   - center: [-0.0242, 0.0133, 0.0379]
     radius: 0.0419
+    pad: 0.0188
   - center: [0.0001, -0.0558, 0.1857]
     radius: 0.0587
+    pad: 0.0062
   - center: [0.0004, -0.0536, 0.1537]
     radius: 0.0588
+    pad: 0.0064
   - center: [0.0102, 0.0212, 0.0374]
     radius: 0.0438
+    pad: 0.019
   - center: [0.0021, -0.0123, 0.0588]
     radius: 0.0695
+    pad: 0.0194
   - center: [-0.0002, -0.0382, 0.1126]
     radius: 0.0614
+    pad: 0.006
   iiwa_link_2:
   - center: [0.0002, -0.002, 0.0373]
     radius: 0.0658
+    pad: 0.014
   - center: [-0.0268, 0.1528, -0.0168]
     radius: 0.0383
+    pad: 0.0229
   - center: [0.0158, 0.1483, -0.0176]
     radius: 0.0454
+    pad: 0.0236
   - center: [0.0, 0.0749, 0.037]
     radius: 0.0624
+    pad: 0.0061
   - center: [-0.0002, 0.0056, 0.0555]
     radius: 0.059
+    pad: 0.006
   - center: [-0.0001, 0.035, 0.0531]
     radius: 0.0595
+    pad: 0.0061
   - center: [0.0001, 0.127, 0.0155]
     radius: 0.0691
+    pad: 0.0215
   - center: [-0.0002, 0.0318, 0.0356]
     radius: 0.0646
+    pad: 0.0135
   iiwa_link_3:
   - center: [0.0, 0.0553, 0.1599]
     radius: 0.0583
+    pad: 0.0062
   - center: [-0.0, 0.045, 0.1272]
     radius: 0.0598
+    pad: 0.0054
   - center: [-0.0005, 0.0359, 0.1628]
     radius: 0.0654
+    pad: 0.0154
   - center: [-0.0004, 0.0301, 0.0851]
     radius: 0.0629
+    pad: 0.0042
   - center: [-0.0073, -0.0198, 0.0102]
     radius: 0.05
+    pad: 0.018
   - center: [0.0008, 0.0064, 0.0256]
     radius: 0.0718
+    pad: 0.0191
   - center: [0.0002, 0.055, 0.1858]
     radius: 0.0584
+    pad: 0.0061
   - center: [-0.0, 0.0379, 0.1939]
     radius: 0.0641
+    pad: 0.0155
   iiwa_link_4:
   - center: [0.0001, -0.0018, 0.0373]
     radius: 0.0659
+    pad: 0.0137
   - center: [-0.0102, 0.1515, -0.0248]
     radius: 0.0413
+    pad: 0.0224
   - center: [-0.0014, 0.1278, 0.0141]
     radius: 0.07
+    pad: 0.0235
   - center: [-0.0004, 0.0319, 0.0356]
     radius: 0.0644
+    pad: 0.0136
   - center: [-0.0001, 0.0346, 0.0533]
     radius: 0.0595
+    pad: 0.0061
   - center: [0.0306, 0.1529, -0.0132]
     radius: 0.0373
+    pad: 0.0223
   - center: [-0.0002, 0.0055, 0.0554]
     radius: 0.059
+    pad: 0.0059
   - center: [0.0001, 0.0744, 0.0373]
     radius: 0.0623
+    pad: 0.0061
   iiwa_link_5:
   - center: [0.0012, 0.0594, 0.1575]
     radius: 0.0443
+    pad: 0.0169
   - center: [0.0202, -0.0073, 0.0104]
     radius: 0.0511
+    pad: 0.0168
   - center: [-0.0015, 0.067, 0.1931]
     radius: 0.038
+    pad: 0.0169
   - center: [-0.0213, 0.0039, 0.0118]
     radius: 0.0518
+    pad: 0.0159
   - center: [0.0057, 0.0207, 0.0171]
     radius: 0.0562
+    pad: 0.0164
   - center: [-0.0079, -0.0219, 0.0088]
     radius: 0.0481
+    pad: 0.0168
   - center: [0.0009, 0.0204, 0.0544]
     radius: 0.061
+    pad: 0.007
   - center: [-0.0001, 0.0429, 0.1109]
     radius: 0.0512
+    pad: 0.0095
   iiwa_link_6:
   - center: [-0.0001, 0.0362, 0.0588]
     radius: 0.0613
+    pad: 0.0094
   - center: [0.0002, -0.0009, 0.063]
     radius: 0.0639
+    pad: 0.0053
   - center: [0.0002, -0.0287, 0.0731]
     radius: 0.059
+    pad: 0.0067
   - center: [0.0098, 0.0004, 0.0425]
     radius: 0.0557
+    pad: 0.008
   - center: [-0.0143, 0.0028, 0.0382]
     radius: 0.0496
+    pad: 0.0082
   - center: [0.0, -0.0078, 0.0539]
     radius: 0.066
+    pad: 0.0082
   iiwa_link_7:
   - center: [-0.0016, -0.0256, 0.0193]
     radius: 0.0261
+    pad: 0.0176
   - center: [0.0018, 0.025, 0.0194]
     radius: 0.0268
+    pad: 0.0187
   - center: [0.025, -0.0025, 0.0193]
     radius: 0.0268
+    pad: 0.018
   - center: [-0.0246, 0.0002, 0.0196]
     radius: 0.0269
+    pad: 0.0182
   gripper:
   - center: [0.031, 0.0002, 0.0644]
     radius: 0.0331
+    pad: 0.0159
   - center: [-0.0151, -0.0081, 0.026]
     radius: 0.0295
+    pad: 0.0146
   - center: [-0.0477, -0.0001, 0.1257]
     radius: 0.013
+    pad: 0.0159
   - center: [0.0003, 0.0539, 0.0402]
     radius: 0.0198
+    pad: 0.012
   - center: [0.0136, 0.0132, 0.0229]
     radius: 0.0266
+    pad: 0.0133
   - center: [-0.029, -0.0044, 0.0429]
     radius: 0.0296
+    pad: 0.0128
   - center: [0.0475, 0.0001, 0.1269]
     radius: 0.0127
+    pad: 0.0158
   - center: [0.0003, -0.0005, 0.0571]
     radius: 0.0322
+    pad: 0.0115
   - center: [0.0273, 0.0001, 0.0443]
     radius: 0.0333
+    pad: 0.0137
   - center: [-0.0139, 0.0103, 0.0311]
     radius: 0.0346
+    pad: 0.0133
   - center: [0.0136, 0.0023, 0.0363]
     radius: 0.0286
+    pad: 0.0017
   - center: [0.0145, -0.0123, 0.0214]
     radius: 0.0253
+    pad: 0.0138
   - center: [0.0072, 0.0061, 0.0453]
     radius: 0.0299
+    pad: 0.0089
   - center: [-0.0298, 0.0003, 0.0626]
     radius: 0.0337
+    pad: 0.0157

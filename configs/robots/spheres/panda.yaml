@@ -8,165 +8,243 @@ metadata:
     protrusion_max_m: 0.01146, n_spheres: 76.0}
   per_link_gap_p95_m: {panda_link0: 0.01299, panda_link1: 0.00681, panda_link2: 0.00685, panda_link3: 0.00663, panda_link4: 0.00694,
     panda_link5: 0.00584, panda_link6: 0.00718, panda_link7: 0.00637}
+  overhang_m: {panda_link0: 0.02615, panda_link1: 0.01439, panda_link2: 0.0127, panda_link3: 0.0164, panda_link4: 0.01624,
+    panda_link5: 0.01335, panda_link6: 0.01426, panda_link7: 0.0132, gripper: 0.01413}
 collision_spheres:
   panda_link0:
   - center: [-0.1007, -0.0348, 0.0273]
     radius: 0.0382
+    pad: 0.0279
   - center: [-0.0442, -0.0039, 0.0594]
     radius: 0.0679
+    pad: 0.0188
   - center: [-0.0139, -0.0495, 0.0338]
     radius: 0.0444
+    pad: 0.0263
   - center: [-0.005, 0.0527, 0.0302]
     radius: 0.0382
+    pad: 0.0229
   - center: [-0.0688, 0.0424, 0.0305]
     radius: 0.0374
+    pad: 0.0217
   - center: [-0.1126, 0.0268, 0.0242]
     radius: 0.0334
+    pad: 0.0271
   - center: [-0.0078, -0.0001, 0.0796]
     radius: 0.0741
+    pad: 0.0148
   - center: [0.0235, -0.0017, 0.04]
     radius: 0.0508
+    pad: 0.0224
   panda_link1:
   - center: [0.0002, 0.0022, -0.1468]
     radius: 0.0576
+    pad: 0.0161
   - center: [0.0001, -0.0172, -0.1424]
     radius: 0.057
+    pad: 0.0152
   - center: [0.0004, -0.0573, -0.0461]
     radius: 0.0557
+    pad: 0.0077
   - center: [-0.0, -0.0364, -0.0945]
     radius: 0.0563
+    pad: 0.0075
   - center: [0.0002, -0.036, -0.0027]
     radius: 0.0594
+    pad: 0.0118
   - center: [-0.0001, -0.0761, -0.0012]
     radius: 0.0545
+    pad: 0.0072
   - center: [0.0001, -0.0094, -0.1032]
     radius: 0.0581
+    pad: 0.0083
   - center: [0.0002, -0.0227, -0.0555]
     radius: 0.0595
+    pad: 0.0121
   panda_link2:
   - center: [0.0001, -0.0028, 0.0366]
     radius: 0.0595
+    pad: 0.012
   - center: [-0.0001, -0.1432, 0.019]
     radius: 0.0561
+    pad: 0.0129
   - center: [-0.0002, -0.0487, 0.0572]
     radius: 0.0555
+    pad: 0.0076
   - center: [-0.0, -0.0952, 0.0373]
     radius: 0.056
+    pad: 0.0067
   - center: [-0.0001, -0.1483, 0.0005]
     radius: 0.0594
+    pad: 0.0144
   - center: [0.0001, -0.0544, 0.0233]
     radius: 0.0596
+    pad: 0.0118
   - center: [-0.0001, -0.0016, 0.0764]
     radius: 0.0543
+    pad: 0.0075
   - center: [-0.0001, -0.1036, 0.0088]
     radius: 0.0578
+    pad: 0.0087
   panda_link3:
   - center: [0.0498, 0.0278, -0.0333]
     radius: 0.0647
+    pad: 0.0116
   - center: [0.0813, 0.0583, -0.0014]
     radius: 0.0552
+    pad: 0.0081
   - center: [0.0037, 0.0015, -0.0558]
     radius: 0.0515
+    pad: 0.0097
   - center: [0.0214, 0.017, -0.0688]
     radius: 0.0586
+    pad: 0.0175
   - center: [0.0271, -0.0009, -0.0785]
     radius: 0.0484
+    pad: 0.0177
   - center: [-0.0097, -0.0227, -0.0932]
     radius: 0.0337
+    pad: 0.0182
   - center: [0.082, 0.0332, -0.0005]
     radius: 0.0568
+    pad: 0.0115
   - center: [-0.0206, 0.0075, -0.0909]
     radius: 0.0364
+    pad: 0.0172
   panda_link4:
   - center: [-0.0015, 0.0003, 0.0334]
     radius: 0.0576
+    pad: 0.0115
   - center: [-0.0784, 0.0549, 0.0028]
     radius: 0.0511
+    pad: 0.0072
   - center: [-0.0455, 0.0184, 0.011]
     radius: 0.0444
+    pad: 0.0101
   - center: [-0.0581, 0.0703, 0.0128]
     radius: 0.0612
+    pad: 0.0178
   - center: [-0.0007, 0.0008, 0.059]
     radius: 0.0546
+    pad: 0.0074
   - center: [-0.0955, 0.0914, 0.0152]
     radius: 0.0388
+    pad: 0.0166
   - center: [-0.0883, 0.0856, -0.0087]
     radius: 0.0483
+    pad: 0.018
   - center: [-0.0305, 0.0339, 0.0301]
     radius: 0.0638
+    pad: 0.0115
   panda_link5:
   - center: [-0.0003, 0.0048, -0.2168]
     radius: 0.06
+    pad: 0.0151
   - center: [0.0001, 0.0805, -0.0]
     radius: 0.0523
+    pad: 0.0073
   - center: [-0.0003, 0.0378, -0.0624]
     radius: 0.0555
+    pad: 0.0131
   - center: [0.0003, 0.0484, -0.1336]
     radius: 0.0543
+    pad: 0.0089
   - center: [-0.0001, 0.026, -0.1162]
     radius: 0.0558
+    pad: 0.0102
   - center: [-0.0, 0.0149, -0.1664]
     radius: 0.056
+    pad: 0.008
   - center: [-0.0001, 0.0597, -0.0842]
     radius: 0.0544
+    pad: 0.0074
   - center: [-0.0002, 0.0369, -0.1821]
     radius: 0.0525
+    pad: 0.0091
   - center: [0.0002, 0.0499, -0.0034]
     radius: 0.0535
+    pad: 0.0131
   - center: [0.0001, 0.0707, -0.0386]
     radius: 0.0536
+    pad: 0.0074
   panda_link6:
   - center: [0.0586, -0.0125, 0.0126]
     radius: 0.0418
+    pad: 0.0123
   - center: [0.0871, -0.0133, -0.0005]
     radius: 0.0478
+    pad: 0.0158
   - center: [-0.0019, 0.0002, 0.0134]
     radius: 0.0466
+    pad: 0.0127
   - center: [0.0819, 0.0367, 0.001]
     radius: 0.0472
+    pad: 0.01
   - center: [0.0395, 0.0259, 0.0088]
     radius: 0.0452
+    pad: 0.0127
   - center: [0.0349, -0.0084, 0.0099]
     radius: 0.0474
+    pad: 0.016
   panda_link7:
   - center: [0.0313, 0.0537, 0.0827]
     radius: 0.0218
+    pad: 0.0111
   - center: [-0.0159, -0.0091, 0.078]
     radius: 0.0331
+    pad: 0.0148
   - center: [0.0087, -0.0147, 0.0783]
     radius: 0.0312
+    pad: 0.0119
   - center: [0.0304, 0.0124, 0.0787]
     radius: 0.0303
+    pad: 0.0119
   - center: [-0.0008, 0.0218, 0.0784]
     radius: 0.0319
+    pad: 0.0149
   - center: [0.0559, 0.0352, 0.0836]
     radius: 0.0202
+    pad: 0.0111
   gripper:
   - center: [0.031, 0.0002, 0.0644]
     radius: 0.0331
+    pad: 0.0159
   - center: [-0.0151, -0.0081, 0.026]
     radius: 0.0295
+    pad: 0.0146
   - center: [-0.0477, -0.0001, 0.1257]
     radius: 0.013
+    pad: 0.0159
   - center: [0.0003, 0.0539, 0.0402]
     radius: 0.0198
+    pad: 0.012
   - center: [0.0136, 0.0132, 0.0229]
     radius: 0.0266
+    pad: 0.0133
   - center: [-0.029, -0.0044, 0.0429]
     radius: 0.0296
+    pad: 0.0128
   - center: [0.0475, 0.0001, 0.1269]
     radius: 0.0127
+    pad: 0.0158
   - center: [0.0003, -0.0005, 0.0571]
     radius: 0.0322
+    pad: 0.0115
   - center: [0.0273, 0.0001, 0.0443]
     radius: 0.0333
+    pad: 0.0137
   - center: [-0.0139, 0.0103, 0.0311]
     radius: 0.0346
+    pad: 0.0133
   - center: [0.0136, 0.0023, 0.0363]
     radius: 0.0286
+    pad: 0.0017
   - center: [0.0145, -0.0123, 0.0214]
     radius: 0.0253
+    pad: 0.0138
   - center: [0.0072, 0.0061, 0.0453]
     radius: 0.0299
+    pad: 0.0089
   - center: [-0.0298, 0.0003, 0.0626]
     radius: 0.0337
+    pad: 0.0157

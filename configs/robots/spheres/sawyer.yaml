@@ -8,153 +8,225 @@ metadata:
     protrusion_max_m: 0.02089, n_spheres: 70.0}
   per_link_gap_p95_m: {right_arm_base_link: 0.01407, right_l0: 0.00438, right_l1: 0.00436, right_l2: 0.00878, right_l3: 0.00372,
     right_l4: 0.00635, right_l5: 0.00374, right_l6: 0.00899}
+  overhang_m: {right_arm_base_link: 0.02493, right_l0: 0.00628, right_l1: 0.00641, right_l2: 0.01278, right_l3: 0.00548, right_l4: 0.01022,
+    right_l5: 0.00546, right_l6: 0.01419, gripper: 0.01413}
 collision_spheres:
   right_arm_base_link:
   - center: [-0.0, -0.0, 0.1172]
     radius: 0.0806
+    pad: 0.004
   - center: [0.0126, 0.0229, 0.1901]
     radius: 0.0609
+    pad: 0.0262
   - center: [-0.0002, -0.0001, 0.0627]
     radius: 0.0849
+    pad: 0.0187
   - center: [0.0168, -0.0245, 0.1931]
     radius: 0.0575
+    pad: 0.0267
   - center: [0.0002, -0.0001, 0.1609]
     radius: 0.0808
+    pad: 0.0141
   - center: [-0.019, -0.001, 0.1844]
     radius: 0.069
+    pad: 0.0253
   right_l0:
   - center: [0.1001, 0.0032, 0.2337]
     radius: 0.0537
+    pad: 0.008
   - center: [0.0637, -0.0045, 0.2383]
     radius: 0.0553
+    pad: 0.008
   - center: [0.0835, -0.0017, 0.2528]
     radius: 0.0571
+    pad: 0.008
   - center: [0.0849, -0.0188, 0.2332]
     radius: 0.0534
+    pad: 0.0078
   - center: [0.0777, 0.0184, 0.2388]
     radius: 0.0542
+    pad: 0.008
   - center: [0.0787, 0.0024, 0.2189]
     radius: 0.0546
+    pad: 0.0079
   right_l1:
   - center: [0.019, 0.0034, 0.1188]
     radius: 0.0537
+    pad: 0.008
   - center: [-0.0172, -0.0044, 0.1233]
     radius: 0.0553
+    pad: 0.0078
   - center: [0.0025, -0.0021, 0.1385]
     radius: 0.057
+    pad: 0.0081
   - center: [0.0039, -0.0189, 0.1191]
     radius: 0.0533
+    pad: 0.008
   - center: [-0.0033, 0.0182, 0.1246]
     radius: 0.0545
+    pad: 0.0082
   - center: [-0.0024, 0.002, 0.1042]
     radius: 0.0545
+    pad: 0.0079
   right_l2:
   - center: [-0.0039, -0.0017, 0.1366]
     radius: 0.0562
+    pad: 0.0035
   - center: [0.0, -0.0001, 0.2245]
     radius: 0.0606
+    pad: 0.0036
   - center: [-0.0004, -0.0001, 0.0119]
     radius: 0.0637
+    pad: 0.0145
   - center: [0.0002, 0.0, 0.1544]
     radius: 0.0606
+    pad: 0.0038
   - center: [-0.0, 0.0, 0.1898]
     radius: 0.0607
+    pad: 0.0037
   - center: [-0.0006, 0.0034, 0.022]
     radius: 0.0534
+    pad: 0.0017
   - center: [-0.0, -0.0001, 0.0855]
     radius: 0.0605
+    pad: 0.0034
   - center: [-0.0, 0.0, 0.0529]
     radius: 0.0605
+    pad: 0.0034
   - center: [0.0001, 0.0001, 0.1182]
     radius: 0.0605
+    pad: 0.0038
   - center: [-0.0001, -0.0003, 0.268]
     radius: 0.0638
+    pad: 0.0144
   right_l3:
   - center: [0.0164, -0.0076, -0.123]
     radius: 0.0461
+    pad: 0.0072
   - center: [-0.0151, -0.0126, -0.1193]
     radius: 0.0472
+    pad: 0.0071
   - center: [0.0019, -0.0123, -0.1065]
     radius: 0.0491
+    pad: 0.0072
   - center: [0.0024, -0.0262, -0.1241]
     radius: 0.0458
+    pad: 0.0072
   - center: [-0.002, 0.0057, -0.1184]
     radius: 0.0465
+    pad: 0.0072
   - center: [-0.0019, -0.0074, -0.1356]
     radius: 0.0467
+    pad: 0.0069
   right_l4:
   - center: [-0.0, -0.0, 0.1176]
     radius: 0.0455
+    pad: 0.0037
   - center: [-0.0002, -0.0, -0.0041]
     radius: 0.0475
+    pad: 0.012
   - center: [0.0, -0.0001, 0.0306]
     radius: 0.0455
+    pad: 0.0036
   - center: [0.0, -0.0, 0.1807]
     radius: 0.0456
+    pad: 0.0039
   - center: [0.0001, -0.0, 0.1484]
     radius: 0.0456
+    pad: 0.004
   - center: [0.0, 0.0, 0.0885]
     radius: 0.0455
+    pad: 0.0035
   - center: [0.0, -0.0001, 0.0597]
     radius: 0.0455
+    pad: 0.0036
   - center: [-0.0001, 0.0001, 0.2439]
     radius: 0.0458
+    pad: 0.0044
   - center: [-0.0002, -0.0002, 0.284]
     radius: 0.0478
+    pad: 0.0118
   - center: [0.0, -0.0001, 0.2111]
     radius: 0.0456
+    pad: 0.0039
   right_l5:
   - center: [0.0264, 0.0022, 0.0871]
     radius: 0.046
+    pad: 0.0072
   - center: [-0.0053, -0.0023, 0.0914]
     radius: 0.0471
+    pad: 0.007
   - center: [0.012, -0.0021, 0.1036]
     radius: 0.049
+    pad: 0.0072
   - center: [0.012, -0.0164, 0.0861]
     radius: 0.0459
+    pad: 0.007
   - center: [0.0084, 0.0159, 0.0914]
     radius: 0.0465
+    pad: 0.0071
   - center: [0.008, 0.0019, 0.0741]
     radius: 0.0466
+    pad: 0.007
   right_l6:
   - center: [0.0341, -0.0147, -0.005]
     radius: 0.0319
+    pad: 0.0156
   - center: [0.0309, 0.0245, -0.0049]
     radius: 0.0306
+    pad: 0.0153
   - center: [-0.0065, 0.0384, -0.005]
     radius: 0.031
+    pad: 0.0154
   - center: [-0.0301, -0.0248, -0.0049]
     radius: 0.031
+    pad: 0.0156
   - center: [0.0059, -0.0395, -0.005]
     radius: 0.0302
+    pad: 0.0145
   - center: [-0.0366, 0.0138, -0.005]
     radius: 0.0309
+    pad: 0.0159
   gripper:
   - center: [0.031, 0.0002, 0.0644]
     radius: 0.0331
+    pad: 0.0159
   - center: [-0.0151, -0.0081, 0.026]
     radius: 0.0295
+    pad: 0.0146
   - center: [-0.0477, -0.0001, 0.1257]
     radius: 0.013
+    pad: 0.0159
   - center: [0.0003, 0.0539, 0.0402]
     radius: 0.0198
+    pad: 0.012
   - center: [0.0136, 0.0132, 0.0229]
     radius: 0.0266
+    pad: 0.0133
   - center: [-0.029, -0.0044, 0.0429]
     radius: 0.0296
+    pad: 0.0128
   - center: [0.0475, 0.0001, 0.1269]
     radius: 0.0127
+    pad: 0.0158
   - center: [0.0003, -0.0005, 0.0571]
     radius: 0.0322
+    pad: 0.0115
   - center: [0.0273, 0.0001, 0.0443]
     radius: 0.0333
+    pad: 0.0137
   - center: [-0.0139, 0.0103, 0.0311]
     radius: 0.0346
+    pad: 0.0133
   - center: [0.0136, 0.0023, 0.0363]
     radius: 0.0286
+    pad: 0.0017
   - center: [0.0145, -0.0123, 0.0214]
     radius: 0.0253
+    pad: 0.0138
   - center: [0.0072, 0.0061, 0.0453]
     radius: 0.0299
+    pad: 0.0089
   - center: [-0.0298, 0.0003, 0.0626]
     radius: 0.0337
+    pad: 0.0157

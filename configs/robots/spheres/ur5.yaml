@@ -8,128 +8,188 @@ metadata:
     protrusion_max_m: 0.01198, n_spheres: 58.0}
   per_link_gap_p95_m: {base_link: 0.01581, shoulder_link: 0.00893, upper_arm_link: 0.00928, forearm_link: 0.00786, wrist_1_link: 0.00656,
     wrist_2_link: 0.00647, wrist_3_link: 0.00639}
+  overhang_m: {base_link: 0.02517, shoulder_link: 0.01692, upper_arm_link: 0.01624, forearm_link: 0.02044, wrist_1_link: 0.01207,
+    wrist_2_link: 0.01183, wrist_3_link: 0.01087, gripper: 0.01413}
 collision_spheres:
   base_link:
   - center: [0.041, 0.0275, 0.0085]
     radius: 0.0214
+    pad: 0.0253
   - center: [0.0005, -0.0648, 0.008]
     radius: 0.0207
+    pad: 0.0269
   - center: [-0.047, 0.0209, 0.0083]
     radius: 0.0205
+    pad: 0.0218
   - center: [0.0389, -0.0225, 0.0086]
     radius: 0.0228
+    pad: 0.0264
   - center: [-0.0056, 0.0485, 0.0085]
     radius: 0.022
+    pad: 0.026
   - center: [-0.0357, -0.0245, 0.0086]
     radius: 0.0231
+    pad: 0.0259
   shoulder_link:
   - center: [0.0001, -0.0052, -0.0191]
     radius: 0.0582
+    pad: 0.0178
   - center: [0.0152, 0.0286, 0.0218]
     radius: 0.0468
+    pad: 0.0187
   - center: [0.0001, -0.0013, 0.0109]
     radius: 0.0601
+    pad: 0.0139
   - center: [0.0192, 0.0312, -0.0255]
     radius: 0.0435
+    pad: 0.0179
   - center: [-0.0151, 0.0288, 0.0218]
     radius: 0.0468
+    pad: 0.0179
   - center: [-0.0183, 0.0307, -0.0238]
     radius: 0.0449
+    pad: 0.0177
   upper_arm_link:
   - center: [0.0001, 0.0096, 0.4227]
     radius: 0.0607
+    pad: 0.0174
   - center: [-0.0001, -0.0164, -0.0006]
     radius: 0.0601
+    pad: 0.018
   - center: [-0.0002, -0.0004, 0.1411]
     radius: 0.0577
+    pad: 0.0075
   - center: [0.0003, 0.0084, 0.0064]
     radius: 0.0633
+    pad: 0.0152
   - center: [-0.0001, 0.0011, 0.3751]
     radius: 0.0611
+    pad: 0.0177
   - center: [0.0003, -0.0166, 0.4233]
     radius: 0.0616
+    pad: 0.0177
   - center: [0.0002, 0.0011, 0.0697]
     radius: 0.0577
+    pad: 0.0148
   - center: [-0.0004, -0.0006, 0.2936]
     radius: 0.0577
+    pad: 0.0074
   - center: [0.0006, -0.0087, 0.0359]
     radius: 0.0594
+    pad: 0.0164
   - center: [-0.0004, -0.0001, 0.2176]
     radius: 0.0578
+    pad: 0.0074
   forearm_link:
   - center: [-0.0003, -0.0001, 0.2038]
     radius: 0.0397
+    pad: 0.0102
   - center: [0.0002, 0.0143, 0.3888]
     radius: 0.0409
+    pad: 0.0142
   - center: [0.0001, -0.0006, 0.0927]
     radius: 0.039
+    pad: 0.0126
   - center: [0.0001, 0.0, 0.3251]
     radius: 0.0396
+    pad: 0.0116
   - center: [-0.0187, 0.0264, -0.0118]
     radius: 0.0355
+    pad: 0.0222
   - center: [0.0001, -0.0206, 0.389]
     radius: 0.0406
+    pad: 0.0116
   - center: [0.0174, 0.0261, -0.0119]
     radius: 0.0365
+    pad: 0.0215
   - center: [0.0003, 0.0121, 0.0287]
     radius: 0.0498
+    pad: 0.0203
   - center: [-0.0, 0.0001, 0.2642]
     radius: 0.0398
+    pad: 0.0104
   - center: [-0.0002, 0.0001, 0.1474]
     radius: 0.0393
+    pad: 0.0095
   wrist_1_link:
   - center: [0.0, 0.0821, 0.0112]
     radius: 0.0405
+    pad: 0.0138
   - center: [-0.0, 0.0938, 0.0155]
     radius: 0.0394
+    pad: 0.0118
   - center: [0.0001, 0.0921, -0.0235]
     radius: 0.0403
+    pad: 0.0076
   - center: [-0.0001, 0.0821, -0.0125]
     radius: 0.0396
+    pad: 0.0136
   wrist_2_link:
   - center: [-0.0, -0.0119, 0.0832]
     radius: 0.0396
+    pad: 0.0135
   - center: [-0.0001, 0.012, 0.0845]
     radius: 0.041
+    pad: 0.0136
   - center: [-0.0002, 0.0165, 0.098]
     radius: 0.0373
+    pad: 0.0131
   - center: [-0.0, -0.0227, 0.0924]
     radius: 0.0409
+    pad: 0.007
   wrist_3_link:
   - center: [0.0119, 0.0641, -0.0153]
     radius: 0.0212
+    pad: 0.0125
   - center: [-0.0116, 0.0641, 0.0157]
     radius: 0.0214
+    pad: 0.0126
   - center: [-0.0154, 0.064, -0.0122]
     radius: 0.021
+    pad: 0.0126
   - center: [0.0154, 0.0641, 0.012]
     radius: 0.0211
+    pad: 0.0123
   gripper:
   - center: [0.031, 0.0002, 0.0644]
     radius: 0.0331
+    pad: 0.0159
   - center: [-0.0151, -0.0081, 0.026]
     radius: 0.0295
+    pad: 0.0146
   - center: [-0.0477, -0.0001, 0.1257]
     radius: 0.013
+    pad: 0.0159
   - center: [0.0003, 0.0539, 0.0402]
     radius: 0.0198
+    pad: 0.012
   - center: [0.0136, 0.0132, 0.0229]
     radius: 0.0266
+    pad: 0.0133
   - center: [-0.029, -0.0044, 0.0429]
     radius: 0.0296
+    pad: 0.0128
   - center: [0.0475, 0.0001, 0.1269]
     radius: 0.0127
+    pad: 0.0158
   - center: [0.0003, -0.0005, 0.0571]
     radius: 0.0322
+    pad: 0.0115
   - center: [0.0273, 0.0001, 0.0443]
     radius: 0.0333
+    pad: 0.0137
   - center: [-0.0139, 0.0103, 0.0311]
     radius: 0.0346
+    pad: 0.0133
   - center: [0.0136, 0.0023, 0.0363]
     radius: 0.0286
+    pad: 0.0017
   - center: [0.0145, -0.0123, 0.0214]
     radius: 0.0253
+    pad: 0.0138
   - center: [0.0072, 0.0061, 0.0453]
     radius: 0.0299
+    pad: 0.0089
   - center: [-0.0298, 0.0003, 0.0626]
     radius: 0.0337
+    pad: 0.0157
