@@ -16,6 +16,9 @@ from pathlib import Path
 import gymnasium as gym
 import numpy as np
 import torch
+from lerobot.utils.constants import OBS_ENV_STATE, OBS_STATE
+
+from lerobot_embodisteer.obs_keys import OBS_D_SAFE, OBS_JOINT_POS, OBS_OBSTACLES
 
 # (robot, method, obstacles, env control mode, seed): the Cartesian output, an EE baseline, unguided joint
 # lifting and EmbodiSteer on a 6-DoF and a 7-DoF arm.
@@ -28,11 +31,11 @@ CASES = [
 ]
 STEPS = 20  # two and a half chunks of the embedded checkpoint (n_action_steps 8)
 _KEYS = {
-    "agent_pos": "observation.state",
-    "environment_state": "observation.environment_state",
-    "joint_pos": "observation.joint_pos",
-    "obstacles": "observation.obstacles",
-    "d_safe": "observation.d_safe",
+    "agent_pos": OBS_STATE,
+    "environment_state": OBS_ENV_STATE,
+    "joint_pos": OBS_JOINT_POS,
+    "obstacles": OBS_OBSTACLES,
+    "d_safe": OBS_D_SAFE,
 }
 
 

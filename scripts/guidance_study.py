@@ -21,6 +21,7 @@ from pathlib import Path
 
 import numpy as np
 import torch
+from lerobot.utils.constants import OBS_STATE
 
 from lerobot_embodisteer.eval.rollout import PolicyRunner
 from lerobot_embodisteer.eval.runner import evaluate
@@ -38,7 +39,7 @@ def instrument(runner: PolicyRunner, departures: dict) -> None:
         st = policy.config.steering
         if st.method not in ("embodisteer", "joint_cg"):
             return original(batch, noise=noise, timings=timings, trace=trace)
-        b = batch["observation.state"].shape[0]
+        b = batch[OBS_STATE].shape[0]
         if noise is None:  # drawn exactly as sample_chunk would: the episodes equal uninstrumented ones
             device, dtype = policy._device_dtype()
             noise = torch.randn(b, policy.config.horizon, 10, device=device, dtype=dtype)
@@ -52,7 +53,7 @@ def instrument(runner: PolicyRunner, departures: dict) -> None:
         n = policy.config.n_action_steps
         dep = (res.ee_pos[:, :n] - ref.ee_pos[:, :n]).norm(dim=-1).amax(-1)
         # Rows whose episode ended keep their last observation in a lockstep batch: their chunks never run.
-        state = batch["observation.state"].reshape(b, -1)
+        state = batch[OBS_STATE].reshape(b, -1)
         prev = last.get("state")
         live = (
             torch.ones(len(state), dtype=torch.bool)

@@ -14,6 +14,7 @@ from collections import defaultdict
 from pathlib import Path
 
 import numpy as np
+from lerobot.utils.constants import OBS_STATE
 
 from lerobot_embodisteer.eval.rollout import PolicyRunner
 from lerobot_embodisteer.eval.runner import evaluate
@@ -41,7 +42,7 @@ def main() -> None:
     def chunk(batch, *, noise=None):
         out = orig(batch, noise=noise)
         info = runner.policy.last_info
-        state = batch["observation.state"].reshape(batch["observation.state"].shape[0], -1)
+        state = batch[OBS_STATE].reshape(batch[OBS_STATE].shape[0], -1)
         # Rows whose episode has ended keep their last observation (lockstep batches): their chunks are never
         # executed, and the policy's targets there say nothing about tracking. Count live rows only.
         prev = last.get("state")

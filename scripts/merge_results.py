@@ -14,15 +14,165 @@ from __future__ import annotations
 
 import argparse
 import json
+from datetime import UTC, datetime
 from pathlib import Path
 
 import lerobot_embodisteer  # noqa: F401  (sets MuJoCo's GL backend before matplotlib / mujoco imports)
-from lerobot_embodisteer.eval.results_files import (
-    merge_results,
-    merge_seed_ranges,
-    select_tasks,
-    write_reports,
-)
+from lerobot_embodisteer.eval.report import check_targets
+from lerobot_embodisteer.eval.results_files import write_reports
+
+
+def _refuse_differences(
+    parts: list[dict], sources: list[str], meta_keys: tuple[str, ...], config_keys: tuple[str, ...], why: str
+) -> None:
+    """Raise naming the first meta / meta.config / meta.machine field in which a part differs from the first."""
+    first = parts[0]["meta"]
+    for part, src in zip(parts[1:], sources[1:], strict=True):
+        m = part["meta"]
+        checks = [(f"meta.{k}", first.get(k), m.get(k)) for k in meta_keys]
+        checks += [(f"meta.config.{k}", first["config"].get(k), m["config"].get(k)) for k in config_keys]
+        checks += [
+            (f"meta.machine.{k}", first["machine"].get(k), m["machine"].get(k)) for k in _SHARED_MACHINE
+        ]
+        for name, a, b in checks:
+            if a != b:
+                raise ValueError(f"{src}: {name} is {b!r}, but {sources[0]} has {a!r}; {why}")
+
+
+# Settings that must agree for rows of several reproduce invocations to share one table.
+_SHARED_META = ("seeds", "episodes_per_row")
+_SHARED_CONFIG = ("robots", "methods", "obstacles", "seed", "floating")
+_SHARED_MACHINE = ("processor", "cpu_count", "torch", "torch_threads", "device", "lerobot", "mujoco")
+
+
+def select_tasks(results: dict, tasks: list[str], source: str) -> dict:
+    """The part of a reproduce results dict about `tasks` only (rows, ablations, checkpoints), for merge_results."""
+    have = results["meta"]["config"]["tasks"]
+    bad = [t for t in tasks if t not in have]
+    if bad or not tasks:
+        raise ValueError(f"{source}: tasks {bad or tasks} are not among its tasks {have}")
+    meta = results["meta"]
+    keep = lambda d: {t: v for t, v in (d or {}).items() if t in tasks}  # noqa: E731
+    return {
+        **results,
+        "meta": {**meta, "config": {**meta["config"], "tasks": list(tasks)},
+                 "checkpoints": keep(meta.get("checkpoints")), "recipes": keep(meta.get("recipes"))},
+        "rows": [r for r in results["rows"] if r["task"] in tasks],
+        "ablations": [a for a in results.get("ablations", []) if a.get("task") in tasks],
+    }  # fmt: skip
+
+
+def merge_results(parts: list[dict], sources: list[str]) -> dict:
+    """One results dict from reproduce results of disjoint tasks run with the same seeds, arms, methods and machine."""
+    if len(parts) < 2 or len(parts) != len(sources):
+        raise ValueError(
+            f"merge_results needs >= 2 results and one source name each, got {len(parts)} / {len(sources)}"
+        )
+    first = parts[0]["meta"]
+    _refuse_differences(parts, sources, _SHARED_META, _SHARED_CONFIG, "rows would not be comparable")
+    tasks: dict[str, str] = {}
+    for part, src in zip(parts, sources, strict=True):
+        for t in part["meta"]["config"]["tasks"]:
+            if t in tasks:
+                raise ValueError(
+                    f"task {t!r} is in both {tasks[t]} and {src}; merge results of disjoint tasks"
+                )
+            tasks[t] = src
+    rows = [r for part in parts for r in part["rows"]]
+    config = {**first["config"], "tasks": list(tasks)}
+    meta = {
+        **first,
+        "created": datetime.now(UTC).isoformat(timespec="seconds"),
+        "config": config,
+        "checkpoints": {t: c for part in parts for t, c in part["meta"]["checkpoints"].items()},
+        "recipes": {t: r for part in parts for t, r in (part["meta"].get("recipes") or {}).items()},
+        "embedded": next((p["meta"].get("embedded") for p in parts if p["meta"].get("embedded")), None),
+        "wall_s": round(sum(p["meta"]["wall_s"] for p in parts), 1),
+        "merged_over": "tasks",  # a part may itself be a merge over seeds: this one is over tasks
+        "merged_from": [
+            {"source": src, "created": p["meta"]["created"], "tasks": p["meta"]["config"]["tasks"]}
+            for p, src in zip(parts, sources, strict=True)
+        ],
+    }
+    return {"meta": meta, "rows": rows, "ablations": [a for p in parts for a in p.get("ablations", [])],
+            "targets": check_targets(rows)}  # fmt: skip
+
+
+# Row fields that are means over a row's episodes (the percentages too); pooled by episode count.
+_MEAN_FIELDS = ("tsr", "rwd", "cor", "ssr", "stops")
+# Settings that must agree for the episodes of runs on different seeds to be pooled into one row.
+_SEED_MERGE_CONFIG = ("tasks", "robots", "methods", "obstacles", "seed", "floating", "overrides")
+
+
+def _pool_rows(row_sets: list[list[dict]], keys: tuple[str, ...], sources: list[str]) -> list[dict]:
+    """Rows of equal keys from each set, their means weighted by n_episodes (= summarize of all their episodes)."""
+    index = [{tuple(r[k] for k in keys): r for r in rows} for rows in row_sets]
+    for idx, rows, src in zip(index, row_sets, sources, strict=True):
+        if len(idx) != len(rows):
+            raise ValueError(f"{src}: two rows share the same {', '.join(keys)}; cannot pool them")
+    for idx, src in zip(index[1:], sources[1:], strict=True):
+        if set(idx) != set(index[0]):
+            diff = sorted(set(idx) ^ set(index[0]), key=str)[0]
+            raise ValueError(
+                f"{src} and {sources[0]} do not have the same rows (e.g. {dict(zip(keys, diff, strict=True))}); "
+                "seed ranges can only be pooled for runs of the same tasks, arms, methods and obstacles"
+            )
+    pooled = []
+    for key, first in index[0].items():
+        parts = [idx[key] for idx in index]
+        n = sum(int(r["n_episodes"]) for r in parts)
+        row = {**first, "n_episodes": n}
+        for f in _MEAN_FIELDS:
+            if f in first:
+                row[f] = sum(float(r[f]) * int(r["n_episodes"]) for r in parts) / n
+        pooled.append(row)
+    return pooled
+
+
+def merge_seed_ranges(parts: list[dict], sources: list[str]) -> dict:
+    """One results dict from reproduce results of the same rows and checkpoints on consecutive seed ranges."""
+    if len(parts) < 2 or len(parts) != len(sources):
+        raise ValueError(
+            f"merge_seed_ranges needs >= 2 results and one source name each, got {len(parts)} / {len(sources)}"
+        )
+    order = sorted(range(len(parts)), key=lambda i: parts[i]["meta"]["seeds"][0])
+    parts, sources = [parts[i] for i in order], [sources[i] for i in order]
+    first = parts[0]["meta"]
+    _refuse_differences(
+        parts, sources, ("checkpoints",), _SEED_MERGE_CONFIG, "its episodes would not be comparable"
+    )
+    for i in range(1, len(parts)):
+        (a, sa), (b, sb) = (parts[i - 1], sources[i - 1]), (parts[i], sources[i])
+        end, start = a["meta"]["seeds"][1], b["meta"]["seeds"][0]
+        if start != end + 1:
+            what = "overlap" if start <= end else "leave a gap"
+            raise ValueError(
+                f"seed ranges must follow each other: {sa} ends at seed {end}, {sb} starts at {start} (they {what})"
+            )
+    keys = ("task", "robot", "method", "obstacles")
+    rows = _pool_rows([p["rows"] for p in parts], keys, sources)
+    ablations = []
+    if any(p.get("ablations") for p in parts):
+        ablations = _pool_rows([p.get("ablations", []) for p in parts], ("ablation", "value", *keys), sources)
+    meta = {
+        **first,
+        "created": datetime.now(UTC).isoformat(timespec="seconds"),
+        "seeds": [first["seeds"][0], parts[-1]["meta"]["seeds"][1]],
+        "episodes_per_row": sum(p["meta"]["episodes_per_row"] for p in parts),
+        "config": {**first["config"], "episodes": sum(p["meta"]["episodes_per_row"] for p in parts)},
+        "wall_s": round(sum(p["meta"]["wall_s"] for p in parts), 1),
+        "merged_over": "seeds",
+        "merged_from": [
+            {
+                "source": src,
+                "created": p["meta"]["created"],
+                "seeds": p["meta"]["seeds"],
+                "tasks": p["meta"]["config"]["tasks"],
+            }  # fmt: skip
+            for p, src in zip(parts, sources, strict=True)
+        ],
+    }
+    return {"meta": meta, "rows": rows, "ablations": ablations, "targets": check_targets(rows)}
 
 
 def read_part(arg: str) -> dict:

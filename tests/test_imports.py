@@ -86,12 +86,13 @@ def test_subpackages_form_layers():
         up[layer(a)] |= {layer(b) for b in targets if layer(b) != layer(a)}
     assert _cycles(layers, up) == [], dict(up)
     # The bottom stays free of the top: the math knows nothing of policies, simulators or evaluation.
-    assert up["geometry"] <= {"(root)"} and up["steering"] <= {"geometry", "(root)"}
+    assert up["geometry"] <= {"(root)"} and up["steering"] <= {"geometry", "obs_keys", "(root)"}
 
 
 # Lower layers first; a module may import its own subpackage and any subpackage of a lower layer.
 LAYERS = [
-    {"config_files", "cli_configs"},  # primitives and plain config schemas: import nothing of the package
+    # primitives, plain config schemas and batch keys: import nothing of the package
+    {"config_files", "cli_configs", "obs_keys"},
     {"geometry"},
     {"embodiment"},
     {"scene"},

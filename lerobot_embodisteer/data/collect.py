@@ -13,9 +13,11 @@ from pathlib import Path
 import gymnasium as gym
 import numpy as np
 from lerobot.datasets.lerobot_dataset import LeRobotDataset
+from lerobot.utils.constants import ACTION, OBS_ENV_STATE, OBS_STATE
 from tqdm import tqdm
 
 from lerobot_embodisteer.embodiment.registry import FLOATING
+from lerobot_embodisteer.obs_keys import OBS_WRIST_IMAGE
 from lerobot_embodisteer.sim.episode import EpisodeHook, EpisodeRecord, ExpertActor, Transition, run_episodes
 from lerobot_embodisteer.sim.seeds import write_demo_seeds
 from lerobot_embodisteer.sim.tasks import ENV_STATE_NAMES
@@ -28,16 +30,16 @@ _POSE_NAMES = ["x", "y", "z", "rx", "ry", "rz", "gripper"]
 def demo_features(env_state_dim: int, image_size: int) -> dict:
     """The dataset schema for one task."""
     feats = {
-        "observation.state": {"dtype": "float32", "shape": (7,), "names": _POSE_NAMES},
-        "observation.environment_state": {
+        OBS_STATE: {"dtype": "float32", "shape": (7,), "names": _POSE_NAMES},
+        OBS_ENV_STATE: {
             "dtype": "float32",
             "shape": (env_state_dim,),
             "names": list(ENV_STATE_NAMES) if env_state_dim == len(ENV_STATE_NAMES) else None,
         },
-        "action": {"dtype": "float32", "shape": (7,), "names": _POSE_NAMES},
+        ACTION: {"dtype": "float32", "shape": (7,), "names": _POSE_NAMES},
     }
     if image_size:
-        feats["observation.images.wrist"] = {
+        feats[OBS_WRIST_IMAGE] = {
             "dtype": "video",
             "shape": (image_size, image_size, 3),
             "names": ["height", "width", "channels"],
@@ -63,13 +65,13 @@ class DemoWriter(EpisodeHook):
     def on_step(self, i: int, env, tr: Transition) -> None:
         """The frame of the observation the action was chosen from."""
         frame = {
-            "observation.state": tr.obs["agent_pos"],
-            "observation.environment_state": tr.obs["environment_state"],
-            "action": np.asarray(tr.action, dtype=np.float32),
+            OBS_STATE: tr.obs["agent_pos"],
+            OBS_ENV_STATE: tr.obs["environment_state"],
+            ACTION: np.asarray(tr.action, dtype=np.float32),
             "task": self.task,
         }
         if self.images:
-            frame["observation.images.wrist"] = tr.obs["pixels"]["wrist"]
+            frame[OBS_WRIST_IMAGE] = tr.obs["pixels"]["wrist"]
         self.frames.append(frame)
 
     def on_end(self, i: int, env, record: EpisodeRecord) -> None:

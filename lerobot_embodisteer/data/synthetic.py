@@ -11,19 +11,20 @@ from pathlib import Path
 
 import numpy as np
 from lerobot.datasets.lerobot_dataset import LeRobotDataset
+from lerobot.utils.constants import ACTION, OBS_ENV_STATE, OBS_STATE
 from scipy.spatial.transform import Rotation, Slerp
 
 __all__ = ["UMI_FEATURES", "write_synthetic_reach"]
 
 _NAMES = ["x", "y", "z", "rx", "ry", "rz", "gripper"]
 UMI_FEATURES = {
-    "observation.state": {"dtype": "float32", "shape": (7,), "names": _NAMES},
-    "observation.environment_state": {
+    OBS_STATE: {"dtype": "float32", "shape": (7,), "names": _NAMES},
+    OBS_ENV_STATE: {
         "dtype": "float32",
         "shape": (3,),
         "names": ["goal_x", "goal_y", "goal_z"],
     },
-    "action": {"dtype": "float32", "shape": (7,), "names": _NAMES},
+    ACTION: {"dtype": "float32", "shape": (7,), "names": _NAMES},
 }
 
 
@@ -56,7 +57,7 @@ def write_synthetic_reach(
     with_action=False drops the `action` column, like lerobot/umi_cup_in_the_wild (train those with
     --policy.action_source=future_state).
     """
-    features = UMI_FEATURES if with_action else {k: v for k, v in UMI_FEATURES.items() if k != "action"}
+    features = UMI_FEATURES if with_action else {k: v for k, v in UMI_FEATURES.items() if k != ACTION}
     ds = LeRobotDataset.create(
         repo_id, fps, features, root=Path(root), robot_type="floating_gripper", use_videos=False
     )
@@ -65,12 +66,12 @@ def write_synthetic_reach(
         obs, act, goal = _episode(rng, episode_len)
         for t in range(episode_len):
             frame = {
-                "observation.state": obs[t],
-                "observation.environment_state": goal[t],
+                OBS_STATE: obs[t],
+                OBS_ENV_STATE: goal[t],
                 "task": "reach the goal",
             }
             if with_action:
-                frame["action"] = act[t]
+                frame[ACTION] = act[t]
             ds.add_frame(frame)
         ds.save_episode()
     ds.finalize()

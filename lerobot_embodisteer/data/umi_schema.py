@@ -13,14 +13,15 @@ from pathlib import Path
 
 import numpy as np
 from lerobot.datasets.lerobot_dataset import LeRobotDataset
+from lerobot.utils.constants import OBS_IMAGE, OBS_STATE
 from scipy.spatial.transform import Rotation
 
 __all__ = ["UMI_SCHEMA_FEATURES", "write_umi_schema_dataset"]
 
 _POSE6 = ["x", "y", "z", "rx", "ry", "rz"]
 UMI_SCHEMA_FEATURES = {
-    "observation.image": {"dtype": "video", "shape": (224, 224, 3), "names": ["height", "width", "channel"]},
-    "observation.state": {"dtype": "float32", "shape": (7,), "names": [*_POSE6, "gripper_width"]},
+    OBS_IMAGE: {"dtype": "video", "shape": (224, 224, 3), "names": ["height", "width", "channel"]},
+    OBS_STATE: {"dtype": "float32", "shape": (7,), "names": [*_POSE6, "gripper_width"]},
     "end_pose": {"dtype": "float32", "shape": (6,), "names": _POSE6},
     "start_pos": {"dtype": "float32", "shape": (6,), "names": _POSE6},
     "gripper_width": {"dtype": "float32", "shape": (1,), "names": ["gripper_width"]},
@@ -66,8 +67,8 @@ def write_umi_schema_dataset(
             state = np.concatenate([pos, (yaw * rot).as_rotvec(), [grip[t]]]).astype(np.float32)
             ds.add_frame(
                 {
-                    "observation.image": _frame_image(path[t] - cup, float(grip[t]), 224),
-                    "observation.state": state,
+                    OBS_IMAGE: _frame_image(path[t] - cup, float(grip[t]), 224),
+                    OBS_STATE: state,
                     "end_pose": state[:6],
                     "start_pos": pose0,
                     "gripper_width": state[6:7],

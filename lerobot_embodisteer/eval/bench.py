@@ -18,8 +18,10 @@ import statistics
 import time
 
 import torch
+from lerobot.utils.constants import ACTION, OBS_ENV_STATE, OBS_STATE
 
 from lerobot_embodisteer.cli_configs import BenchCmd
+from lerobot_embodisteer.obs_keys import OBS_JOINT_POS, OBS_OBSTACLES
 
 # LeRobot and the policy are imported inside the functions: `embodisteer --help` must stay fast.
 
@@ -48,10 +50,10 @@ def build_policy(device: str, robot: str, scene: str, preset: str) -> tuple:
         preset=preset,
         device=device,
         input_features={
-            "observation.state": PolicyFeature(FeatureType.STATE, (7,)),
-            "observation.environment_state": PolicyFeature(FeatureType.ENV, (10,)),
+            OBS_STATE: PolicyFeature(FeatureType.STATE, (7,)),
+            OBS_ENV_STATE: PolicyFeature(FeatureType.ENV, (10,)),
         },
-        output_features={"action": PolicyFeature(FeatureType.ACTION, (7,))},
+        output_features={ACTION: PolicyFeature(FeatureType.ACTION, (7,))},
     )
     policy = EmbodiSteerPolicy(cfg).to(device).eval()
     policy.action_codec.set_stats([-0.2] * 3, [0.2] * 3, [0.0], [0.085])
@@ -71,10 +73,10 @@ def build_policy(device: str, robot: str, scene: str, preset: str) -> tuple:
     )
     sc = load_scene(scene)
     batch = {
-        "observation.state": state[:, None].repeat(1, cfg.n_obs_steps, 1),
-        "observation.environment_state": torch.zeros(1, cfg.n_obs_steps, 10, device=device),
-        "observation.joint_pos": q0,
-        "observation.obstacles": torch.tensor(sc.flat_cuboids(max(4, len(sc.cuboids))), device=device)[None],
+        OBS_STATE: state[:, None].repeat(1, cfg.n_obs_steps, 1),
+        OBS_ENV_STATE: torch.zeros(1, cfg.n_obs_steps, 10, device=device),
+        OBS_JOINT_POS: q0,
+        OBS_OBSTACLES: torch.tensor(sc.flat_cuboids(max(4, len(sc.cuboids))), device=device)[None],
     }
     return policy, batch
 
@@ -83,7 +85,7 @@ def time_method(policy, batch: dict, method: str, repeats: int, compile: bool = 
     """Median per-phase milliseconds of one inference call (after warm-up)."""
     policy.config.steering.method = method
     policy.config.steering.compile = compile
-    sync = torch.cuda.synchronize if batch["observation.state"].is_cuda else (lambda: None)
+    sync = torch.cuda.synchronize if batch[OBS_STATE].is_cuda else (lambda: None)
     rows = []
     with torch.inference_mode():
         for i in range(repeats + 3):

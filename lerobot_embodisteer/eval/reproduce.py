@@ -25,6 +25,7 @@ from datetime import UTC, datetime
 from pathlib import Path
 from typing import get_args
 
+from lerobot.utils.constants import OBS_STATE
 from tqdm import tqdm
 
 from lerobot_embodisteer.cli_configs import Backend, ReproduceConfig
@@ -34,6 +35,7 @@ from lerobot_embodisteer.eval.eval_units import EvalUnit, run_units
 from lerobot_embodisteer.eval.ray_backend import backend_info, run_units_ray
 from lerobot_embodisteer.eval.report import check_targets
 from lerobot_embodisteer.eval.results_files import checkpoint_recipe, machine_info, recipe_text, write_reports
+from lerobot_embodisteer.obs_keys import OBS_WRIST_IMAGE
 from lerobot_embodisteer.sim.protocol import PROTOCOL_LAYOUT, get_protocol
 from lerobot_embodisteer.sim.seeds import check_held_out
 from lerobot_embodisteer.sim.tasks import TASKS
@@ -140,7 +142,7 @@ def collect_stage(cfg: ReproduceConfig, task: str) -> Path:
 # The paper's observations (wrist RGB + EE state, not the simulator's object poses) at the size measured to train
 # on this CPU (results/training.md: 96 px demos resized to 64, random crop of 90 %).
 IMAGE_TRAIN_ARGS = (
-    "--policy.input_keys=[observation.state,observation.images.wrist]",
+    f"--policy.input_keys=[{OBS_STATE},{OBS_WRIST_IMAGE}]",
     "--policy.resize_shape=[64,64]",
     "--policy.crop_ratio=0.9",
 )

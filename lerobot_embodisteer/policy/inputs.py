@@ -11,6 +11,7 @@ from torch import Tensor
 
 from lerobot_embodisteer.embodiment.robot import Embodiment
 from lerobot_embodisteer.geometry.distance import Obstacles
+from lerobot_embodisteer.obs_keys import OBS_OBSTACLES
 from lerobot_embodisteer.policy.configuration_embodisteer import STATE_DIM, EmbodiSteerConfig
 from lerobot_embodisteer.scene.obstacles import CUBOID_DIM
 from lerobot_embodisteer.scene.point_cloud import add_points, check_points, robot_point_mask
@@ -22,7 +23,7 @@ __all__ = ["check_obstacles", "check_same_arm", "joint_positions", "validate_obs
 _SAME_ARM_TOL_M = 0.01
 
 
-def check_obstacles(flat: Tensor, batch_size: int, key: str = "observation.obstacles") -> None:
+def check_obstacles(flat: Tensor, batch_size: int, key: str = OBS_OBSTACLES) -> None:
     """The one obstacle layout: (B, K * 10), K cuboids [centre xyz, quaternion wxyz, half extents], zero rows padding."""
     if flat.ndim != 2 or flat.shape[0] != batch_size or flat.shape[1] == 0 or flat.shape[1] % CUBOID_DIM:
         raise ValueError(

@@ -11,6 +11,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import torch
+from lerobot.utils.constants import ACTION, OBS_ENV_STATE, OBS_STATE
 
 from lerobot_embodisteer.geometry.poses import axis_angle_to_matrix
 
@@ -45,15 +46,14 @@ def relative_ranges(
 ) -> dict[str, np.ndarray]:
     """Min/max of relative action positions, relative observation positions, gripper and absolute positions
     (with env_state: also of the object and target positions relative to the latest EE pose)."""
-    env_key = "observation.environment_state"
-    cols = (
-        ["observation.state"]
-        + (["action"] if action_source == "action" else [])
-        + ([env_key] if env_state else [])
-    )
+    cols = [
+        OBS_STATE,
+        *([ACTION] if action_source == "action" else []),
+        *([OBS_ENV_STATE] if env_state else []),
+    ]
     data = read_episode_columns(root, cols)
-    state = data["observation.state"]
-    target = data["action"] if action_source == "action" else state
+    state = data[OBS_STATE]
+    target = data[ACTION] if action_source == "action" else state
     if state.shape[1] != 7 or target.shape[1] != 7:
         raise ValueError(
             f"expected 7-D observation.state and action, got {state.shape[1]} and {target.shape[1]}"
@@ -72,9 +72,11 @@ def relative_ranges(
     obs_rel = rel(state[obs_idx, :3])
     ranges = {}
     if env_state:
-        env = data[env_key]
+        env = data[OBS_ENV_STATE]
         if env.shape[1] != 14:
-            raise ValueError(f"expected a 14-D {env_key} (object pose, target pose), got {env.shape[1]}-D")
+            raise ValueError(
+                f"expected a 14-D {OBS_ENV_STATE} (object pose, target pose), got {env.shape[1]}-D"
+            )
         for name, col in (("obj_pos", 0), ("tgt_pos", 7)):
             r = rel(env[obs_idx, col : col + 3])  # every history frame's pose wrt the latest EE pose
             ranges[f"{name}_min"], ranges[f"{name}_max"] = r.reshape(-1, 3).min(0), r.reshape(-1, 3).max(0)

@@ -17,6 +17,7 @@ from dataclasses import replace
 import torch
 
 from lerobot_embodisteer.geometry.distance import Obstacles
+from lerobot_embodisteer.obs_keys import OBS_OBSTACLE_POINTS
 
 __all__ = [
     "POINT_DIM",
@@ -105,7 +106,7 @@ def pad_points(points: torch.Tensor, max_points: int, anchor: torch.Tensor | Non
     return out
 
 
-def check_points(points: torch.Tensor, key: str = "observation.obstacle_points") -> None:
+def check_points(points: torch.Tensor, key: str = OBS_OBSTACLE_POINTS) -> None:
     """A clear error for a point observation that is not (..., P, 3) or (..., P, 4) finite rows."""
     if points.dim() < 2 or points.shape[-1] not in (3, POINT_DIM):
         raise ValueError(

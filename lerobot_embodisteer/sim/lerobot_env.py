@@ -14,9 +14,17 @@ from typing import Any
 
 from lerobot.configs.types import FeatureType, PolicyFeature
 from lerobot.envs.configs import EnvConfig
-from lerobot.utils.constants import ACTION, OBS_ENV_STATE, OBS_IMAGES, OBS_STATE
+from lerobot.utils.constants import ACTION, OBS_ENV_STATE, OBS_STATE
 
 from lerobot_embodisteer.embodiment.registry import load_descriptor
+from lerobot_embodisteer.obs_keys import (
+    OBS_D_SAFE,
+    OBS_JOINT_POS,
+    OBS_OBSTACLE_POINTS,
+    OBS_OBSTACLES,
+    OBS_SCENE_IMAGE,
+    OBS_WRIST_IMAGE,
+)
 from lerobot_embodisteer.scene.obstacles import CUBOID_DIM
 from lerobot_embodisteer.scene.point_cloud import POINT_DIM
 from lerobot_embodisteer.sim.arm import FLOATING
@@ -85,27 +93,25 @@ class EmbodiSteerEnvConfig(EnvConfig):
             ACTION: PolicyFeature(type=FeatureType.ACTION, shape=(act_dim,)),
             OBS_STATE: PolicyFeature(type=FeatureType.STATE, shape=(7,)),
             OBS_ENV_STATE: PolicyFeature(type=FeatureType.ENV, shape=(ENV_STATE_DIM,)),
-            "observation.obstacles": PolicyFeature(
-                type=FeatureType.STATE, shape=(self.max_cuboids * CUBOID_DIM,)
-            ),
-            "observation.d_safe": PolicyFeature(type=FeatureType.STATE, shape=(1,)),
+            OBS_OBSTACLES: PolicyFeature(type=FeatureType.STATE, shape=(self.max_cuboids * CUBOID_DIM,)),
+            OBS_D_SAFE: PolicyFeature(type=FeatureType.STATE, shape=(1,)),
         }
         if self.obstacle_source not in OBSTACLE_SOURCES:
             raise ValueError(
                 f"env.obstacle_source={self.obstacle_source!r} is not one of {list(OBSTACLE_SOURCES)}"
             )
         if self.obstacle_source == "depth":
-            feats["observation.obstacle_points"] = PolicyFeature(
+            feats[OBS_OBSTACLE_POINTS] = PolicyFeature(
                 type=FeatureType.STATE, shape=(self.max_points, POINT_DIM)
             )
         if dof and self.control_mode == "joint":
-            feats["observation.joint_pos"] = PolicyFeature(type=FeatureType.STATE, shape=(dof,))
+            feats[OBS_JOINT_POS] = PolicyFeature(type=FeatureType.STATE, shape=(dof,))
         if self.scene_image_size > 0:
             size = (self.scene_image_size, self.scene_image_size, 3)
-            feats[f"{OBS_IMAGES}.scene"] = PolicyFeature(type=FeatureType.VISUAL, shape=size)
+            feats[OBS_SCENE_IMAGE] = PolicyFeature(type=FeatureType.VISUAL, shape=size)
         if self.image_size > 0:
             size = (self.image_size, self.image_size, 3)
-            feats[f"{OBS_IMAGES}.wrist"] = PolicyFeature(type=FeatureType.VISUAL, shape=size)
+            feats[OBS_WRIST_IMAGE] = PolicyFeature(type=FeatureType.VISUAL, shape=size)
         self.features = {**feats, **{k: v for k, v in self.features.items() if k not in feats}}
 
     @property

@@ -183,6 +183,18 @@ def test_checkpoint_recipe_reads_the_checkpoint_step_not_the_schedule(tmp_path):
     assert "schedule" not in recipe_text(checkpoint_recipe(ckpt))
 
 
+def _merge_script():
+    """scripts/merge_results.py as a module (the results bookkeeping only scripts use lives there)."""
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[2] / "scripts" / "merge_results.py"
+    spec = importlib.util.spec_from_file_location("merge_results", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
 def _results(rows, tasks, created, **config):
     machine = {"processor": "x86_64", "cpu_count": 2, "torch": "2", "torch_threads": 1, "device": "cpu",
                "lerobot": "0.7.1", "mujoco": "4", "platform": "Linux", "python": "3.12"}  # fmt: skip
@@ -195,8 +207,9 @@ def _results(rows, tasks, created, **config):
 
 
 def test_merged_results_keep_every_row_and_name_their_sources(rows, tmp_path):
-    from lerobot_embodisteer.eval.results_files import merge_results, write_reports
+    from lerobot_embodisteer.eval.results_files import write_reports
 
+    merge_results = _merge_script().merge_results
     a, b = _results(rows, ["place"], "2026-12-16"), _results(rows, ["lever"], "2026-12-18")
     merged = merge_results([a, b], ["old/results.json", "new/results.json"])
     assert merged["rows"] == a["rows"] + b["rows"] and merged["meta"]["config"]["tasks"] == ["place", "lever"]
@@ -235,8 +248,7 @@ def test_some_tasks_of_a_run_merge_with_a_rerun_of_the_others(rows, tmp_path):
     import sys
     from pathlib import Path
 
-    from lerobot_embodisteer.eval.results_files import select_tasks
-
+    select_tasks = _merge_script().select_tasks
     old, new = _results(rows, ["place", "lever"], "2026-12-16"), _results(rows, ["place"], "2026-12-18")
     old["meta"]["merged_over"] = "seeds"  # the earlier run may itself be two seed ranges pooled
     lever = select_tasks(old, ["lever"], "old")
@@ -282,7 +294,9 @@ def _episodes(seeds, robot, method, mult):
 
 def test_seed_ranges_pool_to_the_rows_of_all_their_episodes(tmp_path):
     from lerobot_embodisteer.eval.metrics import summarize
-    from lerobot_embodisteer.eval.results_files import merge_seed_ranges, write_reports
+    from lerobot_embodisteer.eval.results_files import write_reports
+
+    merge_seed_ranges = _merge_script().merge_seed_ranges
 
     def run(seeds, n):
         eps = [e for robot in ("ur5", "panda") for m in ("ee", "embodisteer")
