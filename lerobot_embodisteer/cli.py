@@ -77,16 +77,41 @@ def cmd_eval(args) -> int:
         from lerobot_embodisteer.eval.ray_backend import evaluate_ray
 
         if args.videos or args.protective_stop is not None or args.obstacle_source != "known":
-            raise UsageError("--backend=ray runs known obstacles with the protocol's stop rule and no videos; "
-                             "drop --videos / --protective_stop / --obstacle_source or use --backend=local")  # fmt: skip
-        rows = evaluate_ray(args.policy.path, args.out, tasks, robots, methods, obstacles, args.episodes, args.seed,
-                            args.policy.device, args.overrides, args.protocol, args.ray)  # fmt: skip
+            raise UsageError(
+                "--backend=ray runs known obstacles with the protocol's stop rule and no videos; "
+                "drop --videos / --protective_stop / --obstacle_source or use --backend=local"
+            )
+        rows = evaluate_ray(
+            args.policy.path,
+            args.out,
+            tasks,
+            robots,
+            methods,
+            obstacles,
+            args.episodes,
+            args.seed,
+            args.policy.device,
+            args.overrides,
+            args.protocol,
+            args.ray,
+        )
     else:
         rows = evaluate(
-            args.policy.path, args.out, tasks, robots, methods, obstacles,
-            args.episodes, args.seed, args.policy.device, args.videos, args.overrides,
-            protective_stop=args.protective_stop, obstacle_source=args.obstacle_source, protocol=args.protocol,
-        )  # fmt: skip
+            args.policy.path,
+            args.out,
+            tasks,
+            robots,
+            methods,
+            obstacles,
+            args.episodes,
+            args.seed,
+            args.policy.device,
+            args.videos,
+            args.overrides,
+            protective_stop=args.protective_stop,
+            obstacle_source=args.obstacle_source,
+            protocol=args.protocol,
+        )
     if args.card:
         _attach_card(args, rows)
     print(format_table(rows))
@@ -145,13 +170,30 @@ def cmd_demo(args) -> int:
     from lerobot_embodisteer.eval.runner import format_table
 
     task, obstacles = one(args.tasks, "tasks"), one(args.obstacles, "obstacles")
-    check(check_eval, [task], split_list(args.robots), ["ee", "embodisteer"], [obstacles], args.episodes,
-           args.seed, args.policy.path)  # fmt: skip
+    check(
+        check_eval,
+        [task],
+        split_list(args.robots),
+        ["ee", "embodisteer"],
+        [obstacles],
+        args.episodes,
+        args.seed,
+        args.policy.path,
+    )
     res = run_demo(
-        args.out, split_list(args.robots), task, obstacles, args.episodes, args.seed, args.policy.path,
-        args.policy.device, record=args.rrd, overrides=args.overrides, protocol=args.protocol,
+        args.out,
+        split_list(args.robots),
+        task,
+        obstacles,
+        args.episodes,
+        args.seed,
+        args.policy.path,
+        args.policy.device,
+        record=args.rrd,
+        overrides=args.overrides,
+        protocol=args.protocol,
         side_by_side=args.side_by_side,
-    )  # fmt: skip
+    )
     print(format_table(res["rows"]))
     print(
         f"\nvideos: {len(res['videos'])} in {args.out}/videos (side by side: {len(res.get('side_by_side', []))})"
@@ -171,8 +213,9 @@ def cmd_record(args) -> int:
         raise UsageError("--policy.path is required (a checkpoint folder or Hub repo id)")
     check(check_eval, [task], [robot], [method], [obstacles], 1, args.seed, args.policy.path)
     runner = PolicyRunner(args.policy.path, args.policy.device, list(args.overrides))
-    res = record_episode(runner, task, robot, method, obstacles, args.seed, args.out, progress=True,
-                         protocol=args.protocol)  # fmt: skip
+    res = record_episode(
+        runner, task, robot, method, obstacles, args.seed, args.out, progress=True, protocol=args.protocol
+    )
     print(json.dumps(res))
     return 0
 

@@ -19,11 +19,26 @@ CONFIG_CLASSES = (
     "lerobot_embodisteer.steering.config.SteeringConfig",
     "lerobot_embodisteer.policy.configuration_embodisteer.EmbodiSteerConfig",
     "lerobot_embodisteer.sim.lerobot_env.EmbodiSteerEnvConfig",
-    *(f"lerobot_embodisteer.cli_configs.{n}" for n in (
-        "PolicyArgs", "RayArgs", "CheckRobotCmd", "CheckPhysicsCmd", "StartPoseCmd", "FitSpheresCmd", "CollectCmd", "EvalCmd",
-        "ReproduceConfig", "DemoCmd", "RecordCmd", "ExportSceneCmd", "BenchCmd", "WrapCmd",
-    )),
-)  # fmt: skip
+    *(
+        f"lerobot_embodisteer.cli_configs.{n}"
+        for n in (
+            "PolicyArgs",
+            "RayArgs",
+            "CheckRobotCmd",
+            "CheckPhysicsCmd",
+            "StartPoseCmd",
+            "FitSpheresCmd",
+            "CollectCmd",
+            "EvalCmd",
+            "ReproduceConfig",
+            "DemoCmd",
+            "RecordCmd",
+            "ExportSceneCmd",
+            "BenchCmd",
+            "WrapCmd",
+        )
+    ),
+)
 
 
 def resolve(path: str) -> type:

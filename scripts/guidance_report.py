@@ -57,6 +57,16 @@ def main() -> None:
            "obstacles, seeds 0-19 per arm (60 episodes per row, the same seeds and diffusion noise for every row). "
            "Raw rows: `results/guidance/*.json`. Commands: `scripts/guidance_study.py` (variants below; the exact invocations are in each JSON's `settings`), `scripts/oracle.py`, `embodisteer "
            "check-physics`; this report: `scripts/guidance_report.py`. Intervals: Wilson 95 %.", ""]  # fmt: skip
+    md += _study_sections(runs) + _oracle_section(args.oracle / "oracle.md") + _physics_section(args.physics)
+    (args.out / "guidance.md").write_text("\n".join(md) + "\n")
+    if "after" in runs:
+        _plot_variants(runs["after"]["rows"], args.out / "plots" / "guidance_variants.png")
+    print(f"wrote {args.out / 'guidance.md'}")
+
+
+def _study_sections(runs: dict) -> list[str]:
+    """The before / after / after-without-stop tables, the EE departures and the per-seed transitions."""
+    md: list[str] = []
     if "before" in runs:
         md += [
             "## Before (commit b3cdc62: paper clearance, 2 cm start margin, no protective stop, URDF torques)",
@@ -84,46 +94,54 @@ def main() -> None:
     if "after_nostop" in runs:
         md += ["## After, protective stop off (the same simulator otherwise)", ""]
         md += table(runs["after_nostop"]["rows"], list(runs["after_nostop"]["rows"])) + [""]
-    oracle = args.oracle / "oracle.md"
-    if oracle.is_file():
-        md += ["## Oracle: the expert's EE path with local whole-body collision-aware IK", "",
-               "Per control step: IK to the expert's target, then CBF-QP corrections (EmbodiSteer's metric) while "
-               "the tool stays within 1 cm. Local: it cannot switch to another IK branch (elbow up / down), so a "
-               "contact it cannot avoid may still be avoidable by a planner. `dropped`: the element lies inside "
-               "d_safe of the start pose and the env removes it.", ""]  # fmt: skip
-        md += oracle.read_text().strip().splitlines() + [""]
-    phys = args.physics / "check_physics.log"
-    before = args.physics / "before_default_contacts.json"
-    if phys.is_file():
-        last = json.loads(phys.read_text().strip().splitlines()[-1])["robots"]
-        old = json.loads(before.read_text()) if before.is_file() else {}
-        md += ["## Push test (`embodisteer check-physics`): pan sweep into a 3 cm beam at 0.5 / 2 / 5 rad/s", "",
-               "| arm | max penetration mm, MuJoCo default contacts | max penetration mm, now | pass-through now |",
-               "|---|---|---|---|"]  # fmt: skip
-        for arm, r in last.items():
-            o = old.get(arm, {}).get("max_penetration_mm", "-")
-            md.append(f"| {arm} | {o} | {r['max_penetration_mm']} | {r['pass_through']} |")
-        md += [""]
-    (args.out / "guidance.md").write_text("\n".join(md) + "\n")
-    # Plot: TSR and COR with intervals per variant (after).
-    if "after" in runs:
-        rows = runs["after"]["rows"]
-        names = list(rows)
-        fig, axes = plt.subplots(1, 2, figsize=(11, 3.6))
-        for ax, key in zip(axes, ("tsr", "cor"), strict=True):
-            vals = [rows[n]["all"][key] for n in names]
-            ci = [wilson_interval(v, rows[n]["all"]["n"]) for v, n in zip(vals, names, strict=True)]
-            err = [
-                [v - lo for v, (lo, _) in zip(vals, ci, strict=True)],
-                [hi - v for v, (_, hi) in zip(vals, ci, strict=True)],
-            ]
-            ax.bar(names, vals, yerr=err, capsize=3, color="#4477aa" if key == "tsr" else "#cc6677")
-            ax.set_title(f"{key.upper()} (%), place, ur5/panda/xarm6, 60 episodes, 95 % CI")
-            ax.tick_params(axis="x", rotation=35)
-        fig.tight_layout()
-        (args.out / "plots").mkdir(parents=True, exist_ok=True)
-        fig.savefig(args.out / "plots" / "guidance_variants.png", dpi=110)
-    print(f"wrote {args.out / 'guidance.md'}")
+    return md
+
+
+def _oracle_section(oracle: Path) -> list[str]:
+    """scripts/oracle.py's table with what the oracle is (empty without its output)."""
+    if not oracle.is_file():
+        return []
+    return ["## Oracle: the expert's EE path with local whole-body collision-aware IK", "",
+            "Per control step: IK to the expert's target, then CBF-QP corrections (EmbodiSteer's metric) while "
+            "the tool stays within 1 cm. Local: it cannot switch to another IK branch (elbow up / down), so a "
+            "contact it cannot avoid may still be avoidable by a planner. `dropped`: the element lies inside "
+            "d_safe of the start pose and the env removes it.", "",
+            *oracle.read_text().strip().splitlines(), ""]  # fmt: skip
+
+
+def _physics_section(physics: Path) -> list[str]:
+    """The push test per arm, MuJoCo's default contacts beside the current ones (empty without its log)."""
+    phys, before = physics / "check_physics.log", physics / "before_default_contacts.json"
+    if not phys.is_file():
+        return []
+    last = json.loads(phys.read_text().strip().splitlines()[-1])["robots"]
+    old = json.loads(before.read_text()) if before.is_file() else {}
+    md = ["## Push test (`embodisteer check-physics`): pan sweep into a 3 cm beam at 0.5 / 2 / 5 rad/s", "",
+          "| arm | max penetration mm, MuJoCo default contacts | max penetration mm, now | pass-through now |",
+          "|---|---|---|---|"]  # fmt: skip
+    for arm, r in last.items():
+        o = old.get(arm, {}).get("max_penetration_mm", "-")
+        md.append(f"| {arm} | {o} | {r['max_penetration_mm']} | {r['pass_through']} |")
+    return md + [""]
+
+
+def _plot_variants(rows: dict, path: Path) -> None:
+    """TSR and COR with intervals per variant (the `after` run)."""
+    names = list(rows)
+    fig, axes = plt.subplots(1, 2, figsize=(11, 3.6))
+    for ax, key in zip(axes, ("tsr", "cor"), strict=True):
+        vals = [rows[n]["all"][key] for n in names]
+        ci = [wilson_interval(v, rows[n]["all"]["n"]) for v, n in zip(vals, names, strict=True)]
+        err = [
+            [v - lo for v, (lo, _) in zip(vals, ci, strict=True)],
+            [hi - v for v, (_, hi) in zip(vals, ci, strict=True)],
+        ]
+        ax.bar(names, vals, yerr=err, capsize=3, color="#4477aa" if key == "tsr" else "#cc6677")
+        ax.set_title(f"{key.upper()} (%), place, ur5/panda/xarm6, 60 episodes, 95 % CI")
+        ax.tick_params(axis="x", rotation=35)
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
 
 
 if __name__ == "__main__":

@@ -55,11 +55,15 @@ def select_tasks(results: dict, tasks: list[str], source: str) -> dict:
     keep = lambda d: {t: v for t, v in (d or {}).items() if t in tasks}  # noqa: E731
     return {
         **results,
-        "meta": {**meta, "config": {**meta["config"], "tasks": list(tasks)},
-                 "checkpoints": keep(meta.get("checkpoints")), "recipes": keep(meta.get("recipes"))},
+        "meta": {
+            **meta,
+            "config": {**meta["config"], "tasks": list(tasks)},
+            "checkpoints": keep(meta.get("checkpoints")),
+            "recipes": keep(meta.get("recipes")),
+        },
         "rows": [r for r in results["rows"] if r["task"] in tasks],
         "ablations": [a for a in results.get("ablations", []) if a.get("task") in tasks],
-    }  # fmt: skip
+    }
 
 
 def merge_results(parts: list[dict], sources: list[str]) -> dict:
@@ -94,8 +98,12 @@ def merge_results(parts: list[dict], sources: list[str]) -> dict:
             for p, src in zip(parts, sources, strict=True)
         ],
     }
-    return {"meta": meta, "rows": rows, "ablations": [a for p in parts for a in p.get("ablations", [])],
-            "targets": check_targets(rows)}  # fmt: skip
+    return {
+        "meta": meta,
+        "rows": rows,
+        "ablations": [a for p in parts for a in p.get("ablations", [])],
+        "targets": check_targets(rows),
+    }
 
 
 # Row fields that are means over a row's episodes (the percentages too); pooled by episode count.
@@ -168,7 +176,7 @@ def merge_seed_ranges(parts: list[dict], sources: list[str]) -> dict:
                 "created": p["meta"]["created"],
                 "seeds": p["meta"]["seeds"],
                 "tasks": p["meta"]["config"]["tasks"],
-            }  # fmt: skip
+            }
             for p, src in zip(parts, sources, strict=True)
         ],
     }

@@ -32,8 +32,16 @@ def test_unknown_command_and_every_command_parses(capsys):
 
 
 def test_policy_flags_steering_overrides_and_config_files(tmp_path):
-    command, cfg = parse(["eval", "--policy.path=CKPT", "--policy.device=cuda", "--policy.steering.gamma=2",
-                          "--policy.steering.d_safe=0.07", "--robots=ur5,panda"])  # fmt: skip
+    command, cfg = parse(
+        [
+            "eval",
+            "--policy.path=CKPT",
+            "--policy.device=cuda",
+            "--policy.steering.gamma=2",
+            "--policy.steering.d_safe=0.07",
+            "--robots=ur5,panda",
+        ]
+    )
     assert command == "eval" and isinstance(cfg, EvalCmd)
     assert (cfg.policy.path, cfg.policy.device, cfg.robots) == ("CKPT", "cuda", "ur5,panda")
     assert cfg.overrides == ["--steering.gamma=2", "--steering.d_safe=0.07"]  # as PreTrainedConfig takes them
@@ -55,9 +63,18 @@ def test_reproduce_is_parsed_into_the_python_api_config(tmp_path):
     from lerobot_embodisteer.eval.reproduce import ALL_METHODS, ALL_TASKS, resolved
     from lerobot_embodisteer.policy.configuration_embodisteer import ENV_STATE_CONDITIONINGS, PRESETS
 
-    command, cfg = parse(["reproduce", "--tasks=place,lever", "--checkpoints=place=A,lever=B", "--embed_task=none",
-                          "--ablations=gamma;rho=0.1,1", "--policy.device=cuda", "--policy.steering.gamma=2",
-                          f"--out={tmp_path / 'run'}"])  # fmt: skip
+    command, cfg = parse(
+        [
+            "reproduce",
+            "--tasks=place,lever",
+            "--checkpoints=place=A,lever=B",
+            "--embed_task=none",
+            "--ablations=gamma;rho=0.1,1",
+            "--policy.device=cuda",
+            "--policy.steering.gamma=2",
+            f"--out={tmp_path / 'run'}",
+        ]
+    )
     assert isinstance(cfg, ReproduceConfig) and (cfg.tasks, cfg.checkpoints) == (
         ["place", "lever"],
         {"place": "A", "lever": "B"},

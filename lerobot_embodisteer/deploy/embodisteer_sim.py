@@ -92,12 +92,19 @@ class EmbodisteerSim(Robot):
         self._ended = False
         clear = info.get("min_clearance")
         self.stats = {
-            "arm": self.config.arm, "task": self.config.task, "obstacles": self.config.obstacles,
-            "seed": self.config.seed, "steps": 0, "success": bool(info["is_success"]), "collision": False,
-            "max_reward": float(info["reward"]), "min_clearance": clear, "clamped_steps": 0,
+            "arm": self.config.arm,
+            "task": self.config.task,
+            "obstacles": self.config.obstacles,
+            "seed": self.config.seed,
+            "steps": 0,
+            "success": bool(info["is_success"]),
+            "collision": False,
+            "max_reward": float(info["reward"]),
+            "min_clearance": clear,
+            "clamped_steps": 0,
             "start_tcp": self._obs["agent_pos"][:3].tolist(),
             "object_xyz": self._obs["environment_state"][:3].tolist(),
-        }  # fmt: skip
+        }
         self._connected = True
 
     def hold(self) -> None:

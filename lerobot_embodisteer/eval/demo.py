@@ -14,6 +14,7 @@ from collections.abc import Sequence
 from importlib import resources
 from pathlib import Path
 
+from lerobot_embodisteer.embodiment.registry import robot_name
 from lerobot_embodisteer.sim.protocol import DEFAULT_PROTOCOL, PROTOCOL_LAYOUT
 from lerobot_embodisteer.sim.seeds import EVAL_SEED
 
@@ -66,52 +67,55 @@ def run_demo(
     side_by_side: bool = True,
 ) -> dict:
     """Evaluate ee and embodisteer on the same seeds; returns {"robots", "ee", "embodisteer", "rows", ...}."""
-    from lerobot_embodisteer.eval.report import average
     from lerobot_embodisteer.eval.rollout import PolicyRunner
     from lerobot_embodisteer.eval.runner import evaluate
 
     out = Path(out)
     ckpt = Path(checkpoint) if checkpoint else embedded_checkpoint(task)
     runner = PolicyRunner(ckpt, device, list(overrides))
-    rows = evaluate(
-        ckpt, out, [task], list(robots), ["ee", "embodisteer"], [obstacles], episodes, seed, device,
-        videos=1, progress=progress, runner=runner, batch_size=min(episodes, 10), min_obstacles=1,
-        protocol=protocol,
-    )  # fmt: skip
-    from lerobot_embodisteer.embodiment.registry import robot_name
-
-    result = {"robots": [robot_name(r) for r in robots]}
-    for m in ("ee", "embodisteer"):
-        a = average(rows, method=m)
-        result[m] = {"tsr": round(a["tsr"], 1), "cor": round(a["cor"], 1)}
-    per_episode = [json.loads(x)["n_obstacles"] for x in (out / "episodes.jsonl").read_text().splitlines()]
-    extra = {"obstacles_per_episode": per_episode, "task": task, "obstacles": obstacles, "protocol": protocol,
-             "episodes": episodes, "seeds": [seed, seed + episodes - 1],
-             "checkpoint": str(ckpt), "rows": rows}  # fmt: skip
+    opts = {"videos": 1, "progress": progress, "runner": runner, "protocol": protocol, "min_obstacles": 1}
+    opts["batch_size"] = min(episodes, 10)  # episodes in lockstep, one batched policy call per step
+    methods = ["ee", "embodisteer"]
+    rows = evaluate(ckpt, out, [task], list(robots), methods, [obstacles], episodes, seed, device, **opts)
+    episodes_log = [json.loads(x) for x in (out / "episodes.jsonl").read_text().splitlines()]
+    res = {
+        **_headline(rows, robots),
+        "obstacles_per_episode": [e["n_obstacles"] for e in episodes_log],
+        "task": task,
+        "obstacles": obstacles,
+        "protocol": protocol,
+        "episodes": episodes,
+        "seeds": [seed, seed + episodes - 1],
+        "checkpoint": str(ckpt),
+        "rows": rows,
+    }
     if side_by_side:
         from lerobot_embodisteer.viz.side_by_side import record_pair
 
-        episodes_log = [json.loads(x) for x in (out / "episodes.jsonl").read_text().splitlines()]
-        extra["side_by_side"] = [
-            record_pair(
-                runner,
-                task,
-                r,
-                obstacles,
-                _showcase_seed(episodes_log, robot_name(r), seed),
-                out / "videos",
-                protocol,
-            )  # fmt: skip
-            for r in robots
+        videos = out / "videos"
+        pick = {r: _showcase_seed(episodes_log, robot_name(r), seed) for r in robots}
+        res["side_by_side"] = [
+            record_pair(runner, task, r, obstacles, pick[r], videos, protocol) for r in robots
         ]
     if record:
         from lerobot_embodisteer.viz.recording import record_episode
 
-        rrd = out / f"{task}_{result['robots'][0]}_embodisteer_{Path(obstacles).stem}_{seed}.rrd"
-        extra["rrd"] = record_episode(runner, task, robots[0], "embodisteer", obstacles, seed, rrd,
-                                      protocol=protocol)["rrd"]  # fmt: skip
-    extra["videos"] = sorted(
+        rrd = out / f"{task}_{res['robots'][0]}_embodisteer_{Path(obstacles).stem}_{seed}.rrd"
+        rec = record_episode(runner, task, robots[0], "embodisteer", obstacles, seed, rrd, protocol=protocol)
+        res["rrd"] = rec["rrd"]
+    res["videos"] = sorted(
         str(p) for p in (out / "videos").glob("*.mp4") if not p.name.startswith("side_by_side_")
     )
-    (out / "demo.json").write_text(json.dumps({**result, **extra}, indent=2))
-    return {**result, **extra}
+    (out / "demo.json").write_text(json.dumps(res, indent=2))
+    return res
+
+
+def _headline(rows: list[dict], robots: Sequence[str]) -> dict:
+    """The arms' display names and each method's TSR / COR averaged over them (the demo's last printed line)."""
+    from lerobot_embodisteer.eval.report import average
+
+    head: dict = {"robots": [robot_name(r) for r in robots]}
+    for m in ("ee", "embodisteer"):
+        a = average(rows, method=m)
+        head[m] = {"tsr": round(a["tsr"], 1), "cor": round(a["cor"], 1)}
+    return head

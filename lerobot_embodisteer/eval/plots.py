@@ -48,8 +48,16 @@ def plot_per_arm(rows: Sequence[dict], out_path: str | Path, obstacles: str | No
                 [hi - v for v, (_, hi) in zip(vals, cis, strict=True)],
             ]
             xs = [i + (j - (len(methods) - 1) / 2) * width for i in range(len(robots))]
-            ax.bar(xs, vals, width=width, label=METHOD_NAMES.get(m, m), color=METHOD_COLORS.get(m),
-                   yerr=err, capsize=1.5, error_kw={"elinewidth": 0.6})  # fmt: skip
+            ax.bar(
+                xs,
+                vals,
+                width=width,
+                label=METHOD_NAMES.get(m, m),
+                color=METHOD_COLORS.get(m),
+                yerr=err,
+                capsize=1.5,
+                error_kw={"elinewidth": 0.6},
+            )
             for x, n in zip(xs, ns, strict=True):
                 ax.text(x, 101, str(n), ha="center", va="bottom", fontsize=4)
         ax.set_xticks(range(len(robots)), robots)

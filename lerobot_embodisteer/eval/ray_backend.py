@@ -127,10 +127,21 @@ def _run(ray, todo: list[EvalUnit], ray_args: RayArgs, bar: tqdm) -> None:
 
 
 def evaluate_ray(
-    checkpoint: str, out: str | Path, tasks: Sequence[str], robots: Sequence[str], methods: Sequence[str],
-    obstacles: Sequence[str], episodes: int, seed: int, device: str, overrides: Sequence[str], protocol: str,
-    ray_args: RayArgs, batch_size: int = 1, progress: bool = True,
-) -> list[dict]:  # fmt: skip
+    checkpoint: str,
+    out: str | Path,
+    tasks: Sequence[str],
+    robots: Sequence[str],
+    methods: Sequence[str],
+    obstacles: Sequence[str],
+    episodes: int,
+    seed: int,
+    device: str,
+    overrides: Sequence[str],
+    protocol: str,
+    ray_args: RayArgs,
+    batch_size: int = 1,
+    progress: bool = True,
+) -> list[dict]:
     """`embodisteer eval --backend=ray`: one unit per (task, robot) under OUT/units/, all rows in OUT/summary.json
     (one episode per policy call, as the local `embodisteer eval`: the same rows)."""
     out = Path(out)
@@ -148,7 +159,7 @@ def evaluate_ray(
             list(overrides),
             min(batch_size, episodes),
             protocol,
-        )  # fmt: skip
+        )
         for t in tasks
         for r in robots
     ]

@@ -172,8 +172,9 @@ def main_table(rows: Sequence[dict]) -> str:
                 line[-3] += _interval(avg["tsr"], avg["n_episodes"])
                 if with_cor:
                     line[-1] += _interval(avg["cor"], avg["n_episodes"])
-        for line, m in zip(block, ordered((r["method"] for r in rows if r["obstacles"] == obst), METHOD_ORDER),
-                           strict=True):  # fmt: skip
+        for line, m in zip(
+            block, ordered((r["method"] for r in rows if r["obstacles"] == obst), METHOD_ORDER), strict=True
+        ):
             line += _paper_cells(m, with_cor)
         blocks += block
     return _markdown(header, blocks)
@@ -268,12 +269,25 @@ def ablation_table(rows: Sequence[dict]) -> str:
             ssr = f"{a['ssr']:.1f}" if "ssr" in a else ""
             n = a["n_episodes"]
             body.append(
-                [name, value, METHOD_NAMES.get(method, method), f"{a['tsr']:.1f}{_interval(a['tsr'], n)}",
-                 f"{a['rwd']:.3f}", f"{a['cor']:.1f}{_interval(a['cor'], n)}", ssr, str(n)]
-            )  # fmt: skip
+                [
+                    name,
+                    value,
+                    METHOD_NAMES.get(method, method),
+                    f"{a['tsr']:.1f}{_interval(a['tsr'], n)}",
+                    f"{a['rwd']:.3f}",
+                    f"{a['cor']:.1f}{_interval(a['cor'], n)}",
+                    ssr,
+                    str(n),
+                ]
+            )
     return _markdown(
         ["Ablation", "Value", "Method", "TSR [95 % CI]", "RWD", "COR [95 % CI]", "SSR", "episodes"], body
     )
+
+
+def _target(target: str, goal: str, measured: float | str, ok: bool) -> dict:
+    """One acceptance check as results.json stores it."""
+    return {"target": target, "goal": goal, "measured": measured, "ok": ok}
 
 
 def check_targets(rows: Sequence[dict]) -> list[dict]:
@@ -284,46 +298,39 @@ def check_targets(rows: Sequence[dict]) -> list[dict]:
     ee, es = average(obs_rows, method="ee"), average(obs_rows, method="embodisteer")
     if ee and es:
         rel = 100.0 * (ee["cor"] - es["cor"]) / ee["cor"] if ee["cor"] > 0 else float("nan")
-        out.append(
-            {"target": "COR reduction of embodisteer vs ee, relative (%)", "goal": ">= 60",
-             "measured": round(rel, 1), "ok": rel >= 60.0}
-        )  # fmt: skip
         gain = es["tsr"] - ee["tsr"]
-        out.append(
-            {"target": "TSR gain of embodisteer over ee (points)", "goal": ">= 20",
-             "measured": round(gain, 1), "ok": gain >= 20.0}
-        )  # fmt: skip
         out += [
-            {"target": "paper: TSR gain of embodisteer over ee (points)", "goal": ">= 28.5",
-             "measured": round(gain, 1), "ok": gain >= 28.5},
-            {"target": "paper: embodisteer TSR, averaged over arms and tasks (%)", "goal": ">= 70",
-             "measured": round(es["tsr"], 1), "ok": es["tsr"] >= 70.0},
-            {"target": "paper: embodisteer COR, averaged over arms and tasks (%)", "goal": "<= 10",
-             "measured": round(es["cor"], 1), "ok": es["cor"] <= 10.0},
+            _target("COR reduction of embodisteer vs ee, relative (%)", ">= 60", round(rel, 1), rel >= 60.0),
+            _target("TSR gain of embodisteer over ee (points)", ">= 20", round(gain, 1), gain >= 20.0),
+            _target("paper: TSR gain of embodisteer over ee (points)", ">= 28.5", round(gain, 1), gain >= 28.5),
+            _target("paper: embodisteer TSR, averaged over arms and tasks (%)", ">= 70", round(es["tsr"], 1),
+                    es["tsr"] >= 70.0),
+            _target("paper: embodisteer COR, averaged over arms and tasks (%)", "<= 10", round(es["cor"], 1),
+                    es["cor"] <= 10.0),
         ]  # fmt: skip
     per_method = {m: average(obs_rows, method=m) for m in ordered(r["method"] for r in obs_rows)}
     if es and len(per_method) > 1:
         best = max(per_method, key=lambda m: per_method[m]["tsr"])
+        measured = f"{best} ({per_method[best]['tsr']:.1f})"
+        ok = per_method[best]["tsr"] <= es["tsr"]
         out.append(
-            {"target": "embodisteer has the best average TSR with obstacles", "goal": "embodisteer",
-             "measured": f"{best} ({per_method[best]['tsr']:.1f})", "ok": per_method[best]["tsr"] <= es["tsr"]}
-        )  # fmt: skip
+            _target("embodisteer has the best average TSR with obstacles", "embodisteer", measured, ok)
+        )
     if ee and es:
         robots = ordered(r["robot"] for r in obs_rows)
-        per_arm = {rb: (average(obs_rows, method="embodisteer", robot=rb), average(obs_rows, method="ee", robot=rb))
-                   for rb in robots}  # fmt: skip
+        per_arm = {
+            rb: (average(obs_rows, method="embodisteer", robot=rb), average(obs_rows, method="ee", robot=rb))
+            for rb in robots
+        }
         worse = [rb for rb, (a, b) in per_arm.items() if a and b and a["tsr"] < b["tsr"]]
-        out.append(
-            {"target": "embodisteer TSR >= ee on every arm", "goal": "all arms",
-             "measured": "all arms" if not worse else "below on " + ", ".join(worse), "ok": not worse}
-        )  # fmt: skip
+        measured = "all arms" if not worse else "below on " + ", ".join(worse)
+        out.append(_target("embodisteer TSR >= ee on every arm", "all arms", measured, not worse))
     ee0, j0 = average(rows, method="ee", obstacles="none"), average(rows, method="joint", obstacles="none")
     if ee0 and j0:
         gap = j0["tsr"] - ee0["tsr"]
         out.append(
-            {"target": "without obstacles, joint TSR within 3 points of ee", "goal": ">= -3",
-             "measured": round(gap, 1), "ok": gap >= -3.0}
-        )  # fmt: skip
+            _target("without obstacles, joint TSR within 3 points of ee", ">= -3", round(gap, 1), gap >= -3.0)
+        )
     return out
 
 

@@ -139,8 +139,8 @@ def collect_stage(cfg: ReproduceConfig, task: str) -> Path:
     return root
 
 
-# The paper's observations (wrist RGB + EE state, not the simulator's object poses) at the size measured to train
-# on this CPU (results/training.md: 96 px demos resized to 64, random crop of 90 %).
+# The paper's observations (wrist RGB + EE state, not the simulator's object poses), at a size that trains on a CPU:
+# 96 px demos resized to 64, random crop of 90 % (results/training.md).
 IMAGE_TRAIN_ARGS = (
     f"--policy.input_keys=[{OBS_STATE},{OBS_WRIST_IMAGE}]",
     "--policy.resize_shape=[64,64]",
@@ -184,9 +184,12 @@ def train_stage(cfg: ReproduceConfig, task: str, data_root: Path) -> Path:
     bar = tqdm(total=cfg.steps, desc=f"train {task}", disable=not cfg.progress)
     with open(log_path, "w") as log:
         proc = subprocess.Popen(
-            train_command(cfg, task, data_root, out_dir), stdout=log, stderr=subprocess.STDOUT, env=env,
+            train_command(cfg, task, data_root, out_dir),
+            stdout=log,
+            stderr=subprocess.STDOUT,
+            env=env,
             cwd=cfg.out,
-        )  # fmt: skip
+        )
         while proc.poll() is None:
             time.sleep(2.0)
             bar.n = min(cfg.steps, _train_progress(log_path))
@@ -225,9 +228,19 @@ def eval_units(cfg: ReproduceConfig, ckpts: dict[str, Path]) -> list[EvalUnit]:
 
 def _unit(cfg, ckpt, out, task, robot, methods, obstacles, episodes=None, extra=()) -> EvalUnit:
     return EvalUnit(
-        str(ckpt), str(out), task, robot, list(methods), list(obstacles), episodes or cfg.episodes, cfg.eval_seed,
-        cfg.policy.device, [*cfg.overrides, *extra], cfg.eval_batch, cfg.protocol,
-    )  # fmt: skip
+        str(ckpt),
+        str(out),
+        task,
+        robot,
+        list(methods),
+        list(obstacles),
+        episodes or cfg.episodes,
+        cfg.eval_seed,
+        cfg.policy.device,
+        [*cfg.overrides, *extra],
+        cfg.eval_batch,
+        cfg.protocol,
+    )
 
 
 def ablation_units(cfg: ReproduceConfig, ckpts: dict[str, Path], ab: Ablation) -> list[tuple[str, EvalUnit]]:
@@ -249,7 +262,7 @@ def ablation_units(cfg: ReproduceConfig, ckpts: dict[str, Path], ab: Ablation) -
                 cfg.ablation_episodes,
                 ab.overrides(v),
             ),
-        )  # fmt: skip
+        )
         for v in ab.values
         for t in cfg.ablation_tasks or cfg.tasks
         for r in robots

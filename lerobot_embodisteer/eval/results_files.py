@@ -67,9 +67,14 @@ def checkpoint_recipe(path: str | Path) -> dict:
     if train.is_file():
         t = json.loads(train.read_text())
         pol = t.get("policy", {})
-        out.update(steps=t.get("steps"), batch_size=t.get("batch_size"), lr=pol.get("optimizer_lr"),
-                   # LeRobot saves a run's raw weights as pretrained_model, their EMA as pretrained_model_ema.
-                   preset=pol.get("preset"), ema=bool(t.get("ema")) and path.name != "pretrained_model")  # fmt: skip
+        out.update(
+            steps=t.get("steps"),
+            batch_size=t.get("batch_size"),
+            lr=pol.get("optimizer_lr"),
+            # LeRobot saves a run's raw weights as pretrained_model, their EMA as pretrained_model_ema.
+            preset=pol.get("preset"),
+            ema=bool(t.get("ema")) and path.name != "pretrained_model",
+        )
     # train_config's `steps` is the run's whole schedule; a checkpoint saved before its end knows its own step.
     state = path.parent / "training_state" / "training_step.json"
     if state.is_file():
@@ -134,8 +139,10 @@ def protocol_line(name: str) -> str:
 
     p = get_protocol(name)
     if p.contact_fails:
-        rules = ("success = task done with no obstacle contact at any step (the paper's rule), an episode ends at "
-                 "its first contact")  # fmt: skip
+        rules = (
+            "success = task done with no obstacle contact at any step (the paper's rule), an episode ends at "
+            "its first contact"
+        )
     else:
         rules = "a success after a contact counts (SSR is the contact-free share), protective stop on"
     horizon = f"{p.horizon_s:g} s episodes" if p.horizon_s else "each task's own step limit"

@@ -17,7 +17,7 @@ from dataclasses import replace
 
 import torch
 
-from lerobot_embodisteer.geometry.distance import _EPS, Obstacles, sphere_obstacle_distance
+from lerobot_embodisteer.geometry.distance import EPS, Obstacles, sphere_obstacle_distance
 from lerobot_embodisteer.geometry.kinematics import ArmKinematics, KinematicsState
 
 __all__ = [
@@ -70,7 +70,7 @@ def _nearest_ball(
     near_r = ball_r.unsqueeze(-2).expand(*shape, ball_r.shape[-1]).gather(-1, idx.unsqueeze(-1)).squeeze(-1)
     # The exact distance and normal of sphere_sphere_distance, for the chosen ball.
     rel = centers - near.squeeze(-2)
-    n = (rel.pow(2).sum(-1) + _EPS).sqrt()
+    n = (rel.pow(2).sum(-1) + EPS).sqrt()
     d = torch.where(torch.isfinite(best), n - radii - near_r, math.inf)
     return d, (rel / n.unsqueeze(-1) if normals else None)
 

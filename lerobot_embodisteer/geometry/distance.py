@@ -12,6 +12,8 @@ from dataclasses import dataclass, fields
 import torch
 
 __all__ = [
+    "EPS",
+    "EPS_SQRT",
     "Obstacles",
     "box_local_normal",
     "sphere_box_distance",
@@ -20,8 +22,9 @@ __all__ = [
     "sphere_obstacle_distance",
 ]
 
-_EPS = 1e-12
-_EPS_SQRT = 1e-6
+# Added under square roots so norms stay differentiable at zero; EPS_SQRT = sqrt(EPS) is the norm of a zero vector.
+EPS = 1e-12
+EPS_SQRT = 1e-6
 
 
 @dataclass(frozen=True)
@@ -132,7 +135,7 @@ class Obstacles:
 
 def _safe_norm(v: torch.Tensor) -> torch.Tensor:
     # NaN-free at 0 (a centre exactly on an edge); the 1e-6 offset keeps distances exact to a micron.
-    return (v.pow(2).sum(-1) + _EPS).sqrt()
+    return (v.pow(2).sum(-1) + EPS).sqrt()
 
 
 def box_coordinates(centers: torch.Tensor, box_center: torch.Tensor, box_rot: torch.Tensor) -> torch.Tensor:
@@ -178,7 +181,7 @@ def sphere_box_distance(
     q_out = q.clamp_min(0.0)
     out_norm = _safe_norm(q_out)
     q_max, q_arg = q.max(-1)
-    dist = out_norm - _EPS_SQRT + q_max.clamp_max(0.0) - radii.unsqueeze(-1)
+    dist = out_norm - EPS_SQRT + q_max.clamp_max(0.0) - radii.unsqueeze(-1)
     if not normals:
         return dist, None
     g_box = box_local_normal(u, q_out, out_norm.unsqueeze(-1), q_max.unsqueeze(-1), q_arg.unsqueeze(-1))
@@ -201,7 +204,7 @@ def sphere_capsule_distance(
     """Signed distance sphere -> capsule (segment a-b swept by a radius). -> dist (..., N, O), normal."""
     ab = (b - a).unsqueeze(-3)  # (..., 1, O, 3)
     ap = centers.unsqueeze(-2) - a.unsqueeze(-3)
-    t = ((ap * ab).sum(-1) / (ab * ab).sum(-1).clamp_min(_EPS)).clamp(0.0, 1.0)
+    t = ((ap * ab).sum(-1) / (ab * ab).sum(-1).clamp_min(EPS)).clamp(0.0, 1.0)
     rel = ap - t.unsqueeze(-1) * ab
     n = _safe_norm(rel)
     return n - radii.unsqueeze(-1) - cap_radius.unsqueeze(-2), rel / n.unsqueeze(-1)

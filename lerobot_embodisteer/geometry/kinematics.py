@@ -191,7 +191,7 @@ class ArmKinematics(nn.Module):
         self.register_buffer(
             "sphere_movable", torch.as_tensor(np.asarray(sphere_anchor) >= 1, dtype=torch.bool)
         )
-        self._all_revolute = bool(rev.all())
+        self.all_revolute = bool(rev.all())
 
     @property
     def n_spheres(self) -> int:
@@ -206,7 +206,7 @@ class ArmKinematics(nn.Module):
         qe = q[..., None, None]
         rot = self.m0 + torch.sin(qe) * self.m1 + (1.0 - torch.cos(qe)) * self.m2  # (..., D, 3, 3)
         trans = self.offset_pos.expand(*batch, self.dof, 3, 1)
-        if not self._all_revolute:
+        if not self.all_revolute:
             trans = trans + self.prismatic_dir * qe[..., 0:1, :]
         local = torch.cat([torch.cat([rot, trans], -1), self.bottom_row.expand(*batch, self.dof, 1, 4)], -2)
         tf = self.base_tf.expand(*batch, 4, 4)
@@ -231,7 +231,7 @@ class ArmKinematics(nn.Module):
         joint_axis = (joint_tf[..., :3] @ self.axis_local).squeeze(-1)  # (..., D, 3)
         lin = torch.cross(joint_axis, tcp_pos.unsqueeze(-2) - joint_origin, dim=-1)
         ang = joint_axis
-        if not self._all_revolute:
+        if not self.all_revolute:
             rev = self.is_revolute.unsqueeze(-1)
             lin = torch.where(rev, lin, joint_axis)
             ang = torch.where(rev, ang, torch.zeros_like(ang))
@@ -266,6 +266,6 @@ class ArmKinematics(nn.Module):
         moment = anc @ torch.cross(centers, force, dim=-1)  # (..., D, 3)
         total = anc @ force  # (..., D, 3)
         rev = (state.joint_axis * (moment - torch.cross(state.joint_origin, total, dim=-1))).sum(-1)
-        if self._all_revolute:
+        if self.all_revolute:
             return rev
         return torch.where(self.is_revolute, rev, (state.joint_axis * total).sum(-1))

@@ -117,10 +117,13 @@ def render_model_card(
     context = build_card_context(None, meta, c.input_features, c.output_features)
     context.update(policy_repo_id=c.repo_id, base_model=None)
     data = ModelCardData(
-        license=c.license or "apache-2.0", library_name="lerobot", pipeline_tag="robotics",
+        license=c.license or "apache-2.0",
+        library_name="lerobot",
+        pipeline_tag="robotics",
         tags=sorted({"robotics", "lerobot", "embodisteer", "diffusion-policy", *(c.tags or [])}),
-        model_name="embodisteer", datasets=dataset_repo_id or (meta.repo_id if meta is not None else None),
-    )  # fmt: skip
+        model_name="embodisteer",
+        datasets=dataset_repo_id or (meta.repo_id if meta is not None else None),
+    )
     template = files("lerobot.templates").joinpath("lerobot_modelcard_template.md").read_text("utf-8")
     # Rendered without the Hub's online YAML validation, so saving works offline.
     card = str(ModelCard.from_template(data, template_str=template, **context)).rstrip()

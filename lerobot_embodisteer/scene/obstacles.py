@@ -205,8 +205,15 @@ class Scene:
         d_safe = data.get("d_safe")
         if d_safe is not None:
             d_safe = metres(d_safe, f"{where}.d_safe", positive=False)
-        return Scene(str(data["name"]), tuple(cuboids), tuple(spheres), tuple(capsules),
-                     str(data.get("description", "")), source_file, d_safe)  # fmt: skip
+        return Scene(
+            str(data["name"]),
+            tuple(cuboids),
+            tuple(spheres),
+            tuple(capsules),
+            str(data.get("description", "")),
+            source_file,
+            d_safe,
+        )
 
 
 def list_scenes() -> list[str]:
@@ -242,9 +249,17 @@ def obstacles_from_flat(flat: torch.Tensor) -> Obstacles:
     )
     rot = rc.quaternion_to_matrix(quat / quat.norm(dim=-1, keepdim=True))
     return Obstacles(
-        rows[..., :3], rot, half, valid,
-        *(flat.new_zeros((*flat.shape[:-1], 0, 3)), flat.new_zeros((*flat.shape[:-1], 0)),
-          torch.zeros((*flat.shape[:-1], 0), dtype=torch.bool, device=flat.device)),
-        flat.new_zeros((*flat.shape[:-1], 0, 3)), flat.new_zeros((*flat.shape[:-1], 0, 3)),
-        flat.new_zeros((*flat.shape[:-1], 0)), torch.zeros((*flat.shape[:-1], 0), dtype=torch.bool, device=flat.device),
-    )  # fmt: skip
+        rows[..., :3],
+        rot,
+        half,
+        valid,
+        *(
+            flat.new_zeros((*flat.shape[:-1], 0, 3)),
+            flat.new_zeros((*flat.shape[:-1], 0)),
+            torch.zeros((*flat.shape[:-1], 0), dtype=torch.bool, device=flat.device),
+        ),
+        flat.new_zeros((*flat.shape[:-1], 0, 3)),
+        flat.new_zeros((*flat.shape[:-1], 0, 3)),
+        flat.new_zeros((*flat.shape[:-1], 0)),
+        torch.zeros((*flat.shape[:-1], 0), dtype=torch.bool, device=flat.device),
+    )

@@ -36,9 +36,13 @@ class Cameras:
             if r.scene.ngeom >= r.scene.maxgeom:
                 break
             mujoco.mjv_initGeom(
-                r.scene.geoms[r.scene.ngeom], mujoco.mjtGeom.mjGEOM_SPHERE, np.array([radius, 0.0, 0.0]),
-                np.asarray(pos, dtype=np.float64), np.eye(3).reshape(-1), np.asarray(rgba, dtype=np.float32),
-            )  # fmt: skip
+                r.scene.geoms[r.scene.ngeom],
+                mujoco.mjtGeom.mjGEOM_SPHERE,
+                np.array([radius, 0.0, 0.0]),
+                np.asarray(pos, dtype=np.float64),
+                np.eye(3).reshape(-1),
+                np.asarray(rgba, dtype=np.float32),
+            )
             r.scene.ngeom += 1
         return r.render().copy()
 

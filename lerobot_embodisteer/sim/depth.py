@@ -5,10 +5,10 @@ intrinsics (vertical field of view) and extrinsics (its world pose), and runs th
 (`lerobot_embodisteer.scene.point_cloud`): crop to the workspace above the table, voxel downsampling, and the
 fixed-size padded layout (beyond max_points, the points nearest the arm's spheres are kept).
 Two masks come from the segmentation render: the robot's own pixels (its model at the measured joints, what a
-robot self-filter renders; the collision spheres are no substitute, measured: spheres grown by 3 cm still left the
-closed fingertips in the cloud, since the gripper's spheres model the fingers fully open, and deleted every
-obstacle point within 3 cm of the arm, exactly where guidance needs them), and the task's own objects (the part to
-pick, the fixture it goes to), as a manipulation system segments what it is told to touch. Nothing else is taken
+robot self-filter renders; the collision spheres are no substitute: the gripper's spheres model the fingers fully
+open, so spheres grown enough to remove the closed fingertips also remove the obstacle points next to the arm,
+exactly where guidance needs them), and the task's own objects (the part to pick, the fixture it goes to), as a
+manipulation system segments what it is told to touch. Nothing else is taken
 from the simulator's ground truth: the obstacles are what the cameras see of them (no hidden faces, no occluded
 parts).
 """

@@ -35,9 +35,15 @@ def unsafe_cuboids(world: World, kin, q: np.ndarray | None, scene: Scene) -> set
 
 
 def draw_obstacles(
-    world: World, kin, q: np.ndarray | None, layout: str | Scene, task: Task, params: dict,
-    rng: np.random.Generator, min_obstacles: int = 0,
-) -> tuple[Scene, list[str]]:  # fmt: skip
+    world: World,
+    kin,
+    q: np.ndarray | None,
+    layout: str | Scene,
+    task: Task,
+    params: dict,
+    rng: np.random.Generator,
+    min_obstacles: int = 0,
+) -> tuple[Scene, list[str]]:
     """Apply the episode's obstacles to the world; returns the scene and the names of the cuboids removed (only
     ever for `random`)."""
     if isinstance(layout, Scene):

@@ -104,10 +104,20 @@ def build_gripper_spec(gripper: GripperDescriptor, camera_fovy: float = 80.0) ->
     act.forcelimited = 1
     act.forcerange = [-_FINGER_FORCE, _FINGER_FORCE]
     pos, quat = pose_quat(gripper.tcp)
-    base.add_site(name=TCP_SITE, pos=pos.tolist(), quat=quat.tolist(), size=[0.005, 0.005, 0.005],
-                  rgba=[1, 0, 0, 0.0], group=3)  # fmt: skip
+    base.add_site(
+        name=TCP_SITE,
+        pos=pos.tolist(),
+        quat=quat.tolist(),
+        size=[0.005, 0.005, 0.005],
+        rgba=[1, 0, 0, 0.0],
+        group=3,
+    )
     cam_m = gripper.camera.matrix()
     flip = np.diag([1.0, -1.0, -1.0])  # camera looks along -z of its frame: turn it to the gripper's +z
-    base.add_camera(name=WRIST_CAM, pos=cam_m[:3, 3].tolist(), quat=mat_to_quat(cam_m[:3, :3] @ flip).tolist(),
-                    fovy=camera_fovy)  # fmt: skip
+    base.add_camera(
+        name=WRIST_CAM,
+        pos=cam_m[:3, 3].tolist(),
+        quat=mat_to_quat(cam_m[:3, :3] @ flip).tolist(),
+        fovy=camera_fovy,
+    )
     return spec

@@ -144,8 +144,8 @@ LAYOUTS: dict[str, tuple[str, ...]] = {
 }
 
 
-# d_safe (m) per built-in layout. One value for all: the per-element sweep that would justify 0.07 / 0.10 m for
-# some (as the paper's layouts) is not measured yet; a scene YAML sets its own with `d_safe:`.
+# d_safe (m) per built-in layout: one margin for all, so the layouts differ only in their obstacles; a scene YAML
+# sets its own with `d_safe:`.
 LAYOUT_D_SAFE: dict[str, float] = {"random": 0.05, **{name: 0.05 for name in LAYOUTS}, **TASK_LAYOUT_D_SAFE}
 
 

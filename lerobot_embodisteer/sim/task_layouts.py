@@ -80,8 +80,11 @@ def _clear_of_path(box: Cuboid, outward: np.ndarray, path: np.ndarray) -> Cuboid
         if not len(low) or float(_footprint_distance(box, low).min()) >= TOOL_RADIUS + TOOL_GAP:
             return box
         x, y, z = box.pose.xyz
-        box = Cuboid(box.name, Pose((x + STEP_OUT * outward[0], y + STEP_OUT * outward[1], z), box.pose.rpy),
-                     box.half_extents)  # fmt: skip
+        box = Cuboid(
+            box.name,
+            Pose((x + STEP_OUT * outward[0], y + STEP_OUT * outward[1], z), box.pose.rpy),
+            box.half_extents,
+        )
     return box
 
 

@@ -1,4 +1,4 @@
-"""What the fused joint-space step needs from one arm, derived once from its `ArmKinematics` and cached on it.
+"""What the fused joint-space step needs from one arm, derived once from its `ArmKinematics` and cached per arm.
 
 The link transforms as a linear form in (sin q, cos q, q) with every joint frame re-chosen so its axis is z, the
 base folded into the first joint (world frame), the movable spheres as one (4 D, Nm) matrix, and small constants.
@@ -6,11 +6,16 @@ base folded into the first joint (world frame), the movable spheres as one (4 D,
 
 from __future__ import annotations
 
+from weakref import WeakKeyDictionary
+
 import torch
 
 from lerobot_embodisteer.geometry.kinematics import ArmKinematics
 
 __all__ = ["ArmConstants"]
+
+# kin -> its constants, dropped with the arm (the constants hold no reference back to it).
+_CONSTANTS: WeakKeyDictionary[ArmKinematics, ArmConstants] = WeakKeyDictionary()
 
 
 def _axis_frames(axes: torch.Tensor) -> torch.Tensor:
@@ -27,7 +32,7 @@ def _axis_frames(axes: torch.Tensor) -> torch.Tensor:
 
 
 class ArmConstants:
-    """What the fused step needs from one arm, built once per `ArmKinematics` (dtype/device) and cached on it."""
+    """What the fused step needs from one arm, built once per `ArmKinematics` (dtype/device) and cached."""
 
     def __init__(self, kin: ArmKinematics) -> None:
         dtype, device = kin.base_tf.dtype, kin.base_tf.device
@@ -74,10 +79,9 @@ class ArmConstants:
     @staticmethod
     def of(kin: ArmKinematics) -> ArmConstants:
         """The cached constants of kin (rebuilt if its buffers moved to another dtype/device)."""
-        arm = kin.__dict__.get("_fused_constants")
+        arm = _CONSTANTS.get(kin)
         if arm is None or arm.eye3.dtype != kin.base_tf.dtype or arm.eye3.device != kin.base_tf.device:
-            arm = ArmConstants(kin)
-            kin.__dict__["_fused_constants"] = arm
+            arm = _CONSTANTS[kin] = ArmConstants(kin)
         return arm
 
     def constant(self, key: tuple, build) -> torch.Tensor:

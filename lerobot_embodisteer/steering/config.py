@@ -6,6 +6,7 @@ from dataclasses import dataclass
 from typing import Literal
 
 from lerobot_embodisteer.geometry.clearance import SOFT_MINS
+from lerobot_embodisteer.obs_keys import OBS_D_SAFE, OBS_JOINT_POS, OBS_OBSTACLE_POINTS, OBS_OBSTACLES
 
 __all__ = [
     "SteeringConfig",
@@ -42,21 +43,21 @@ class SteeringConfig:
     # Arm: a registered name (`embodisteer robots`) or a descriptor YAML path.
     robot: str | None = None
     # Obstacles: read from this batch key when present (flat cuboids, K x 10), else from `scene`.
-    obstacles_key: str = "observation.obstacles"
+    obstacles_key: str = OBS_OBSTACLES
     # The scene's safety margin (m, shape (B, 1)) when the batch carries it (the simulator does).
-    d_safe_key: str = "observation.d_safe"
+    d_safe_key: str = OBS_D_SAFE
     # Perceived obstacles: a point cloud (B, P, 3) or (B, P, 4) rows [x, y, z, valid] in the obstacles' frame (a
     # calibrated depth camera; the simulator's --env.obstacle_source=depth), added to any cuboids. Each point is a
     # ball of point_radius (m). point_self_inflate (m): drop the points inside the arm's own spheres grown by this
     # much, for clouds that still hold the robot (None = the cloud is already self-filtered, as the simulator's).
-    points_key: str = "observation.obstacle_points"
+    points_key: str = OBS_OBSTACLE_POINTS
     point_radius: float = 0.01  # m, the radius of the ball each perceived point stands for
     # M, grow the arm's spheres by this to drop its own points (None: off)
     point_self_inflate: float | None = None
     # A scene name (configs/scenes) or YAML path, used when the batch carries no obstacles.
     scene: str | None = None
     # Current arm joint positions (rad), shape (B, D).
-    joint_state_key: str = "observation.joint_pos"
+    joint_state_key: str = OBS_JOINT_POS
     # Joint-space lifting.
     alpha: float = 0.1  # noise-initialisation scale
     lambda_pinv: float = 1e-3  # damping of J+ = J^T (J J^T + lambda I)^-1

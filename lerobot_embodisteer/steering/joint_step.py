@@ -22,7 +22,7 @@ from dataclasses import dataclass
 import torch
 
 from lerobot_embodisteer.geometry.clearance import FAR_M, topk_soft_min
-from lerobot_embodisteer.geometry.distance import _EPS, _EPS_SQRT, Obstacles, box_local_normal
+from lerobot_embodisteer.geometry.distance import EPS, EPS_SQRT, Obstacles, box_local_normal
 from lerobot_embodisteer.geometry.kinematics import ArmKinematics, KinematicsState
 from lerobot_embodisteer.steering.arm_constants import ArmConstants
 from lerobot_embodisteer.steering.codec import ActionCodec
@@ -100,7 +100,7 @@ class ChunkFrameKinematics:
             self.base = _rows(base, horizon)
             self.p0, self.r0 = _rows(base_pos, horizon), _rows(base_rot, horizon)  # (N, 3), (N, 3, 3)
         self.c0, self.c_sin, self.c_cos, self.c_lin = coef.unbind(0)
-        self.prismatic = not kin._all_revolute
+        self.prismatic = not kin.all_revolute
         # The codec's maps between normalised actions and chunk-frame poses (decode / encode).
         self.rows = codec.chunk_rows(self.p0, self.r0) if codec is not None else None
         self.boxes_only, self.n_box = True, 0
@@ -140,7 +140,7 @@ class ChunkFrameKinematics:
         self.box_half = self.obstacles.box_half.unsqueeze(-1)  # (N, O, 3, 1)
         # Distance offset per (cuboid, sphere): radius + the norm's epsilon; padding cuboids read +inf.
         pad = torch.where(self.obstacles.box_valid, 0.0, -math.inf).to(c.dtype)  # (N, O)
-        self.radius_pad = (self.arm.sphere_radius + _EPS_SQRT) + pad.unsqueeze(-1)  # (N, O, Nm)
+        self.radius_pad = (self.arm.sphere_radius + EPS_SQRT) + pad.unsqueeze(-1)  # (N, O, Nm)
 
     # -- kinematics ----------------------------------------------------------------------------------------------
     def fk(self, q: torch.Tensor) -> FrameState:
@@ -248,7 +248,7 @@ class ChunkFrameKinematics:
         # Box coordinates of every sphere for every cuboid, (N, O, 3, Nm): reductions run over the short axis.
         u = torch.bmm(self.box_inv_t, centers).view(-1, self.n_box, 3, centers.shape[-1])
         qv = u.abs() - self.box_half
-        out_norm = (qv.clamp_min(0.0).square().sum(-2) + _EPS).sqrt()
+        out_norm = (qv.clamp_min(0.0).square().sum(-2) + EPS).sqrt()
         d, box = ((out_norm + qv.amax(-2).clamp_max(0.0)) - self.radius_pad).min(1)  # (N, Nm)
         h, w, idx, d_k = topk_soft_min(d.clamp_max(FAR_M), k, tau, form, first)
         return h, _Query(centers, u, box, idx, torch.where(d_k < FAR_M, w, 0.0))
@@ -262,7 +262,7 @@ class ChunkFrameKinematics:
         u = query.u[rows, box, :, idx]  # (N, k, 3)
         qv = u.abs() - self.obstacles.box_half[rows, box]
         q_out = qv.clamp_min(0.0)
-        out_norm = (q_out.square().sum(-1, keepdim=True) + _EPS).sqrt()
+        out_norm = (q_out.square().sum(-1, keepdim=True) + EPS).sqrt()
         q_max, q_arg = qv.max(-1, keepdim=True)
         axes = self.arm.constant(("axes",), lambda: torch.arange(3, device=u.device))
         g_box = box_local_normal(u, q_out, out_norm, q_max, q_arg, axes)

@@ -45,11 +45,14 @@ def _log_obstacles(rec, flat: np.ndarray) -> None:
     rec.log(
         "world/obstacles",
         rr.Boxes3D(
-            centers=rows[:, :3], half_sizes=rows[:, 7:10], quaternions=quat_xyzw, colors=[[140, 140, 160, 160]],
+            centers=rows[:, :3],
+            half_sizes=rows[:, 7:10],
+            quaternions=quat_xyzw,
+            colors=[[140, 140, 160, 160]],
             fill_mode="solid",
         ),
         static=True,
-    )  # fmt: skip
+    )
 
 
 class RerunRecorder(EpisodeHook):
@@ -116,8 +119,12 @@ class RerunRecorder(EpisodeHook):
         d_safe = sim.scene.safety_margin if self.d_safe is None else self.d_safe
         rec.log(
             "world/arm/spheres",
-            rr.Points3D(ks.sphere_centers[0].numpy(), radii=self.kin.sphere_radius.numpy(), colors=clearance_colors(d, d_safe)),
-        )  # fmt: skip
+            rr.Points3D(
+                ks.sphere_centers[0].numpy(),
+                radii=self.kin.sphere_radius.numpy(),
+                colors=clearance_colors(d, d_safe),
+            ),
+        )
         links = torch.cat([ks.joint_origin[0], ks.tcp_pos[0][None]]).numpy()
         rec.log("world/arm/links", rr.LineStrips3D([links], colors=[[90, 90, 90]], radii=0.01))
         rec.log("metrics/min_clearance_m", rr.Scalars(float(d.min())))
@@ -158,7 +165,6 @@ def record_episode(
 
     The episode is the one `embodisteer eval --batch_size 1` runs for this seed (the same loop and noise)."""
     import gymnasium as gym
-    import rerun as rr
     from tqdm import tqdm
 
     from lerobot_embodisteer.sim.control import control_mode_for, wrist_image_size
@@ -168,18 +174,18 @@ def record_episode(
     runner.configure(method, robot, proto.task_guidance(task))
     policy = runner.policy
     env = gym.make(
-        gym_id(task), robot=robot, obstacles=obstacles, control_mode=control_mode_for(method, robot),
-        image_size=wrist_image_size(policy.config.image_features), render_size=render_size,
-        min_obstacles=1 if obstacles == "random" else 0, protocol=protocol,
+        gym_id(task),
+        robot=robot,
+        obstacles=obstacles,
+        control_mode=control_mode_for(method, robot),
+        image_size=wrist_image_size(policy.config.image_features),
+        render_size=render_size,
+        min_obstacles=1 if obstacles == "random" else 0,
+        protocol=protocol,
         max_episode_steps=proto.horizon_steps(task),
-    )  # fmt: skip
-    rec = rr.RecordingStream("embodisteer", recording_id=f"{task}-{robot}-{method}-{obstacles}-{seed}")
+    )
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    rec.save(path)
-    rec.log("world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
-    rec.log("world/table", rr.Boxes3D(centers=[[0.5, 0.0, -0.01]], half_sizes=[[0.6, 0.8, 0.01]],
-                                      colors=[[200, 190, 170]], fill_mode="solid"), static=True)  # fmt: skip
+    rec = _open_recording(path, f"{task}-{robot}-{method}-{obstacles}-{seed}")
     recorder = RerunRecorder(rec, runner, frames)
     bar = tqdm(
         total=env.spec.max_episode_steps,
@@ -199,6 +205,24 @@ def record_episode(
         rec.flush()
         rec.disconnect()
     return {**record.to_dict(), "chunks": recorder.n_chunks, "rrd": str(path)}
+
+
+def _open_recording(path: Path, recording_id: str):
+    """A rerun recording saved to `path`, with the world frame (z up) and the table logged."""
+    import rerun as rr
+
+    rec = rr.RecordingStream("embodisteer", recording_id=recording_id)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    rec.save(path)
+    rec.log("world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
+    table = rr.Boxes3D(
+        centers=[[0.5, 0.0, -0.01]],
+        half_sizes=[[0.6, 0.8, 0.01]],
+        colors=[[200, 190, 170]],
+        fill_mode="solid",
+    )
+    rec.log("world/table", table, static=True)
+    return rec
 
 
 def _base_chunk(policy, batch: dict, noise: torch.Tensor):

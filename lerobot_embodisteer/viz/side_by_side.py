@@ -115,8 +115,15 @@ def record_pair(
     proto, label = get_protocol(protocol), robot_name(robot)
     views = []
     for method in methods:
-        env = gym.make(gym_id(task), robot=robot, obstacles=obstacles, control_mode=control_mode_for(method, robot),
-                       min_obstacles=1, protocol=protocol, max_episode_steps=proto.horizon_steps(task))  # fmt: skip
+        env = gym.make(
+            gym_id(task),
+            robot=robot,
+            obstacles=obstacles,
+            control_mode=control_mode_for(method, robot),
+            min_obstacles=1,
+            protocol=protocol,
+            max_episode_steps=proto.horizon_steps(task),
+        )
         runner.configure(method, robot, proto.task_guidance(task))
         hook = LabelledFrames(f"{label}  |  {'EmbodiSteer' if method == 'embodisteer' else method.upper()}")
         labels = {"task": task, "robot": label, "method": method, "obstacles": obstacles}
@@ -133,6 +140,12 @@ def record_pair(
     small = [Image.fromarray(f).resize((f.shape[1] // 3, f.shape[0] // 3)) for f in frames[::5]]
     small[0].save(stem.with_suffix(".gif"), save_all=True, append_images=small[1:], duration=500, loop=0)
     return {
-        "mp4": str(stem.with_suffix(".mp4")), "png": str(stem.with_suffix(".png")), "gif": str(stem.with_suffix(".gif")),
-        "seed": seed, **{m: {"success": v.record.success, "collision": v.record.collision} for m, v in zip(methods, views, strict=True)},
-    }  # fmt: skip
+        "mp4": str(stem.with_suffix(".mp4")),
+        "png": str(stem.with_suffix(".png")),
+        "gif": str(stem.with_suffix(".gif")),
+        "seed": seed,
+        **{
+            m: {"success": v.record.success, "collision": v.record.collision}
+            for m, v in zip(methods, views, strict=True)
+        },
+    }

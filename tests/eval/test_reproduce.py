@@ -13,10 +13,20 @@ from lerobot_embodisteer.sim.seeds import EVAL_SEED
 
 def _cfg(out: Path, **kw) -> ReproduceConfig:
     base = dict(
-        out=out, tasks=["place"], robots=["ur5"], methods=["ee", "embodisteer"], obstacles=["none", "random"],
-        episodes=1, demos=3, preset="tiny", steps=4, batch_size=4, ablations=["gamma=0,1"], progress=False,
+        out=out,
+        tasks=["place"],
+        robots=["ur5"],
+        methods=["ee", "embodisteer"],
+        obstacles=["none", "random"],
+        episodes=1,
+        demos=3,
+        preset="tiny",
+        steps=4,
+        batch_size=4,
+        ablations=["gamma=0,1"],
+        progress=False,
         overrides=["--n_action_steps=16"],
-    )  # fmt: skip
+    )
     base.update(kw)
     return ReproduceConfig(**base)
 

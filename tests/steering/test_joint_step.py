@@ -1,6 +1,6 @@
 """The fused joint-space step (steering.joint_step) against the same step composed from the general modules.
 
-The reference below is the sampler's step as it was written before the fused kernel: world-frame kinematics
+The reference below composes the step from the general modules: world-frame kinematics
 (`ArmKinematics.forward`), `pose_twist`, `lift_update`, `clearance_and_grad`, `cbf_correction`, the codec. Both
 must agree to 1e-9 in float64 on random inputs, for every joint-space method and soft minimum, on a 7-DoF arm and
 on the toy arm (prismatic joint, fixed links, odd axes); and one eager step must stay within its op budget.
@@ -35,8 +35,8 @@ from lerobot_embodisteer.steering.sampler import ArmProblem, _JointStep, steer_c
 
 F64 = torch.float64
 H = 16
-# Top-level aten ops of one eager reverse step (B = 1, H = 16, Panda, 4 cuboids), views included, measured when the
-# fused step landed (71 / 115 / 188; 189 after it reused geometry's soft minimum) plus a little headroom, so a change that adds work fails here.
+# Top-level aten ops of one eager reverse step (B = 1, H = 16, Panda, 4 cuboids), views included, with a few ops of
+# headroom: a change that adds work to the step fails here.
 OP_BUDGET = {"joint": 75, "embodisteer_inactive": 120, "embodisteer_active": 195}
 
 

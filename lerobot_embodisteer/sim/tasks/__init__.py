@@ -25,9 +25,22 @@ from lerobot_embodisteer.sim.tasks.place import PlaceTask
 from lerobot_embodisteer.sim.tasks.plan import Keyframe, expert_actions
 
 __all__ = [
-    "CLOSED", "ENV_STATE_DIM", "ENV_STATE_NAMES", "OPEN", "R_HOME", "TASK_PREFIX", "TASKS", "Keyframe",
-    "LeverTask", "MugTask", "PlaceTask", "Task", "expert_actions", "home_rot", "make_task",
-]  # fmt: skip
+    "CLOSED",
+    "ENV_STATE_DIM",
+    "ENV_STATE_NAMES",
+    "OPEN",
+    "R_HOME",
+    "TASK_PREFIX",
+    "TASKS",
+    "Keyframe",
+    "LeverTask",
+    "MugTask",
+    "PlaceTask",
+    "Task",
+    "expert_actions",
+    "home_rot",
+    "make_task",
+]
 
 TASKS: dict[str, type[Task]] = {"place": PlaceTask, "lever": LeverTask, "mug": MugTask}
 

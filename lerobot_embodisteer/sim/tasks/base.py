@@ -11,9 +11,20 @@ import numpy as np
 from lerobot_embodisteer.sim._math import mat_to_quat, rot_z
 
 __all__ = [
-    "CLOSED", "ENV_STATE_DIM", "ENV_STATE_NAMES", "OPEN", "R_HOME", "TASK_PREFIX", "Task", "box", "cylinder", "home_rot",
-    "pose7", "staged_pick_place", "yaw_quat",
-]  # fmt: skip
+    "CLOSED",
+    "ENV_STATE_DIM",
+    "ENV_STATE_NAMES",
+    "OPEN",
+    "R_HOME",
+    "TASK_PREFIX",
+    "Task",
+    "box",
+    "cylinder",
+    "home_rot",
+    "pose7",
+    "staged_pick_place",
+    "yaw_quat",
+]
 
 # TCP orientation at the start: approach axis down, fingers opening along world y, camera towards the robot.
 R_HOME = np.array([[0.0, -1.0, 0.0], [-1.0, 0.0, 0.0], [0.0, 0.0, -1.0]])
@@ -44,17 +55,29 @@ def pose7(pos: np.ndarray, rot_or_quat: np.ndarray) -> np.ndarray:
 def box(body, name, pos, half, rgba, **kw) -> mujoco.MjsGeom:
     """A box geom of the task's collision group on `body`."""
     return body.add_geom(
-        name=name, type=mujoco.mjtGeom.mjGEOM_BOX, pos=list(pos), size=list(half), rgba=list(rgba),
-        contype=_GROUP_TASK, conaffinity=_GROUP_TASK, **kw,
-    )  # fmt: skip
+        name=name,
+        type=mujoco.mjtGeom.mjGEOM_BOX,
+        pos=list(pos),
+        size=list(half),
+        rgba=list(rgba),
+        contype=_GROUP_TASK,
+        conaffinity=_GROUP_TASK,
+        **kw,
+    )
 
 
 def cylinder(body, name, pos, radius, half_h, rgba, **kw) -> mujoco.MjsGeom:
     """A z-axis cylinder geom of the task's collision group on `body`."""
     return body.add_geom(
-        name=name, type=mujoco.mjtGeom.mjGEOM_CYLINDER, pos=list(pos), size=[radius, half_h, 0.0],
-        rgba=list(rgba), contype=_GROUP_TASK, conaffinity=_GROUP_TASK, **kw,
-    )  # fmt: skip
+        name=name,
+        type=mujoco.mjtGeom.mjGEOM_CYLINDER,
+        pos=list(pos),
+        size=[radius, half_h, 0.0],
+        rgba=list(rgba),
+        contype=_GROUP_TASK,
+        conaffinity=_GROUP_TASK,
+        **kw,
+    )
 
 
 class Task:

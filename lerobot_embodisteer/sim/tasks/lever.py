@@ -31,13 +31,32 @@ class LeverTask(Task):
     def build(self, scene):
         f = self._fixture(scene, "faucet")
         box(f, TASK_PREFIX + "faucet_base", (0, 0, 0.01), (0.035, 0.035, 0.01), (0.6, 0.6, 0.65, 1))
-        cylinder(f, TASK_PREFIX + "faucet_post", (0, 0, (0.02 + self.AXIS_Z) / 2), 0.014, (self.AXIS_Z - 0.02) / 2,
-             (0.7, 0.7, 0.75, 1))  # fmt: skip
+        cylinder(
+            f,
+            TASK_PREFIX + "faucet_post",
+            (0, 0, (0.02 + self.AXIS_Z) / 2),
+            0.014,
+            (self.AXIS_Z - 0.02) / 2,
+            (0.7, 0.7, 0.75, 1),
+        )
         h = f.add_body(name=TASK_PREFIX + "handle", pos=[0, 0, self.AXIS_Z])
-        h.add_joint(name=TASK_PREFIX + "hinge", type=mujoco.mjtJoint.mjJNT_HINGE, axis=[0, 0, 1],
-                    range=[-0.05, self.MAX_ANGLE], damping=0.2, frictionloss=0.03, armature=0.002)  # fmt: skip
-        box(h, TASK_PREFIX + "handle_bar", (self.LENGTH / 2, 0, 0), (self.LENGTH / 2, 0.008, 0.008),
-             (0.15, 0.35, 0.8, 1), mass=0.05)  # fmt: skip
+        h.add_joint(
+            name=TASK_PREFIX + "hinge",
+            type=mujoco.mjtJoint.mjJNT_HINGE,
+            axis=[0, 0, 1],
+            range=[-0.05, self.MAX_ANGLE],
+            damping=0.2,
+            frictionloss=0.03,
+            armature=0.002,
+        )
+        box(
+            h,
+            TASK_PREFIX + "handle_bar",
+            (self.LENGTH / 2, 0, 0),
+            (self.LENGTH / 2, 0.008, 0.008),
+            (0.15, 0.35, 0.8, 1),
+            mass=0.05,
+        )
         cylinder(
             h,
             TASK_PREFIX + "handle_knob",

@@ -41,8 +41,14 @@ class MugTask(Task):
             b, TASK_PREFIX + "mug_body", (0, 0, 0), self.MUG_R, self.MUG_HALF_H, (0.9, 0.9, 0.85, 1), mass=0.1
         )
         g.condim, g.friction = 4, [1.0, 0.01, 0.001]
-        box(b, TASK_PREFIX + "mug_handle", (self.MUG_R + 0.012, 0, 0.0), (0.012, 0.005, 0.022),
-             (0.9, 0.9, 0.85, 1), mass=0.01)  # fmt: skip
+        box(
+            b,
+            TASK_PREFIX + "mug_handle",
+            (self.MUG_R + 0.012, 0, 0.0),
+            (0.012, 0.005, 0.022),
+            (0.9, 0.9, 0.85, 1),
+            mass=0.01,
+        )
         d = self._fixture(scene, "dispenser")
         cylinder(
             d,

@@ -33,13 +33,24 @@ class PlaceTask(Task):
         g.condim, g.friction = 4, [1.0, 0.01, 0.001]
         s = self._fixture(scene, "slot")
         a, t, h = self.SLOT_INNER, self.WALL_HALF_T, self.WALL_HALF_H
-        for i, (pos, half) in enumerate([
-            ((a + t, 0, h), (t, a + 2 * t, h)), ((-a - t, 0, h), (t, a + 2 * t, h)),
-            ((0, a + t, h), (a, t, h)), ((0, -a - t, h), (a, t, h)),
-        ]):  # fmt: skip
+        for i, (pos, half) in enumerate(
+            [
+                ((a + t, 0, h), (t, a + 2 * t, h)),
+                ((-a - t, 0, h), (t, a + 2 * t, h)),
+                ((0, a + t, h), (a, t, h)),
+                ((0, -a - t, h), (a, t, h)),
+            ]
+        ):
             box(s, f"{TASK_PREFIX}slot_wall{i}", pos, half, (0.3, 0.3, 0.35, 1))
-        s.add_geom(name=TASK_PREFIX + "slot_floor", type=mujoco.mjtGeom.mjGEOM_BOX, pos=[0, 0, 0.0005],
-                   size=[a, a, 0.0005], rgba=[0.2, 0.6, 0.3, 1], contype=0, conaffinity=0)  # fmt: skip
+        s.add_geom(
+            name=TASK_PREFIX + "slot_floor",
+            type=mujoco.mjtGeom.mjGEOM_BOX,
+            pos=[0, 0, 0.0005],
+            size=[a, a, 0.0005],
+            rgba=[0.2, 0.6, 0.3, 1],
+            contype=0,
+            conaffinity=0,
+        )
 
     def bind(self, model):
         self._block = model.geom(TASK_PREFIX + "block_geom").id

@@ -63,9 +63,15 @@ def expert_actions(
 
 
 def pick_and_place(
-    obj_xy, grasp_yaw: float, grasp_z: float, target_xy, place_yaw: float, approach_z: float, release_z: float,
+    obj_xy,
+    grasp_yaw: float,
+    grasp_z: float,
+    target_xy,
+    place_yaw: float,
+    approach_z: float,
+    release_z: float,
     travel_z: float,
-) -> list[Keyframe]:  # fmt: skip
+) -> list[Keyframe]:
     """Above the object, down (slowly the last bit), close, lift to travel height, over the target, down to
     `approach_z` then slowly to `release_z`, open, back up."""
     (ox, oy), (tx, ty) = obj_xy, target_xy
