@@ -13,7 +13,8 @@ from lerobot_embodisteer.geometry.kinematics import ArmKinematics
 from lerobot_embodisteer.scene.obstacles import Scene
 
 __all__ = [
-    "STOP_FORCE_N", "STOP_TRACKING_RAD", "cuboids_inside_margin", "finger_contacts", "protective_stop_reason",
+    "STOP_FORCE_N", "STOP_TRACKING_RAD", "classify_contacts", "contact_force_depth", "cuboids_inside_margin",
+    "finger_contacts", "finger_contacts_masked", "geom_mask", "pair_classes", "protective_stop_reason",
     "robot_obstacle_contacts", "sphere_min_clearance",
 ]  # fmt: skip
 
@@ -37,12 +38,59 @@ def robot_obstacle_contacts(
     )
     if len(hits) == 0:
         return False, 0.0, 0.0
+    return True, *contact_force_depth(model, data, hits)
+
+
+def pair_classes(ngeom: int, *groups: tuple[np.ndarray, np.ndarray]) -> np.ndarray:
+    """(ngeom, ngeom) int8 table: k + 1 where a geom pair is (a, b) or (b, a) of the k-th (mask_a, mask_b) group."""
+    table = np.zeros((ngeom, ngeom), dtype=np.int8)
+    for k, (a, b) in enumerate(groups):
+        pair = np.outer(a, b)
+        # A later group wins a pair that is in two groups (the env's groups are disjoint).
+        table[pair | pair.T] = k + 1
+    return table
+
+
+def classify_contacts(data: mujoco.MjData, table: np.ndarray) -> np.ndarray | None:
+    """The `pair_classes` class of each active contact (0: none), or None when no contact has a class.
+
+    One table lookup per physics substep: it replaces two mask scans per class (the env asks after every substep)."""
+    n = data.ncon
+    if n == 0:
+        return None
+    g = data.contact.geom[:n]
+    cls = table[g[:, 0], g[:, 1]]
+    return cls if cls.any() else None
+
+
+def contact_force_depth(model: mujoco.MjModel, data: mujoco.MjData, hits: np.ndarray) -> tuple[float, float]:
+    """The summed normal force (N) of the contacts `hits` (indices, in order) and their deepest penetration (m)."""
     force = np.zeros(6)
     total = 0.0
-    for i in hits:
+    for i in hits:  # a handful of contacts at most: mj_contactForce has no batched form
         mujoco.mj_contactForce(model, data, int(i), force)
         total += abs(force[0])  # normal component
-    return True, total, float(-data.contact.dist[hits].min())
+    return total, float(-data.contact.dist[hits].min())
+
+
+def geom_mask(ngeom: int, geom_ids) -> np.ndarray:
+    """(ngeom,) bool mask of the given geom ids."""
+    mask = np.zeros(ngeom, dtype=bool)
+    mask[np.asarray(geom_ids, dtype=np.int64).reshape(-1)] = True
+    return mask
+
+
+def finger_contacts_masked(
+    data: mujoco.MjData, finger_masks: list[np.ndarray], target_mask: np.ndarray
+) -> tuple[bool, bool]:
+    """`finger_contacts` with (ngeom,) bool masks of the left / right finger and of the target geoms."""
+    if data.ncon == 0:
+        return False, False
+    g = data.contact.geom[: data.ncon]
+    a, b = g[:, 0], g[:, 1]
+    ta, tb = target_mask[a], target_mask[b]
+    left, right = (bool(((fm[a] & tb) | (fm[b] & ta)).any()) for fm in finger_masks)
+    return left, right
 
 
 def finger_contacts(data: mujoco.MjData, finger_geoms: list[np.ndarray], geom_ids) -> tuple[bool, bool]:

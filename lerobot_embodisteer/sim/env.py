@@ -45,11 +45,14 @@ from lerobot_embodisteer.sim.arm import (
 )
 from lerobot_embodisteer.sim.cameras import Cameras
 from lerobot_embodisteer.sim.contacts import (
+    classify_contacts,
     closest_sphere,
+    contact_force_depth,
     cuboids_inside_margin,
-    finger_contacts,
+    finger_contacts_masked,
+    geom_mask,
+    pair_classes,
     protective_stop_reason,
-    robot_obstacle_contacts,
     sphere_min_clearance,
 )
 from lerobot_embodisteer.sim.depth import OBSTACLE_SOURCES, DepthSensor, DepthSettings
@@ -134,6 +137,7 @@ class EmbodiSteerEnv(gym.Env):
         self._stop_reason: str | None = None
         self.dropped_obstacles = []
         self._clearance_obstacles: tuple = (None, None)  # (scene, its float64 Obstacles) for min_clearance
+        self._flat_cuboids: tuple = (None, None)  # (scene, its observation vector) for _obs
         self.task = self.task_obj.description
         self.task_description = self.task_obj.description
         self.embodiment = None if robot == FLOATING else sim_embodiment(robot, base_rule)
@@ -198,6 +202,14 @@ class EmbodiSteerEnv(gym.Env):
             )
             self._arm_geom = w.robot_geom & ~gripper_body
         self._counts_fixture = bool(self._fixture_geom.any())  # read at every physics substep
+        # Asked after every physics substep with contacts: one (ngeom, ngeom) lookup classifies them all (class 1:
+        # robot-obstacle, 2: arm-fixture) instead of two mask scans per class. Geom ids never change after build.
+        groups = [(w.robot_geom, w.obst_geom)]
+        if self._counts_fixture:
+            groups.append((self._arm_geom, self._fixture_geom))
+        self._contact_class = pair_classes(self.model.ngeom, *groups)
+        self._finger_masks = [geom_mask(self.model.ngeom, fg) for fg in w.finger_geoms]
+        self._target_masks: dict[tuple[int, ...], np.ndarray] = {}  # finger_contacts' geom ids -> mask
 
     # ----- state --------------------------------------------------------------------------------------------
     def tcp_pos(self) -> np.ndarray:
@@ -241,23 +253,34 @@ class EmbodiSteerEnv(gym.Env):
 
     def finger_contacts(self, *geom_ids: int) -> tuple[bool, bool]:
         """Whether the left / right finger touches any of the given geoms."""
-        return finger_contacts(self.data, self.world.finger_geoms, geom_ids)
+        key = tuple(int(g) for g in np.asarray(geom_ids).reshape(-1))
+        target = self._target_masks.get(key)
+        if target is None:  # a task asks for the same geoms every step: their mask is built once
+            target = self._target_masks[key] = geom_mask(self.model.ngeom, key)
+        return finger_contacts_masked(self.data, self._finger_masks, target)
 
     def _robot_obstacle_contact(self) -> bool:
         """Whether a robot geom touches an obstacle now; also tracks this step's largest force and penetration."""
-        hit, force, depth = robot_obstacle_contacts(
-            self.model, self.data, self.world.robot_geom, self.world.obst_geom
-        )
+        cls = classify_contacts(self.data, self._contact_class)
+        if cls is None:  # the common case: contacts, but none of the robot with an obstacle or a fixture wall
+            return False
+        hit, force, depth = self._class_force_depth(cls, 1)
         self._step_obstacle_hit |= hit
         if self._counts_fixture:
-            hit_f, force_f, depth_f = robot_obstacle_contacts(
-                self.model, self.data, self._arm_geom, self._fixture_geom
-            )
+            hit_f, force_f, depth_f = self._class_force_depth(cls, 2)
+            # Summed in this order (obstacles, then fixture): the same floats as two separate scans.
             hit, force, depth = hit or hit_f, force + force_f, max(depth, depth_f)
         if hit:
             self._step_impulse += force * PHYSICS_DT
             self._step_penetration = max(self._step_penetration, depth)
         return hit
+
+    def _class_force_depth(self, cls: np.ndarray, k: int) -> tuple[bool, float, float]:
+        """Whether any contact has class k, their summed normal force (N) and deepest penetration (m)."""
+        hits = np.flatnonzero(cls == k)
+        if len(hits) == 0:
+            return False, 0.0, 0.0
+        return True, *contact_force_depth(self.model, self.data, hits)
 
     # ----- obstacles ----------------------------------------------------------------------------------------
     def _apply_scene(self, scene: Scene) -> None:
@@ -386,9 +409,7 @@ class EmbodiSteerEnv(gym.Env):
             "agent_pos": agent,
             "environment_state": self.task_obj.env_state(self.model, self.data).astype(np.float32),
             "obstacles": (
-                self.scene.flat_cuboids(self.max_cuboids)
-                if self._depth is None
-                else np.zeros(self.max_cuboids * CUBOID_DIM)
+                self._scene_vector() if self._depth is None else np.zeros(self.max_cuboids * CUBOID_DIM)
             ).astype(np.float32),
             "d_safe": np.array([self.scene.safety_margin], dtype=np.float32),
         }
@@ -409,6 +430,12 @@ class EmbodiSteerEnv(gym.Env):
         if pixels:
             obs["pixels"] = pixels
         return obs
+
+    def _scene_vector(self) -> np.ndarray:
+        """The scene's flat cuboid vector, built once per scene (a frozen Scene: its identity is its content)."""
+        if self._flat_cuboids[0] is not self.scene:
+            self._flat_cuboids = (self.scene, self.scene.flat_cuboids(self.max_cuboids))
+        return self._flat_cuboids[1]
 
     def step(self, action):
         a = np.asarray(action, dtype=np.float64).reshape(-1)
