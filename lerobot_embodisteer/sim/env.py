@@ -224,6 +224,11 @@ class EmbodiSteerEnv(gym.Env):
         """Measured opening width (m): twice the finger travel."""
         return float(self.data.qpos[self.world.finger_qadr] + self.data.qpos[self.world.finger_qadr_r])
 
+    @property
+    def depth_sensor(self) -> DepthSensor | None:
+        """The depth cameras of obstacle_source="depth" (None otherwise)."""
+        return self._depth
+
     def joint_pos(self) -> np.ndarray:
         """Arm joint positions (D,) in descriptor order (empty for the floating gripper)."""
         if self.embodiment is None:
@@ -312,6 +317,8 @@ class EmbodiSteerEnv(gym.Env):
         if seed is None:
             seed = int(self.np_random.integers(0, 2**31 - 1))
         self.episode_seed = int(seed)
+        if self._depth is not None:
+            self._depth.reseed(self.episode_seed)  # the sensor faults' noise and calibration error follow the seed
         m, d = self.model, self.data
         mujoco.mj_resetData(m, d)
         task_rng = np.random.default_rng([self.episode_seed, 0])
