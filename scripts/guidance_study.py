@@ -41,7 +41,7 @@ def instrument(runner: PolicyRunner, departures: dict) -> None:
             return original(batch, noise=noise, timings=timings, trace=trace)
         b = batch[OBS_STATE].shape[0]
         if noise is None:  # drawn exactly as sample_chunk would: the episodes equal uninstrumented ones
-            device, dtype = policy._device_dtype()
+            device, dtype = policy.device_dtype()
             noise = torch.randn(b, policy.config.horizon, 10, device=device, dtype=dtype)
         res = original(batch, noise=noise, timings=timings, trace=trace)
         method = st.method

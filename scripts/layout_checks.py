@@ -56,8 +56,7 @@ def expert(task: str, robot: str, obstacles: str, seeds: list[int], protocol: st
         rec = run_episodes([env], ExpertActor(tail=_TAIL), [s], dict(task=task, robot=robot, method="expert",
                            obstacles=obstacles))[0]  # fmt: skip
         out.append({"seed": s, "success": rec.success, "collision": rec.collision, "n": rec.n_obstacles,
-                    "dropped": len(rec.dropped_obstacles), "inside": bool(env._start_clearance is not None
-                    and env._start_clearance < env.scene.safety_margin)})  # fmt: skip
+                    "dropped": len(rec.dropped_obstacles), "inside": rec.started_inside_margin})  # fmt: skip
     env.close()
     return out
 

@@ -22,8 +22,10 @@ import torch
 from lerobot_embodisteer.geometry.clearance import clearance_and_grad
 from lerobot_embodisteer.scene.obstacles import Scene
 from lerobot_embodisteer.sim._math import axis_angle_to_mat
+from lerobot_embodisteer.sim.contacts import cuboids_inside_margin
 from lerobot_embodisteer.sim.env import EmbodiSteerEnv
 from lerobot_embodisteer.sim.layouts import ELEMENTS, LAYOUT_D_SAFE, START_MARGIN
+from lerobot_embodisteer.sim.world import cuboids_near_robot
 from lerobot_embodisteer.steering.cbf import cbf_correction, task_metric
 from lerobot_embodisteer.steering.ik import solve_ik
 
@@ -34,16 +36,16 @@ def oracle_targets(
     env: EmbodiSteerEnv, obst, pos, rot, d_safe: float, tol: float, iters: int = 20
 ) -> np.ndarray:
     """Joint targets reaching (pos, rot) with every movable sphere >= d_safe from obst, tool within tol."""
-    kin = env._kin
+    kin, lower, upper = env.driver.kin, env.driver.lower_t, env.driver.upper_t
     p_t, r_t = torch.as_tensor(pos, dtype=torch.float64), torch.as_tensor(rot, dtype=torch.float64)
-    q = solve_ik(kin, p_t, r_t, torch.as_tensor(env.joint_pos()), env._lower_t, env._upper_t, iters=30)
+    q = solve_ik(kin, p_t, r_t, torch.as_tensor(env.joint_pos()), lower, upper, iters=30)
     for _ in range(iters):
         h, grad, st = clearance_and_grad(kin, q, obst, form="topk_exact")
         if float(h) >= d_safe:
             break
         dq = cbf_correction(grad, torch.as_tensor(d_safe - float(h), dtype=torch.float64),
                             task_metric(st.jacobian, 1.0, 0.1, 0.01)).clamp(-0.1, 0.1)  # fmt: skip
-        q_new = torch.maximum(torch.minimum(q + dq, env._upper_t), env._lower_t)
+        q_new = torch.maximum(torch.minimum(q + dq, upper), lower)
         if float((kin(q_new).tcp_pos - p_t).norm()) > tol:
             break  # avoiding more would leave the task's tolerance
         q = q_new
@@ -60,7 +62,9 @@ def run(robot: str, task: str, element: str, seeds: list[int], tol: float, stop:
         rng = np.random.default_rng([seed, 1])
         scene = Scene("oracle", (ELEMENTS[element](env.task_obj.keypoints(env._params), rng),), d_safe=d_safe)
         env.set_obstacles(scene)
-        if env._obstacles_near_robot(START_MARGIN) or env._obstacles_inside_margin(scene):
+        if cuboids_near_robot(env.world, START_MARGIN) or cuboids_inside_margin(
+            env.driver.kin, env.joint_pos(), scene
+        ):
             eps.append({"seed": seed, "dropped": True})
             continue
         obst = scene.obstacles(torch.float64)

@@ -92,7 +92,7 @@ def time_method(policy, batch: dict, method: str, repeats: int, compile: bool = 
             sync()
             t0 = time.perf_counter()
             t_enc = time.perf_counter()
-            policy.diffusion._prepare_global_conditioning(policy._inner_obs(batch, policy.config.n_obs_steps))
+            policy.global_conditioning(batch)
             sync()
             enc_ms = 1e3 * (time.perf_counter() - t_enc)
             res = policy.sample_chunk(batch, timings=True)

@@ -151,7 +151,8 @@ class EmbodiSteerPolicy(DiffusionPolicy):
             scene = load_scene(scene)
         self._scene_obstacles, self._scene_d_safe = scene.obstacles(), scene.safety_margin
 
-    def _device_dtype(self) -> tuple[torch.device, torch.dtype]:
+    def device_dtype(self) -> tuple[torch.device, torch.dtype]:
+        """Where the U-Net's weights live and their dtype (what noise and observations are cast to)."""
         p = next(self.diffusion.parameters())
         return p.device, p.dtype
 
@@ -197,6 +198,10 @@ class EmbodiSteerPolicy(DiffusionPolicy):
         self.state_codec.check_ready()
         if self.env_codec is not None:
             self.env_codec.check_ready()
+
+    def global_conditioning(self, batch: dict[str, Tensor]) -> Tensor:
+        """The U-Net's global conditioning (the observation encoder's output) of a stacked observation batch."""
+        return self.diffusion._prepare_global_conditioning(self._inner_obs(batch, self.config.n_obs_steps))
 
     def _inner_obs(self, batch: dict[str, Tensor], n_obs: int) -> dict[str, Tensor]:
         if self.config.is_absolute:  # as the stock pipeline normalised it
@@ -280,7 +285,7 @@ class EmbodiSteerPolicy(DiffusionPolicy):
         """The arm and world of one call; without base_pos (absolute actions) the chunk frame is FK(q)."""
         steering = self.config.steering
         emb = self.embodiment()
-        device, dtype = self._device_dtype()
+        device, dtype = self.device_dtype()
         # (B, D), checked by validate_observation
         q = joint_positions(batch, steering.joint_state_key).to(device=device, dtype=dtype)
         scene_d_safe: float | Tensor = DEFAULT_D_SAFE
@@ -323,13 +328,13 @@ class EmbodiSteerPolicy(DiffusionPolicy):
         """One full chunk (B, H, ...) for stacked observations (B, n_obs, ...), with the configured steering."""
         self._check_ready()
         steering = self.config.steering
-        device, dtype = self._device_dtype()
+        device, dtype = self.device_dtype()
         states = batch[OBS_STATE].to(dtype)
         b = states.shape[0]
         # Relative actions are relative to the latest observed pose; absolute ones need no base (chunk frame: FK).
         base_pos, base_rot = (None, None) if self.config.is_absolute else state_pose(states[:, -1])[:2]
         dm = self.diffusion
-        cond = dm._prepare_global_conditioning(self._inner_obs(batch, self.config.n_obs_steps))
+        cond = self.global_conditioning(batch)
         n_rows = b * get_method(steering.method).rows_per_chunk(steering)
         shape = (n_rows, self.config.horizon, self.config.action_dim)
         if noise is None:

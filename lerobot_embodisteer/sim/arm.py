@@ -134,6 +134,29 @@ def build_arm_spec(emb: Embodiment, gripper_spec: mujoco.MjSpec | None = None) -
         raise ValueError(
             f"{desc.name}: base_link {desc.base_link!r} or flange_link {desc.flange_link!r} not in the model"
         )
+    arm_joints = _strip_to_arm(spec, emb, root, flange)
+    # Gripper at the flange.
+    gspec = gripper_spec if gripper_spec is not None else build_gripper_spec(emb.gripper)
+    pos, quat = pose_quat(desc.flange_to_gripper)
+    flange.add_frame(pos=pos.tolist(), quat=quat.tolist()).attach_body(
+        gspec.body(GRIPPER_ROOT), GRIPPER_PREFIX, ""
+    )
+    for b in _subtree(root):
+        b.gravcomp = 1.0
+    # Servo gains from the joint-space inertia at q_start (standalone compile of the arm on its own).
+    m = spec.copy().compile()
+    d = mujoco.MjData(m)
+    d.qpos[[m.jnt_qposadr[m.joint(jn).id] for jn in arm_joints]] = emb.q_start
+    mujoco.mj_forward(m, d)
+    actuators = _add_servos(spec, emb, arm_joints, m, d)
+    _exclude_self_contacts(spec, root, arm_joints, m, d)
+    robot_bodies = [b.name for b in _subtree(root)]
+    return ArmBuild(spec, desc.base_link, arm_joints, actuators, robot_bodies)
+
+
+def _strip_to_arm(spec: mujoco.MjSpec, emb: Embodiment, root, flange) -> list[str]:
+    """Delete what is not the arm (vendor hands, actuators, passive joints); limits and damping on its joints."""
+    desc = emb.descriptor
     for child in list(flange.bodies):  # vendor hands, tool frames below the flange
         spec.delete(child)
     for items in (spec.actuators, spec.sensors, spec.equalities, spec.tendons, spec.excludes, spec.pairs):
@@ -156,30 +179,23 @@ def build_arm_spec(emb: Embodiment, gripper_spec: mujoco.MjSpec | None = None) -
         else:
             j.limited = 1
             j.range = [float(emb.lower[i]), float(emb.upper[i])]
-    # Gripper at the flange.
-    gspec = gripper_spec if gripper_spec is not None else build_gripper_spec(emb.gripper)
-    pos, quat = pose_quat(desc.flange_to_gripper)
-    flange.add_frame(pos=pos.tolist(), quat=quat.tolist()).attach_body(
-        gspec.body(GRIPPER_ROOT), GRIPPER_PREFIX, ""
-    )
-    for b in _subtree(root):
-        b.gravcomp = 1.0
-    # Servo gains from the joint-space inertia at q_start (standalone compile of the arm on its own).
-    m = spec.copy().compile()
-    d = mujoco.MjData(m)
-    qadr = [m.jnt_qposadr[m.joint(jn).id] for jn in arm_joints]
-    dadr = [m.jnt_dofadr[m.joint(jn).id] for jn in arm_joints]
-    d.qpos[qadr] = emb.q_start
-    mujoco.mj_forward(m, d)
+    return arm_joints
+
+
+def _add_servos(spec: mujoco.MjSpec, emb: Embodiment, arm_joints: list[str], m, d) -> list[str]:
+    """One position servo per joint, tuned to its inertia at q_start (m, d: the arm compiled alone there)."""
     full = np.zeros((m.nv, m.nv))
     mujoco.mj_fullM(m, d, full)
+    dadr = [m.jnt_dofadr[m.joint(jn).id] for jn in arm_joints]
     w = 2 * np.pi * _SERVO_HZ
-    actuators = []
-    if desc.rated_torque is not None:  # the arm's rated torques replace the model file's effort limits
-        for jn, t in zip(arm_joints, desc.rated_torque, strict=True):
+    if (
+        emb.descriptor.rated_torque is not None
+    ):  # the arm's rated torques replace the model file's effort limits
+        for jn, t in zip(arm_joints, emb.descriptor.rated_torque, strict=True):
             joint = spec.joint(jn)
             joint.actfrclimited = mujoco.mjtLimited.mjLIMITED_TRUE
             joint.actfrcrange = [-float(t), float(t)]
+    actuators = []
     for i, jn in enumerate(arm_joints):
         mii = float(full[dadr[i], dadr[i]])
         act = spec.add_actuator(name=f"act_{jn}", target=jn, trntype=mujoco.mjtTrn.mjTRN_JOINT)
@@ -190,20 +206,22 @@ def build_arm_spec(emb: Embodiment, gripper_spec: mujoco.MjSpec | None = None) -
             act.ctrllimited = 1
             act.ctrlrange = [float(emb.lower[i]), float(emb.upper[i])]
         actuators.append(act.name)
-    # Self-contacts: exclude bodies on the same or adjacent links (the gripper counts as the flange's link).
+    return actuators
+
+
+def _exclude_self_contacts(spec: mujoco.MjSpec, root, arm_joints: list[str], m, d) -> None:
+    """Exclude bodies on the same or adjacent links (the gripper counts as the flange's link), and bodies that
+    touch each other at q_start anyway (overlapping vendor meshes; m, d: the arm compiled alone there)."""
     seg = _segments(root, arm_joints)
     names = sorted(seg, key=lambda n: (seg[n], n))
     for a_i, a in enumerate(names):
         for b in names[a_i + 1 :]:
             if abs(seg[a] - seg[b]) <= 1:
                 spec.add_exclude(bodyname1=a, bodyname2=b)
-    # Bodies that touch each other at q_start anyway (overlapping vendor meshes): exclude too.
     for c in d.contact[: d.ncon]:
         b1, b2 = m.body(m.geom_bodyid[c.geom1]).name, m.body(m.geom_bodyid[c.geom2]).name
         if b1 != b2 and not (abs(seg.get(b1, 0) - seg.get(b2, 0)) <= 1):
             spec.add_exclude(bodyname1=b1, bodyname2=b2)
-    robot_bodies = [b.name for b in _subtree(root)]
-    return ArmBuild(spec, desc.base_link, arm_joints, actuators, robot_bodies)
 
 
 def attach_arm(scene: mujoco.MjSpec, build: ArmBuild, placement: Pose) -> None:

@@ -71,6 +71,29 @@ def build_gripper_spec(gripper: GripperDescriptor, camera_fovy: float = 80.0) ->
         if box.name.startswith("finger"):
             continue
         _box_geom(base, box.name, box.center, box.half_extents, _GRIP_RGBA, _MASS.get(box.name, 0.05))
+    _add_fingers(spec, base, fingers, travel)
+    pos, quat = pose_quat(gripper.tcp)
+    base.add_site(
+        name=TCP_SITE,
+        pos=pos.tolist(),
+        quat=quat.tolist(),
+        size=[0.005, 0.005, 0.005],
+        rgba=[1, 0, 0, 0.0],
+        group=3,
+    )
+    cam_m = gripper.camera.matrix()
+    flip = np.diag([1.0, -1.0, -1.0])  # camera looks along -z of its frame: turn it to the gripper's +z
+    base.add_camera(
+        name=WRIST_CAM,
+        pos=cam_m[:3, 3].tolist(),
+        quat=mat_to_quat(cam_m[:3, :3] @ flip).tolist(),
+        fovy=camera_fovy,
+    )
+    return spec
+
+
+def _add_fingers(spec: mujoco.MjSpec, base, fingers: list, travel: float) -> None:
+    """The two sliding fingers (left = +x), coupled to move together, and the position servo that drives them."""
     fingers.sort(key=lambda b: -b.center[0])  # left = +x, right = -x
     for box, body_name, joint_name in zip(fingers, FINGER_BODIES, FINGER_JOINTS, strict=True):
         sign = 1.0 if box.center[0] >= 0 else -1.0
@@ -103,21 +126,3 @@ def build_gripper_spec(gripper: GripperDescriptor, camera_fovy: float = 80.0) ->
     act.ctrlrange = [0.0, 2.0 * travel]
     act.forcelimited = 1
     act.forcerange = [-_FINGER_FORCE, _FINGER_FORCE]
-    pos, quat = pose_quat(gripper.tcp)
-    base.add_site(
-        name=TCP_SITE,
-        pos=pos.tolist(),
-        quat=quat.tolist(),
-        size=[0.005, 0.005, 0.005],
-        rgba=[1, 0, 0, 0.0],
-        group=3,
-    )
-    cam_m = gripper.camera.matrix()
-    flip = np.diag([1.0, -1.0, -1.0])  # camera looks along -z of its frame: turn it to the gripper's +z
-    base.add_camera(
-        name=WRIST_CAM,
-        pos=cam_m[:3, 3].tolist(),
-        quat=mat_to_quat(cam_m[:3, :3] @ flip).tolist(),
-        fovy=camera_fovy,
-    )
-    return spec

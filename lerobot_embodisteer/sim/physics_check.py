@@ -18,6 +18,7 @@ from lerobot_embodisteer.config_files import Pose
 from lerobot_embodisteer.geometry.distance import sphere_obstacle_distance
 from lerobot_embodisteer.scene.obstacles import Cuboid, Scene
 from lerobot_embodisteer.sim.env import CONTROL_HZ, EmbodiSteerEnv
+from lerobot_embodisteer.sim.world import cuboids_near_robot
 
 __all__ = ["push_test", "MAX_PENETRATION_MM", "SPEEDS"]
 
@@ -58,7 +59,7 @@ def _beam(env: EmbodiSteerEnv, sign: float) -> tuple[int, float, Cuboid] | None:
             env.set_obstacles(Scene("push_test", (beam,)))
             if (
                 float(d_start.min()) > 0.01
-                and not env._obstacles_near_robot(0.01)
+                and not cuboids_near_robot(env.world, 0.01)
                 and float(d_sweep.min()) < -0.02
             ):
                 return j, ahead, beam

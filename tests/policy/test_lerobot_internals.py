@@ -22,7 +22,7 @@ def _model() -> DiffusionModel:
 
 
 def test_global_conditioning_is_the_flattened_state_history():
-    """`EmbodiSteerPolicy.sample_chunk` calls DiffusionModel._prepare_global_conditioning (private)."""
+    """`EmbodiSteerPolicy.global_conditioning` calls DiffusionModel._prepare_global_conditioning (private)."""
     dm = _model()
     batch = {OBS_STATE: torch.randn(2, 2, 3), OBS_ENV_STATE: torch.randn(2, 2, 4)}
     cond = dm._prepare_global_conditioning(batch)
