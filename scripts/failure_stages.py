@@ -13,10 +13,11 @@ percentile of its second difference per step, m). The last line is a JSON summar
 
 from __future__ import annotations
 
-import argparse
 import json
+from dataclasses import dataclass
 from pathlib import Path
 
+import draccus
 import numpy as np
 import torch
 
@@ -68,24 +69,49 @@ def _stage(rec) -> str:
     return "never grasped" if r < 0.4 else "grasped, not placed" if r < 0.8 else "placed, not released"
 
 
+@dataclass
+class FailureStagesArgs:
+    """The policy, task and embodiment to roll out, and how many seeds."""
+
+    task: str  # place | lever | mug
+    checkpoint: Path  # the policy's checkpoint folder
+    episodes: int = 50  # episodes (seeds from --seed), no obstacles
+    seed: int = 1000  # first seed
+    batch: int = 10  # episodes run in lockstep
+    n_action_steps: int = 4  # actions executed per chunk
+    robot: str = "floating"  # floating or a registered arm
+    method: str | None = None  # deployment method on an arm (default: none on the floating gripper, else ee)
+
+
 def main() -> None:
+    """Roll out, print one JSON line per episode and a summary line."""
+    args = draccus.parse(FailureStagesArgs)
+    method = args.method or ("none" if args.robot == "floating" else "ee")
+    rows = _rollouts(args, method)
+    fails = [r for r in rows if r["stage"] != "success"]
+    groups = {"success": [r for r in rows if r["stage"] == "success"], "failure": fails}
+    stages = {k: sum(r["stage"] == k for r in rows) for k in dict.fromkeys(r["stage"] for r in rows)}
+    dist = np.array([r["object_target_xy_m"] for r in fails]) if fails else np.zeros(0)
+    print(json.dumps({
+        "task": args.task, "robot": args.robot, "method": method, "checkpoint": str(args.checkpoint),
+        "episodes": len(rows), "stages": stages,
+        "failed_final_xy_m_median": float(np.median(dist)) if len(dist) else None,
+        "failed_final_xy_m_p10_p90": [float(np.percentile(dist, 10)), float(np.percentile(dist, 90))] if len(dist) else None,
+        "failed_upright_fraction": float(np.mean([r["object_up"] > 0.95 for r in fails])) if fails else None,
+        "command_jerk_p95_m_median": {
+            k: float(np.median([r["command_jerk_p95_m"] for r in group])) for k, group in groups.items() if group
+        },
+    }))  # fmt: skip
+
+
+def _rollouts(args: FailureStagesArgs, method: str) -> list[dict]:
+    """One row per episode (printed as it ends): stage reached, final object pose, IK and tracking errors."""
     import gymnasium as gym
 
     from lerobot_embodisteer.eval.rollout import PolicyRunner
     from lerobot_embodisteer.sim.control import control_mode_for
     from lerobot_embodisteer.sim.registration import gym_id
 
-    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--task", required=True)
-    p.add_argument("--checkpoint", required=True, type=Path)
-    p.add_argument("--episodes", type=int, default=50)
-    p.add_argument("--seed", type=int, default=1000)
-    p.add_argument("--batch", type=int, default=10)
-    p.add_argument("--n-action-steps", type=int, default=4)
-    p.add_argument("--robot", default="floating", help="floating (default) or a registered arm")
-    p.add_argument("--method", default=None, help="deployment method on an arm (default: none / ee)")
-    args = p.parse_args()
-    method = args.method or ("none" if args.robot == "floating" else "ee")
     runner = PolicyRunner(args.checkpoint, overrides=[f"--n_action_steps={args.n_action_steps}"])
     runner.configure(method, args.robot)
     mode = control_mode_for(method, args.robot)
@@ -114,20 +140,7 @@ def main() -> None:
             print(json.dumps(row), flush=True)
     for env in envs:
         env.close()
-    fails = [r for r in rows if r["stage"] != "success"]
-    groups = {"success": [r for r in rows if r["stage"] == "success"], "failure": fails}
-    stages = {k: sum(r["stage"] == k for r in rows) for k in dict.fromkeys(r["stage"] for r in rows)}
-    dist = np.array([r["object_target_xy_m"] for r in fails]) if fails else np.zeros(0)
-    print(json.dumps({
-        "task": args.task, "robot": args.robot, "method": method, "checkpoint": str(args.checkpoint),
-        "episodes": len(rows), "stages": stages,
-        "failed_final_xy_m_median": float(np.median(dist)) if len(dist) else None,
-        "failed_final_xy_m_p10_p90": [float(np.percentile(dist, 10)), float(np.percentile(dist, 90))] if len(dist) else None,
-        "failed_upright_fraction": float(np.mean([r["object_up"] > 0.95 for r in fails])) if fails else None,
-        "command_jerk_p95_m_median": {
-            k: float(np.median([r["command_jerk_p95_m"] for r in group])) for k, group in groups.items() if group
-        },
-    }))  # fmt: skip
+    return rows
 
 
 if __name__ == "__main__":

@@ -1,14 +1,15 @@
 """Write results/guidance.md and results/plots/guidance_*.png from the guidance-study, oracle and physics outputs.
 
-python scripts/guidance_report.py --study outputs/guidance --oracle outputs/oracle --out results
+python scripts/guidance_report.py --study=outputs/guidance --oracle=outputs/oracle --out=results
 """
 
 from __future__ import annotations
 
-import argparse
 import json
+from dataclasses import dataclass
 from pathlib import Path
 
+import draccus
 import matplotlib
 
 matplotlib.use("Agg")
@@ -42,14 +43,20 @@ def table(rows: dict, names: list[str]) -> list[str]:
     return out
 
 
+@dataclass
+class GuidanceReportArgs:
+    """Where the study outputs are and where the report goes."""
+
+    study: Path = Path("outputs/guidance")  # scripts/guidance_study.py runs: before/, after/, after_nostop/
+    oracle: Path = Path("outputs/oracle")  # scripts/oracle.py's folder (oracle.md)
+    # `embodisteer check-physics` output: check_physics.log (and before_default_contacts.json)
+    physics: Path = Path("outputs/physics")
+    out: Path = Path("results")  # folder of guidance.md and plots/
+
+
 def main() -> None:
     """Read the study outputs and write the report."""
-    p = argparse.ArgumentParser(description=__doc__)
-    p.add_argument("--study", type=Path, default=Path("outputs/guidance"))
-    p.add_argument("--oracle", type=Path, default=Path("outputs/oracle"))
-    p.add_argument("--physics", type=Path, default=Path("outputs/physics"))
-    p.add_argument("--out", type=Path, default=Path("results"))
-    args = p.parse_args()
+    args = draccus.parse(GuidanceReportArgs)
     runs = {k: json.loads((args.study / k / "table.json").read_text())
             for k in ("before", "after", "after_nostop") if (args.study / k / "table.json").is_file()}  # fmt: skip
     md = ["# Guidance fidelity and contact faults: measurements", ""]

@@ -18,12 +18,13 @@ Per seed (held-out seeds from --seed0), on the layout the protocol gives the tas
 
 from __future__ import annotations
 
-import argparse
 import itertools
 import json
 import math
+from dataclasses import asdict, dataclass
 from pathlib import Path
 
+import draccus
 import numpy as np
 import torch
 
@@ -107,52 +108,62 @@ def oracle(task: str, robot: str, obstacles: str, seeds: list[int], tol: float, 
     return out
 
 
+@dataclass
+class LayoutChecksArgs:
+    """Which tasks, arms and seeds to check, and where the results go."""
+
+    out: Path  # folder of layout_checks.json and layout_checks.md
+    tasks: str = "place,lever,mug"  # comma-separated tasks
+    robots: str = "all"  # comma-separated registered arms (all: every one)
+    seeds: int = 50  # episodes per task x arm
+    seed0: int = 10000  # first seed (held out from the demos)
+    protocol: str = "paper"  # whose layout `protocol` means (sim.protocol)
+    tol: float = 0.01  # tool position tolerance (m) the oracle may use
+    no_oracle: bool = False  # skip the oracle (its multi-start IK is the slow part)
+
+
 def main() -> None:
     """Every task x arm; writes layout_checks.json and layout_checks.md."""
-    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--out", type=Path, required=True)
-    p.add_argument("--tasks", default="place,lever,mug")
-    p.add_argument("--robots", default="all")
-    p.add_argument("--seeds", type=int, default=50)
-    p.add_argument("--seed0", type=int, default=10000)
-    p.add_argument("--protocol", default="paper")
-    p.add_argument("--tol", type=float, default=0.01, help="tool position tolerance (m) the oracle may use")
-    p.add_argument("--no-oracle", action="store_true")
-    args = p.parse_args()
+    args = draccus.parse(LayoutChecksArgs)
     args.out.mkdir(parents=True, exist_ok=True)
     robots = list_robots() if args.robots == "all" else args.robots.split(",")
     seeds = list(range(args.seed0, args.seed0 + args.seeds))
-    proto = get_protocol(args.protocol)
     rows = []
     for task in args.tasks.split(","):
-        layout = proto.resolve_obstacles(PROTOCOL_LAYOUT, task)
-        free = expert(task, "floating", "none", seeds, args.protocol)
-        with_obst = expert(task, "floating", layout, seeds, args.protocol)
-        floating = {"task": task, "robot": "floating", "layout": layout, "n": len(seeds),
-                    "tsr_free": 100 * np.mean([e["success"] for e in free]),
-                    "tsr_obst": 100 * np.mean([e["success"] for e in with_obst]),
-                    "cor_obst": 100 * np.mean([e["collision"] for e in with_obst]),
-                    "dropped": sum(e["dropped"] for e in with_obst)}  # fmt: skip
-        rows.append(floating)
-        print(json.dumps(floating), flush=True)
-        for robot in robots:
-            ee = expert(task, robot, layout, seeds, args.protocol)
-            row = {"task": task, "robot": robot, "layout": layout, "n": len(seeds),
-                   "dropped": sum(e["dropped"] for e in ee), "inside": sum(e["inside"] for e in ee),
-                   "ee_cor": 100 * np.mean([e["collision"] for e in ee]),
-                   "ee_tsr": 100 * np.mean([e["success"] for e in ee])}  # fmt: skip
-            if not args.no_oracle:
-                orc = oracle(task, robot, layout, seeds, args.tol, args.protocol)
-                row["oracle_avoidable"] = 100 * np.mean([e["avoidable"] for e in orc])
-            rows.append(row)
-            print(json.dumps(row), flush=True)
-    (args.out / "layout_checks.json").write_text(json.dumps({"settings": {**vars(args), "out": str(args.out)},
-                                                             "rows": rows}, indent=1))  # fmt: skip
+        rows += _task_rows(task, robots, seeds, args)
+    settings = {**asdict(args), "out": str(args.out)}
+    (args.out / "layout_checks.json").write_text(json.dumps({"settings": settings, "rows": rows}, indent=1))
     (args.out / "layout_checks.md").write_text(markdown(rows, args))
     print(f"wrote {args.out / 'layout_checks.json'} and layout_checks.md")
 
 
-def markdown(rows: list[dict], args) -> str:
+def _task_rows(task: str, robots: list[str], seeds: list[int], args: LayoutChecksArgs) -> list[dict]:
+    """The floating gripper's row, then one per arm, each printed as it is done."""
+    layout = get_protocol(args.protocol).resolve_obstacles(PROTOCOL_LAYOUT, task)
+    free = expert(task, "floating", "none", seeds, args.protocol)
+    with_obst = expert(task, "floating", layout, seeds, args.protocol)
+    floating = {"task": task, "robot": "floating", "layout": layout, "n": len(seeds),
+                "tsr_free": 100 * np.mean([e["success"] for e in free]),
+                "tsr_obst": 100 * np.mean([e["success"] for e in with_obst]),
+                "cor_obst": 100 * np.mean([e["collision"] for e in with_obst]),
+                "dropped": sum(e["dropped"] for e in with_obst)}  # fmt: skip
+    rows = [floating]
+    print(json.dumps(floating), flush=True)
+    for robot in robots:
+        ee = expert(task, robot, layout, seeds, args.protocol)
+        row = {"task": task, "robot": robot, "layout": layout, "n": len(seeds),
+               "dropped": sum(e["dropped"] for e in ee), "inside": sum(e["inside"] for e in ee),
+               "ee_cor": 100 * np.mean([e["collision"] for e in ee]),
+               "ee_tsr": 100 * np.mean([e["success"] for e in ee])}  # fmt: skip
+        if not args.no_oracle:
+            orc = oracle(task, robot, layout, seeds, args.tol, args.protocol)
+            row["oracle_avoidable"] = 100 * np.mean([e["avoidable"] for e in orc])
+        rows.append(row)
+        print(json.dumps(row), flush=True)
+    return rows
+
+
+def markdown(rows: list[dict], args: LayoutChecksArgs) -> str:
     """Per task: the floating gripper's line, then one line per arm, and the arm average."""
     seeds = f"seeds {args.seed0}..{args.seed0 + args.seeds - 1}"
     out = [f"Layout checks, protocol `{args.protocol}`, {seeds} (`python scripts/layout_checks.py --tasks "

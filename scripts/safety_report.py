@@ -1,17 +1,18 @@
 """Tables of `scripts/safety_studies.py` runs for results/safety.md: rows with 95 % intervals, averages, per-call
 statistics and contact probes.
 
-    python scripts/safety_report.py --perception outputs/perception,outputs/perception_lever,... --swept outputs/swept \
-        --timing outputs/timing --copy results/safety
+    python scripts/safety_report.py --perception=outputs/perception,outputs/perception_lever,... --swept=outputs/swept \
+        --timing=outputs/timing --copy=results/safety
 """
 
 from __future__ import annotations
 
-import argparse
 import json
 import shutil
+from dataclasses import dataclass
 from pathlib import Path
 
+import draccus
 import numpy as np
 
 
@@ -97,13 +98,19 @@ def timing_table(d: Path) -> str:
     return "\n".join(out)
 
 
+@dataclass
+class SafetyReportArgs:
+    """The `scripts/safety_studies.py` runs to tabulate (each empty: that table is skipped)."""
+
+    perception: str = ""  # comma-separated folders of perception runs (cuboids vs depth cloud)
+    swept: str = ""  # the folder of the swept-safety run
+    timing: str = ""  # the folder of the timing run
+    copy: Path | None = None  # copy each run's summary / contacts / timing JSON here
+
+
 def main() -> None:
-    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--perception", default="")
-    p.add_argument("--swept", default="")
-    p.add_argument("--timing", default="")
-    p.add_argument("--copy", type=Path, help="copy each run's summary / calls / contacts / timing JSON here")
-    args = p.parse_args()
+    """Print the tables (Markdown) and copy the runs' JSON files."""
+    args = draccus.parse(SafetyReportArgs)
     dirs = [Path(x) for x in args.perception.split(",") if x]
     if dirs:
         print("## perception\n" + perception_tables(dirs))
