@@ -60,6 +60,7 @@ class SweepArgs:
     chunk: int = 10  # seeds per unit (one lockstep batch; the resume granularity)
     levels: str = ""  # comma-separated level names to run (empty: all)
     out: str = "results/faults"  # folder of units.jsonl, faults.json, faults.md
+    report_only: bool = False  # write the table from the finished units, run nothing
 
 
 def run_unit(runner, args: SweepArgs, robot: str, level: tuple, method: str, seeds: list[int]) -> dict:
@@ -139,6 +140,18 @@ def main() -> None:
     unknown = wanted - {lv[0] for lv in LEVELS}
     if unknown:
         raise SystemExit(f"--levels: unknown {sorted(unknown)}; known: {[lv[0] for lv in LEVELS]}")
+    if not args.report_only:
+        run_missing(args, units, done, wanted, log)
+    rows, md = table(units, args)
+    (out / "faults.json").write_text(
+        json.dumps({"meta": {"args": vars(args), **machine_info("cpu")}, "rows": rows})
+    )
+    (out / "faults.md").write_text(md)
+    print(md)
+
+
+def run_missing(args: SweepArgs, units: list[dict], done: set, wanted: set, log: Path) -> None:
+    """Run every unit not in `done`, appending each to `units` and to the log as it finishes."""
     runner = load_policy(str(embedded_checkpoint(args.task)))
     robots = [r.strip() for r in args.robots.split(",") if r.strip()]
     # Seed range outermost: a partial run has every level at the first seeds before any level gets more.
@@ -156,12 +169,6 @@ def main() -> None:
                     with open(log, "a") as f:
                         f.write(json.dumps(unit) + "\n")
                     print(json.dumps({k: unit[k] for k in ("robot", "level", "method")}), flush=True)
-    rows, md = table(units, args)
-    (out / "faults.json").write_text(
-        json.dumps({"meta": {"args": vars(args), **machine_info("cpu")}, "rows": rows})
-    )
-    (out / "faults.md").write_text(md)
-    print(md)
 
 
 if __name__ == "__main__":
