@@ -12,9 +12,14 @@ from lerobot_embodisteer.cli_args import UsageError, check, check_eval, one_each
 from lerobot_embodisteer.embodiment.descriptor import DescriptorError
 
 __all__ = [
-    "MIN_WORKSPACE_REACH", "cmd_check_physics", "cmd_check_robot", "cmd_export_scene", "cmd_fit_spheres",
-    "cmd_robots", "cmd_start_pose",
-]  # fmt: skip
+    "MIN_WORKSPACE_REACH",
+    "cmd_check_physics",
+    "cmd_check_robot",
+    "cmd_export_scene",
+    "cmd_fit_spheres",
+    "cmd_robots",
+    "cmd_start_pose",
+]
 
 
 def cmd_robots(args) -> int:
@@ -90,9 +95,11 @@ def cmd_check_physics(args) -> int:
         summary[res["robot"]] = {k: res[k] for k in ("max_penetration_mm", "pass_through", "contact", "ok")}
         if not args.json:
             for v, s in res["speeds"].items():
-                print(f"{name:>10} {v:>5} rad/s: penetration {s['max_penetration_mm']:6.2f} mm "
-                      f"(<= {MAX_PENETRATION_MM}), pass-through {s['pass_through']}, "
-                      f"force {s['peak_force_n']:.0f} N")  # fmt: skip
+                print(
+                    f"{name:>10} {v:>5} rad/s: penetration {s['max_penetration_mm']:6.2f} mm "
+                    f"(<= {MAX_PENETRATION_MM}), pass-through {s['pass_through']}, "
+                    f"force {s['peak_force_n']:.0f} N"
+                )
         print(json.dumps(res))
     ok = all(s["ok"] for s in summary.values())
     print(json.dumps({"robots": summary, "ok": ok}))

@@ -33,7 +33,7 @@ def comparison_table(rows_a: list[dict], rows_b: list[dict], labels: tuple[str, 
         "",
         f"| obstacles | method | TSR {labels[0]} | TSR {labels[1]} | difference, p | COR {labels[0]} | COR {labels[1]} | difference, p |",
         "|---|---|---|---|---|---|---|---|",
-    ]  # fmt: skip
+    ]
     for obst in ordered({r["obstacles"] for r in rows_a}, ("none", "random")):
         for m in ordered({r["method"] for r in rows_a if r["obstacles"] == obst}, ("none", *PAPER_METHODS)):
             a, b = average(rows_a, method=m, obstacles=obst), average(rows_b, method=m, obstacles=obst)

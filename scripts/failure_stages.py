@@ -92,16 +92,30 @@ def main() -> None:
     groups = {"success": [r for r in rows if r["stage"] == "success"], "failure": fails}
     stages = {k: sum(r["stage"] == k for r in rows) for k in dict.fromkeys(r["stage"] for r in rows)}
     dist = np.array([r["object_target_xy_m"] for r in fails]) if fails else np.zeros(0)
-    print(json.dumps({
-        "task": args.task, "robot": args.robot, "method": method, "checkpoint": str(args.checkpoint),
-        "episodes": len(rows), "stages": stages,
-        "failed_final_xy_m_median": float(np.median(dist)) if len(dist) else None,
-        "failed_final_xy_m_p10_p90": [float(np.percentile(dist, 10)), float(np.percentile(dist, 90))] if len(dist) else None,
-        "failed_upright_fraction": float(np.mean([r["object_up"] > 0.95 for r in fails])) if fails else None,
-        "command_jerk_p95_m_median": {
-            k: float(np.median([r["command_jerk_p95_m"] for r in group])) for k, group in groups.items() if group
-        },
-    }))  # fmt: skip
+    print(
+        json.dumps(
+            {
+                "task": args.task,
+                "robot": args.robot,
+                "method": method,
+                "checkpoint": str(args.checkpoint),
+                "episodes": len(rows),
+                "stages": stages,
+                "failed_final_xy_m_median": float(np.median(dist)) if len(dist) else None,
+                "failed_final_xy_m_p10_p90": [float(np.percentile(dist, 10)), float(np.percentile(dist, 90))]
+                if len(dist)
+                else None,
+                "failed_upright_fraction": float(np.mean([r["object_up"] > 0.95 for r in fails]))
+                if fails
+                else None,
+                "command_jerk_p95_m_median": {
+                    k: float(np.median([r["command_jerk_p95_m"] for r in group]))
+                    for k, group in groups.items()
+                    if group
+                },
+            }
+        )
+    )
 
 
 def _rollouts(args: FailureStagesArgs, method: str) -> list[dict]:
@@ -128,14 +142,18 @@ def _rollouts(args: FailureStagesArgs, method: str) -> list[dict]:
         for i, rec in enumerate(recs):
             s = hook.last[i]
             row = {
-                "seed": rec.seed, "stage": _stage(rec), "max_reward": round(rec.max_reward, 3), "steps": rec.steps,
+                "seed": rec.seed,
+                "stage": _stage(rec),
+                "max_reward": round(rec.max_reward, 3),
+                "steps": rec.steps,
                 "object_target_xy_m": round(float(np.linalg.norm(s[:2] - s[7:9])), 4),
-                "object_z_m": round(float(s[2]), 4), "object_up": round(_up(s[3:7]), 3),
+                "object_z_m": round(float(s[2]), 4),
+                "object_up": round(_up(s[3:7]), 3),
                 "ik_error_mean_m": round(float(np.mean(hook.ik_errors[i])), 5),
                 "ik_error_max_m": round(float(np.max(hook.ik_errors[i])), 5),
                 "tcp_lag_mean_m": round(float(np.mean(hook.lag[i])), 4),
                 "command_jerk_p95_m": round(hook.jerkiness(i), 4),
-            }  # fmt: skip
+            }
             rows.append(row)
             print(json.dumps(row), flush=True)
     for env in envs:

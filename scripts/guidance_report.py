@@ -57,13 +57,19 @@ class GuidanceReportArgs:
 def main() -> None:
     """Read the study outputs and write the report."""
     args = draccus.parse(GuidanceReportArgs)
-    runs = {k: json.loads((args.study / k / "table.json").read_text())
-            for k in ("before", "after", "after_nostop") if (args.study / k / "table.json").is_file()}  # fmt: skip
+    runs = {
+        k: json.loads((args.study / k / "table.json").read_text())
+        for k in ("before", "after", "after_nostop")
+        if (args.study / k / "table.json").is_file()
+    }
     md = ["# Guidance fidelity and contact faults: measurements", ""]
-    md += ["Policy: the `place` checkpoint embedded until this issue (now `tests/fixtures/checkpoint_lerobot061_place`; floating TSR 32 % on seeds 1000-1049). Task `place`, arms UR5 (6-DoF), Panda (7), xArm6 (6), random "
-           "obstacles, seeds 0-19 per arm (60 episodes per row, the same seeds and diffusion noise for every row). "
-           "Raw rows: `results/guidance/*.json`. Commands: `scripts/guidance_study.py` (variants below; the exact invocations are in each JSON's `settings`), `scripts/oracle.py`, `embodisteer "
-           "check-physics`; this report: `scripts/guidance_report.py`. Intervals: Wilson 95 %.", ""]  # fmt: skip
+    md += [
+        "Policy: the `place` checkpoint embedded until this issue (now `tests/fixtures/checkpoint_lerobot061_place`; floating TSR 32 % on seeds 1000-1049). Task `place`, arms UR5 (6-DoF), Panda (7), xArm6 (6), random "
+        "obstacles, seeds 0-19 per arm (60 episodes per row, the same seeds and diffusion noise for every row). "
+        "Raw rows: `results/guidance/*.json`. Commands: `scripts/guidance_study.py` (variants below; the exact invocations are in each JSON's `settings`), `scripts/oracle.py`, `embodisteer "
+        "check-physics`; this report: `scripts/guidance_report.py`. Intervals: Wilson 95 %.",
+        "",
+    ]
     md += _study_sections(runs) + _oracle_section(args.oracle / "oracle.md") + _physics_section(args.physics)
     (args.out / "guidance.md").write_text("\n".join(md) + "\n")
     if "after" in runs:
@@ -82,8 +88,11 @@ def _study_sections(runs: dict) -> list[str]:
         md += table(runs["before"]["rows"], list(runs["before"]["rows"]))
         md += [""]
     if "after" in runs:
-        md += ["## After (this issue's simulator: protective stop on, start poses outside d_safe, stiff contacts, "
-               "rated torques / speeds)", ""]  # fmt: skip
+        md += [
+            "## After (this issue's simulator: protective stop on, start poses outside d_safe, stiff contacts, "
+            "rated torques / speeds)",
+            "",
+        ]
         md += table(runs["after"]["rows"], list(runs["after"]["rows"])) + [""]
         md += ["EE departure of guided chunks from their unguided twin (same noise and observation, executed part, "
                "largest distance per chunk, live episodes only):", "",
@@ -108,12 +117,17 @@ def _oracle_section(oracle: Path) -> list[str]:
     """scripts/oracle.py's table with what the oracle is (empty without its output)."""
     if not oracle.is_file():
         return []
-    return ["## Oracle: the expert's EE path with local whole-body collision-aware IK", "",
-            "Per control step: IK to the expert's target, then CBF-QP corrections (EmbodiSteer's metric) while "
-            "the tool stays within 1 cm. Local: it cannot switch to another IK branch (elbow up / down), so a "
-            "contact it cannot avoid may still be avoidable by a planner. `dropped`: the element lies inside "
-            "d_safe of the start pose and the env removes it.", "",
-            *oracle.read_text().strip().splitlines(), ""]  # fmt: skip
+    return [
+        "## Oracle: the expert's EE path with local whole-body collision-aware IK",
+        "",
+        "Per control step: IK to the expert's target, then CBF-QP corrections (EmbodiSteer's metric) while "
+        "the tool stays within 1 cm. Local: it cannot switch to another IK branch (elbow up / down), so a "
+        "contact it cannot avoid may still be avoidable by a planner. `dropped`: the element lies inside "
+        "d_safe of the start pose and the env removes it.",
+        "",
+        *oracle.read_text().strip().splitlines(),
+        "",
+    ]
 
 
 def _physics_section(physics: Path) -> list[str]:

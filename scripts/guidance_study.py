@@ -112,17 +112,38 @@ def main() -> None:
         departures: dict = defaultdict(list)
         if not args.no_departure:
             instrument(runner, departures)
-        evaluate(args.checkpoint, out, [args.task], robots, [method], [args.obstacles], args.episodes,
-                 runner=runner, batch_size=10, progress=False, resume=True,
-                 **({"protective_stop": False} if args.no_protective_stop else {}))  # fmt: skip
+        evaluate(
+            args.checkpoint,
+            out,
+            [args.task],
+            robots,
+            [method],
+            [args.obstacles],
+            args.episodes,
+            runner=runner,
+            batch_size=10,
+            progress=False,
+            resume=True,
+            **({"protective_stop": False} if args.no_protective_stop else {}),
+        )
         eps = [json.loads(line) for line in (out / "episodes.jsonl").read_text().splitlines() if line.strip()]
-        table[name] = {"method": method, "overrides": overrides, "all": summarize(eps),
-                       **{r: summarize([e for e in eps if e["robot"] == r]) for r in robots}}  # fmt: skip
+        table[name] = {
+            "method": method,
+            "overrides": overrides,
+            "all": summarize(eps),
+            **{r: summarize([e for e in eps if e["robot"] == r]) for r in robots},
+        }
         per_seed[name] = {(e["robot"], e["seed"]): (e["collision"], e["success"]) for e in eps}
         if departures:
-            dep_table[name] = {r: {"chunks": len(v), "median_mm": round(float(np.median(v)), 1),
-                                   "p90_mm": round(float(np.percentile(v, 90)), 1)}
-                               for r, v in departures.items() if v}  # fmt: skip
+            dep_table[name] = {
+                r: {
+                    "chunks": len(v),
+                    "median_mm": round(float(np.median(v)), 1),
+                    "p90_mm": round(float(np.percentile(v, 90)), 1),
+                }
+                for r, v in departures.items()
+                if v
+            }
         print(name, json.dumps(table[name]["all"]), json.dumps(dep_table.get(name, {})), flush=True)
     transitions = {}
     for pair in args.compare:
@@ -134,15 +155,26 @@ def main() -> None:
         transitions[pair] = dict(
             Counter(f"{label(per_seed[a][k])} -> {label(per_seed[b][k])}" for k in per_seed[a])
         )
-    (args.out / "table.json").write_text(json.dumps({"settings": vars(args) | {"out": str(args.out),
-        "checkpoint": str(args.checkpoint)}, "rows": table, "ee_departure": dep_table,
-        "transitions": transitions}, indent=1, default=str))  # fmt: skip
+    (args.out / "table.json").write_text(
+        json.dumps(
+            {
+                "settings": vars(args) | {"out": str(args.out), "checkpoint": str(args.checkpoint)},
+                "rows": table,
+                "ee_departure": dep_table,
+                "transitions": transitions,
+            },
+            indent=1,
+            default=str,
+        )
+    )
     lines = ["| variant | method | overrides | TSR | COR | success if clean | success if collided | n |",
              "|---|---|---|---|---|---|---|---|"]  # fmt: skip
     for name, row in table.items():
         a = row["all"]
-        lines.append(f"| {name} | {row['method']} | {' '.join(row['overrides']) or '-'} | {a['tsr']} | {a['cor']} | "
-                     f"{a['success_clean']} | {a['success_given_collision']} | {a['n']} |")  # fmt: skip
+        lines.append(
+            f"| {name} | {row['method']} | {' '.join(row['overrides']) or '-'} | {a['tsr']} | {a['cor']} | "
+            f"{a['success_clean']} | {a['success_given_collision']} | {a['n']} |"
+        )
     (args.out / "table.md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
 

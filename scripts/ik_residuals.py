@@ -60,11 +60,23 @@ def main() -> None:
 
     runner.policy.predict_action_chunk = chunk
     robots = args.robots.split(",")
-    rows = evaluate(args.checkpoint, args.out, [args.task], robots + ([] if args.no_floating else ["floating"]),
-                    args.methods.split(","), ["none"],
-                    args.episodes, runner=runner, batch_size=10, progress=False)  # fmt: skip
-    summary = {"overrides": args.override, "tsr": {f"{r['robot']}/{r['method']}": r["tsr"] for r in rows},
-               "residuals": {}}  # fmt: skip
+    rows = evaluate(
+        args.checkpoint,
+        args.out,
+        [args.task],
+        robots + ([] if args.no_floating else ["floating"]),
+        args.methods.split(","),
+        ["none"],
+        args.episodes,
+        runner=runner,
+        batch_size=10,
+        progress=False,
+    )
+    summary = {
+        "overrides": args.override,
+        "tsr": {f"{r['robot']}/{r['method']}": r["tsr"] for r in rows},
+        "residuals": {},
+    }
     for robot, r in res.items():
         pos, rot = 1000 * np.asarray(r["pos"]), np.degrees(np.asarray(r["rot"]))
         summary["residuals"][robot] = {

@@ -54,10 +54,22 @@ def expert(task: str, robot: str, obstacles: str, seeds: list[int], protocol: st
     env = EmbodiSteerEnv(task, robot=robot, obstacles=obstacles, control_mode="ee", protocol=protocol)
     out = []
     for s in seeds:
-        rec = run_episodes([env], ExpertActor(tail=_TAIL), [s], dict(task=task, robot=robot, method="expert",
-                           obstacles=obstacles))[0]  # fmt: skip
-        out.append({"seed": s, "success": rec.success, "collision": rec.collision, "n": rec.n_obstacles,
-                    "dropped": len(rec.dropped_obstacles), "inside": rec.started_inside_margin})  # fmt: skip
+        rec = run_episodes(
+            [env],
+            ExpertActor(tail=_TAIL),
+            [s],
+            dict(task=task, robot=robot, method="expert", obstacles=obstacles),
+        )[0]
+        out.append(
+            {
+                "seed": s,
+                "success": rec.success,
+                "collision": rec.collision,
+                "n": rec.n_obstacles,
+                "dropped": len(rec.dropped_obstacles),
+                "inside": rec.started_inside_margin,
+            }
+        )
     env.close()
     return out
 
@@ -69,8 +81,11 @@ def _oracle_q(env, kin, obst, q_now, pos, rot, d_safe, w_rot, tol) -> torch.Tens
         h, grad, st = clearance_and_grad(kin, q, obst, form="topk_exact")
         if float(h) >= d_safe:
             break
-        dq = cbf_correction(grad, torch.as_tensor(d_safe - float(h), dtype=torch.float64),
-                            task_metric(st.jacobian, 1.0, w_rot, 0.01)).clamp(-0.1, 0.1)  # fmt: skip
+        dq = cbf_correction(
+            grad,
+            torch.as_tensor(d_safe - float(h), dtype=torch.float64),
+            task_metric(st.jacobian, 1.0, w_rot, 0.01),
+        ).clamp(-0.1, 0.1)
         q_new = torch.maximum(torch.minimum(q + dq, env.driver.upper_t), env.driver.lower_t)
         if float((kin(q_new).tcp_pos - p_t).norm()) > tol:
             break
@@ -93,8 +108,17 @@ def oracle(task: str, robot: str, obstacles: str, seeds: list[int], tol: float, 
                 a[3:6] = mat_to_axis_angle(axis_angle_to_mat(a[3:6]) @ rot_z(turn))
             success = collision = False
             for a in [*acts, *[acts[-1]] * _TAIL]:
-                q = _oracle_q(env, kin, obst, torch.as_tensor(env.joint_pos()), a[:3], axis_angle_to_mat(a[3:6]),
-                              d_safe, w_rot, tol)  # fmt: skip
+                q = _oracle_q(
+                    env,
+                    kin,
+                    obst,
+                    torch.as_tensor(env.joint_pos()),
+                    a[:3],
+                    axis_angle_to_mat(a[3:6]),
+                    d_safe,
+                    w_rot,
+                    tol,
+                )
                 _, _, term, trunc, info = env.step(np.append(q.numpy(), a[6]).astype(np.float32))
                 success |= info["is_success"]
                 collision |= info["collision"]
@@ -142,19 +166,30 @@ def _task_rows(task: str, robots: list[str], seeds: list[int], args: LayoutCheck
     layout = get_protocol(args.protocol).resolve_obstacles(PROTOCOL_LAYOUT, task)
     free = expert(task, "floating", "none", seeds, args.protocol)
     with_obst = expert(task, "floating", layout, seeds, args.protocol)
-    floating = {"task": task, "robot": "floating", "layout": layout, "n": len(seeds),
-                "tsr_free": 100 * np.mean([e["success"] for e in free]),
-                "tsr_obst": 100 * np.mean([e["success"] for e in with_obst]),
-                "cor_obst": 100 * np.mean([e["collision"] for e in with_obst]),
-                "dropped": sum(e["dropped"] for e in with_obst)}  # fmt: skip
+    floating = {
+        "task": task,
+        "robot": "floating",
+        "layout": layout,
+        "n": len(seeds),
+        "tsr_free": 100 * np.mean([e["success"] for e in free]),
+        "tsr_obst": 100 * np.mean([e["success"] for e in with_obst]),
+        "cor_obst": 100 * np.mean([e["collision"] for e in with_obst]),
+        "dropped": sum(e["dropped"] for e in with_obst),
+    }
     rows = [floating]
     print(json.dumps(floating), flush=True)
     for robot in robots:
         ee = expert(task, robot, layout, seeds, args.protocol)
-        row = {"task": task, "robot": robot, "layout": layout, "n": len(seeds),
-               "dropped": sum(e["dropped"] for e in ee), "inside": sum(e["inside"] for e in ee),
-               "ee_cor": 100 * np.mean([e["collision"] for e in ee]),
-               "ee_tsr": 100 * np.mean([e["success"] for e in ee])}  # fmt: skip
+        row = {
+            "task": task,
+            "robot": robot,
+            "layout": layout,
+            "n": len(seeds),
+            "dropped": sum(e["dropped"] for e in ee),
+            "inside": sum(e["inside"] for e in ee),
+            "ee_cor": 100 * np.mean([e["collision"] for e in ee]),
+            "ee_tsr": 100 * np.mean([e["success"] for e in ee]),
+        }
         if not args.no_oracle:
             orc = oracle(task, robot, layout, seeds, args.tol, args.protocol)
             row["oracle_avoidable"] = 100 * np.mean([e["avoidable"] for e in orc])
@@ -166,8 +201,11 @@ def _task_rows(task: str, robots: list[str], seeds: list[int], args: LayoutCheck
 def markdown(rows: list[dict], args: LayoutChecksArgs) -> str:
     """Per task: the floating gripper's line, then one line per arm, and the arm average."""
     seeds = f"seeds {args.seed0}..{args.seed0 + args.seeds - 1}"
-    out = [f"Layout checks, protocol `{args.protocol}`, {seeds} (`python scripts/layout_checks.py --tasks "
-           f"{args.tasks} --seeds {args.seeds} --tol {args.tol}`).", ""]  # fmt: skip
+    out = [
+        f"Layout checks, protocol `{args.protocol}`, {seeds} (`python scripts/layout_checks.py --tasks "
+        f"{args.tasks} --seeds {args.seeds} --tol {args.tol}`).",
+        "",
+    ]
     for task in dict.fromkeys(r["task"] for r in rows):
         sub = [r for r in rows if r["task"] == task]
         fl = next(r for r in sub if r["robot"] == "floating")
@@ -182,9 +220,13 @@ def markdown(rows: list[dict], args: LayoutChecksArgs) -> str:
             out.append(f"| {r['robot']} | {r['dropped']} | {r['inside']} | {r['ee_cor']:.0f} | {orc} |")
         if arms:
             mean_orc = [r["oracle_avoidable"] for r in arms if "oracle_avoidable" in r]
-            out.append(f"| **average** | {sum(r['dropped'] for r in arms)} | {sum(r['inside'] for r in arms)} | "
-                       f"{np.mean([r['ee_cor'] for r in arms]):.1f} | "
-                       f"{np.mean(mean_orc):.1f} |" if mean_orc else "-")  # fmt: skip
+            out.append(
+                f"| **average** | {sum(r['dropped'] for r in arms)} | {sum(r['inside'] for r in arms)} | "
+                f"{np.mean([r['ee_cor'] for r in arms]):.1f} | "
+                f"{np.mean(mean_orc):.1f} |"
+                if mean_orc
+                else "-"
+            )
         out.append("")
     return "\n".join(out)
 

@@ -29,9 +29,16 @@ def train(args: argparse.Namespace, out: Path) -> float:
     from lerobot_embodisteer.eval.reproduce import ReproduceConfig, train_command
 
     cfg = ReproduceConfig(
-        out=out, tasks=[args.task], preset=args.preset, steps=args.steps, batch_size=args.batch_size, lr=args.lr,
-        ema=args.ema, n_action_steps=args.n_action_steps, seed=args.seed,
-    )  # fmt: skip
+        out=out,
+        tasks=[args.task],
+        preset=args.preset,
+        steps=args.steps,
+        batch_size=args.batch_size,
+        lr=args.lr,
+        ema=args.ema,
+        n_action_steps=args.n_action_steps,
+        seed=args.seed,
+    )
     cmd = [
         *train_command(cfg, args.task, args.data.resolve(), run.resolve(), args.save_freq),
         *args.train_arg,
@@ -63,14 +70,29 @@ def evaluate_checkpoints(args: argparse.Namespace, out: Path) -> list[dict]:
             summary = eval_dir / "summary.json"
             if not summary.is_file():
                 evaluate(
-                    ckpt, eval_dir, [args.task], ["floating"], ["none"], ["none"], args.episodes,
-                    seed=args.eval_seed, batch_size=10, progress=False,
+                    ckpt,
+                    eval_dir,
+                    [args.task],
+                    ["floating"],
+                    ["none"],
+                    ["none"],
+                    args.episodes,
+                    seed=args.eval_seed,
+                    batch_size=10,
+                    progress=False,
                     overrides=[f"--n_action_steps={args.n_action_steps}"],
-                )  # fmt: skip
+                )
             row = json.loads(summary.read_text())[0]
             lo, hi = wilson_interval(row["tsr"], row["n_episodes"])
-            rows.append({"step": int(step_dir.name), "weights": "ema" if weights.endswith("ema") else "raw",
-                         "tsr": row["tsr"], "ci95": [round(lo, 1), round(hi, 1)], "n": row["n_episodes"]})  # fmt: skip
+            rows.append(
+                {
+                    "step": int(step_dir.name),
+                    "weights": "ema" if weights.endswith("ema") else "raw",
+                    "tsr": row["tsr"],
+                    "ci95": [round(lo, 1), round(hi, 1)],
+                    "n": row["n_episodes"],
+                }
+            )
             print(json.dumps(rows[-1]), flush=True)
     return rows
 
@@ -117,8 +139,12 @@ def main() -> None:
     args.out.mkdir(parents=True, exist_ok=True)
     seconds = None if args.eval_only else train(args, args.out)
     rows = evaluate_checkpoints(args, args.out)
-    result = {"task": args.task, "settings": {k: str(v) for k, v in vars(args).items()}, "train_seconds": seconds,
-              "rows": rows}  # fmt: skip
+    result = {
+        "task": args.task,
+        "settings": {k: str(v) for k, v in vars(args).items()},
+        "train_seconds": seconds,
+        "rows": rows,
+    }
     seeds = "" if args.eval_seed == 1000 else f"_seed{args.eval_seed}"  # one file per evaluation seed range
     (args.out / f"curve_nas{args.n_action_steps}{seeds}.json").write_text(json.dumps(result, indent=1))
 

@@ -43,8 +43,11 @@ def oracle_targets(
         h, grad, st = clearance_and_grad(kin, q, obst, form="topk_exact")
         if float(h) >= d_safe:
             break
-        dq = cbf_correction(grad, torch.as_tensor(d_safe - float(h), dtype=torch.float64),
-                            task_metric(st.jacobian, 1.0, 0.1, 0.01)).clamp(-0.1, 0.1)  # fmt: skip
+        dq = cbf_correction(
+            grad,
+            torch.as_tensor(d_safe - float(h), dtype=torch.float64),
+            task_metric(st.jacobian, 1.0, 0.1, 0.01),
+        ).clamp(-0.1, 0.1)
         q_new = torch.maximum(torch.minimum(q + dq, upper), lower)
         if float((kin(q_new).tcp_pos - p_t).norm()) > tol:
             break  # avoiding more would leave the task's tolerance
@@ -78,15 +81,31 @@ def run(robot: str, task: str, element: str, seeds: list[int], tol: float, stop:
             stopped |= info["protective_stop"]
             if term or trunc:
                 break
-        eps.append({"seed": seed, "dropped": False, "success": bool(success), "collision": bool(collision),
-                    "protective_stop": bool(stopped)})  # fmt: skip
+        eps.append(
+            {
+                "seed": seed,
+                "dropped": False,
+                "success": bool(success),
+                "collision": bool(collision),
+                "protective_stop": bool(stopped),
+            }
+        )
     env.close()
     run_eps = [e for e in eps if not e["dropped"]]
     n = len(run_eps)
     tsr = 100 * sum(e["success"] for e in run_eps) / n if n else None
     cor = 100 * sum(e["collision"] for e in run_eps) / n if n else None
-    return {"robot": robot, "task": task, "element": element, "n": n, "dropped": len(eps) - n, "tsr": tsr,
-            "cor": cor, "unavoidable": bool(n and cor >= 80.0), "episodes": eps}  # fmt: skip
+    return {
+        "robot": robot,
+        "task": task,
+        "element": element,
+        "n": n,
+        "dropped": len(eps) - n,
+        "tsr": tsr,
+        "cor": cor,
+        "unavoidable": bool(n and cor >= 80.0),
+        "episodes": eps,
+    }
 
 
 def main() -> None:
@@ -108,14 +127,17 @@ def main() -> None:
                 r = run(robot, task, element, list(range(args.seeds)), args.tol, not args.no_protective_stop)
                 rows.append(r)
                 print(json.dumps({k: v for k, v in r.items() if k != "episodes"}), flush=True)
-    (args.out / "oracle.json").write_text(json.dumps({"settings": vars(args) | {"out": str(args.out)}, "rows": rows},
-                                                     indent=1))  # fmt: skip
+    (args.out / "oracle.json").write_text(
+        json.dumps({"settings": vars(args) | {"out": str(args.out)}, "rows": rows}, indent=1)
+    )
     lines = ["| task | arm | element | seeds run | dropped | oracle TSR | oracle COR | unavoidable (COR >= 80 %) |",
              "|---|---|---|---|---|---|---|---|"]  # fmt: skip
     for r in rows:
         f = lambda v: "-" if v is None else f"{v:.0f}"  # noqa: E731
-        lines.append(f"| {r['task']} | {r['robot']} | {r['element']} | {r['n']} | {r['dropped']} | {f(r['tsr'])} | "
-                     f"{f(r['cor'])} | {'yes' if r['unavoidable'] else 'no'} |")  # fmt: skip
+        lines.append(
+            f"| {r['task']} | {r['robot']} | {r['element']} | {r['n']} | {r['dropped']} | {f(r['tsr'])} | "
+            f"{f(r['cor'])} | {'yes' if r['unavoidable'] else 'no'} |"
+        )
     (args.out / "oracle.md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
 

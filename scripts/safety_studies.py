@@ -44,8 +44,19 @@ def _wrap_calls(runner: PolicyRunner, calls: list[dict]) -> None:
         _CURRENT["method"] = st.method
         pts = batch.get(st.points_key)
         n_pts = None if pts is None else (pts[..., -1] > 0.5).sum(-1).flatten().tolist()
-        calls.append({"method": st.method, "swept": st.swept, "ms": ms, "rows": len(res.ee_pos), "points": n_pts,
-                      **{k: res.info.get(k) for k in ("max_sphere_step_m", "min_clearance_m", "min_swept_clearance_m")}})  # fmt: skip
+        calls.append(
+            {
+                "method": st.method,
+                "swept": st.swept,
+                "ms": ms,
+                "rows": len(res.ee_pos),
+                "points": n_pts,
+                **{
+                    k: res.info.get(k)
+                    for k in ("max_sphere_step_m", "min_clearance_m", "min_swept_clearance_m")
+                },
+            }
+        )
         return res
 
     policy.sample_chunk = sample_chunk
@@ -66,8 +77,14 @@ def _contact_probe(contacts: list[dict]) -> None:
             d, _ = sphere_clearance(
                 kin(q).sphere_centers, kin.sphere_radius, self.scene.obstacles(torch.float64), normals=False
             )
-            contacts.append({"robot": self.robot, "method": _CURRENT["method"], "seed": self.episode_seed,
-                             "sphere_clearance_m": float(d.min())})  # fmt: skip
+            contacts.append(
+                {
+                    "robot": self.robot,
+                    "method": _CURRENT["method"],
+                    "seed": self.episode_seed,
+                    "sphere_clearance_m": float(d.min()),
+                }
+            )
         return hit
 
     def reset_probe(self, **kw):
@@ -93,8 +110,10 @@ def _table(rows: list[dict], label) -> str:
     ]
     for r in rows:
         tci, cci = r["tsr_ci95"], r["cor_ci95"]
-        lines.append(f"| {r['task']} | {r['robot']} | {label(r)} | {r['obstacles']} | {r['n_episodes']} | "
-                     f"{r['tsr']:.0f} [{tci[0]:.0f}, {tci[1]:.0f}] | {r['cor']:.0f} [{cci[0]:.0f}, {cci[1]:.0f}] |")  # fmt: skip
+        lines.append(
+            f"| {r['task']} | {r['robot']} | {label(r)} | {r['obstacles']} | {r['n_episodes']} | "
+            f"{r['tsr']:.0f} [{tci[0]:.0f}, {tci[1]:.0f}] | {r['cor']:.0f} [{cci[0]:.0f}, {cci[1]:.0f}] |"
+        )
     return "\n".join(lines)
 
 
@@ -104,9 +123,21 @@ def perception(args: argparse.Namespace, out: Path) -> None:
         runner = PolicyRunner(ckpt, "cpu")
         _wrap_calls(runner, calls)
         for source, methods in (("known", ["ee", "embodisteer"]), ("depth", ["embodisteer"])):
-            got = evaluate(ckpt, out / task / source, [task], args.robots, methods, ["random"], args.episodes,
-                           args.seed, runner=runner, batch_size=args.batch, progress=False, resume=True,
-                           obstacle_source=source)  # fmt: skip
+            got = evaluate(
+                ckpt,
+                out / task / source,
+                [task],
+                args.robots,
+                methods,
+                ["random"],
+                args.episodes,
+                args.seed,
+                runner=runner,
+                batch_size=args.batch,
+                progress=False,
+                resume=True,
+                obstacle_source=source,
+            )
             rows += got
             print(_table(_with_intervals(got), lambda r: r["method"]), flush=True)
     _write(out, rows, calls, lambda r: r["method"])
@@ -120,8 +151,19 @@ def swept(args: argparse.Namespace, out: Path) -> None:
             runner = PolicyRunner(ckpt, "cpu", [f"--steering.swept={str(variant == 'swept').lower()}"])
             _wrap_calls(runner, calls)
             n0 = len(contacts)
-            got = evaluate(ckpt, out / task / variant, [task], args.robots, methods, [args.layout], args.episodes,
-                           args.seed, runner=runner, batch_size=args.batch, progress=False)  # fmt: skip
+            got = evaluate(
+                ckpt,
+                out / task / variant,
+                [task],
+                args.robots,
+                methods,
+                [args.layout],
+                args.episodes,
+                args.seed,
+                runner=runner,
+                batch_size=args.batch,
+                progress=False,
+            )
             for c in contacts[n0:]:
                 c["variant"] = variant
             for r in got:
@@ -144,8 +186,14 @@ def timing(args: argparse.Namespace, out: Path) -> None:
     task, ckpt = next(iter(args.checkpoints.items()))
     result = []
     for robot in args.robots:
-        env = EmbodiSteerEnv(task, robot=robot, obstacles="random", control_mode="joint", obstacle_source="depth",
-                             min_obstacles=2)  # fmt: skip
+        env = EmbodiSteerEnv(
+            task,
+            robot=robot,
+            obstacles="random",
+            control_mode="joint",
+            obstacle_source="depth",
+            min_obstacles=2,
+        )
         obs, _ = env.reset(seed=args.seed)
         cuboids = env.scene.flat_cuboids(env.max_cuboids).astype(np.float32)
         env.close()
@@ -163,8 +211,16 @@ def timing(args: argparse.Namespace, out: Path) -> None:
                     runner.act_one(o)
                     ms.append(1e3 * (time.perf_counter() - t0))
                 points = int((obs["obstacle_points"][:, 3] > 0).sum()) if name == "cloud" else 0
-                result.append({"robot": robot, "obstacles": name, "swept": swept_on, "points": points,
-                               "ms_median": float(np.median(ms[3:])), "ms_p90": float(np.percentile(ms[3:], 90))})  # fmt: skip
+                result.append(
+                    {
+                        "robot": robot,
+                        "obstacles": name,
+                        "swept": swept_on,
+                        "points": points,
+                        "ms_median": float(np.median(ms[3:])),
+                        "ms_p90": float(np.percentile(ms[3:], 90)),
+                    }
+                )
                 print(result[-1], flush=True)
     (out / "timing.json").write_text(json.dumps(result, indent=1))
 

@@ -48,8 +48,11 @@ def main() -> None:
             lo = [r["tsr"] - r["ci95"][0] for r in rows]
             hi = [r["ci95"][1] - r["tsr"] for r in rows]
             ax.errorbar(x, y, yerr=[lo, hi], fmt="o" + style, capsize=3, label=f"{label} {weights}")
-            lines += [f"| {label} | {r['step']} | {weights} | {r['tsr']:.0f} [{r['ci95'][0]:.0f}, "
-                      f"{r['ci95'][1]:.0f}] | {r['n']} |" for r in rows]  # fmt: skip
+            lines += [
+                f"| {label} | {r['step']} | {weights} | {r['tsr']:.0f} [{r['ci95'][0]:.0f}, "
+                f"{r['ci95'][1]:.0f}] | {r['n']} |"
+                for r in rows
+            ]
     for task, ax in panel.items():
         ax.set_title(task)
         ax.set_xlabel("lerobot-train steps")

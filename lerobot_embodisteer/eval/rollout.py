@@ -136,11 +136,20 @@ def load_policy(path: str | Path, device: str = "cpu", overrides: list[str] | No
     return PolicyRunner(path, device, overrides)
 
 
-def rollout(env, runner: PolicyRunner, seed: int, task: str, robot: str, method: str, obstacles: str,
-            frames: list | None = None) -> EpisodeRecord:  # fmt: skip
+def rollout(
+    env,
+    runner: PolicyRunner,
+    seed: int,
+    task: str,
+    robot: str,
+    method: str,
+    obstacles: str,
+    frames: list | None = None,
+) -> EpisodeRecord:
     """One episode until success, termination or the env's step limit (a batch of one)."""
-    return rollout_batch([env], runner, [seed], task, robot, method, obstacles,
-                         None if frames is None else [frames])[0]  # fmt: skip
+    return rollout_batch(
+        [env], runner, [seed], task, robot, method, obstacles, None if frames is None else [frames]
+    )[0]
 
 
 class FrameHook(EpisodeHook):
@@ -159,8 +168,17 @@ class FrameHook(EpisodeHook):
         self.on_reset(i, env, tr.next_obs, tr.info)
 
 
-def rollout_batch(envs: list, runner: PolicyRunner, seeds: list[int], task: str, robot: str, method: str,
-                  obstacles: str, frames: list[list] | None = None, on_step=None) -> list[EpisodeRecord]:  # fmt: skip
+def rollout_batch(
+    envs: list,
+    runner: PolicyRunner,
+    seeds: list[int],
+    task: str,
+    robot: str,
+    method: str,
+    obstacles: str,
+    frames: list[list] | None = None,
+    on_step=None,
+) -> list[EpisodeRecord]:
     """len(envs) episodes in lockstep with one batched policy call per step (`run_episodes` with the policy as
     actor). frames: one list per recorded env, filled with renders; on_step(t, limit) after every step."""
     hooks = [FrameHook(frames)] if frames is not None else []

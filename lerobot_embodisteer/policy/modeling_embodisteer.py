@@ -358,9 +358,17 @@ class EmbodiSteerPolicy(DiffusionPolicy):
         prob = self._arm_problem(batch, base_pos, base_rot) if steering.uses_arm else None
         trace = self.record_trace if trace is None else trace
         return steer_chunk(
-            steering, denoise, len(timesteps), self.action_codec, noise, prob,
-            base_pos=base_pos, base_rot=base_rot, timings=timings, trace=trace,
-        )  # fmt: skip
+            steering,
+            denoise,
+            len(timesteps),
+            self.action_codec,
+            noise,
+            prob,
+            base_pos=base_pos,
+            base_rot=base_rot,
+            timings=timings,
+            trace=trace,
+        )
 
     @torch.no_grad()
     def predict_action_chunk(self, batch: dict[str, Tensor], *, noise: Tensor | None = None) -> Tensor:

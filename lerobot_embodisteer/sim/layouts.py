@@ -71,8 +71,12 @@ def shelf(kp: dict, rng: np.random.Generator | None) -> Cuboid:
     x0 = _u(rng, 0.13, 0.17)
     w = _u(rng, 0.09, 0.11)
     top = _u(rng, 0.31, 0.37)
-    return _box("shelf", (x0 + w / 2, _u(rng, -0.05, 0.05), top - 0.01), (w / 2, _u(rng, 0.3, 0.45), 0.01),
-                _u(rng, -0.15, 0.15))  # fmt: skip
+    return _box(
+        "shelf",
+        (x0 + w / 2, _u(rng, -0.05, 0.05), top - 0.01),
+        (w / 2, _u(rng, 0.3, 0.45), 0.01),
+        _u(rng, -0.15, 0.15),
+    )
 
 
 def _pillar(name: str, xy: np.ndarray, rng: np.random.Generator | None) -> Cuboid:
@@ -96,8 +100,11 @@ def overhang(kp: dict, rng: np.random.Generator | None) -> Cuboid:
     s = _side(t)
     zb = _u(rng, 0.40, 0.46)
     hx, hy = _u(rng, 0.06, 0.1), _u(rng, 0.04, 0.07)
-    return _box("overhang", (t[0] + _u(rng, -0.05, 0.05), t[1] + s * (_u(rng, 0.06, 0.1) + hy - 0.04), zb + 0.0075),
-                (hx, hy, 0.0075))  # fmt: skip
+    return _box(
+        "overhang",
+        (t[0] + _u(rng, -0.05, 0.05), t[1] + s * (_u(rng, 0.06, 0.1) + hy - 0.04), zb + 0.0075),
+        (hx, hy, 0.0075),
+    )
 
 
 def side_wall(kp: dict, rng: np.random.Generator | None) -> Cuboid:
@@ -112,8 +119,12 @@ _ROD = 0.006
 
 def bar(kp: dict, rng: np.random.Generator | None) -> Cuboid:
     x = _u(rng, 0.17, 0.22)
-    return _box("bar", (x, _u(rng, -0.05, 0.05), _u(rng, 0.3, 0.36)), (_ROD, _u(rng, 0.3, 0.45), _ROD),
-                _u(rng, -0.15, 0.15))  # fmt: skip
+    return _box(
+        "bar",
+        (x, _u(rng, -0.05, 0.05), _u(rng, 0.3, 0.36)),
+        (_ROD, _u(rng, 0.3, 0.45), _ROD),
+        _u(rng, -0.15, 0.15),
+    )
 
 
 def pole(kp: dict, rng: np.random.Generator | None) -> Cuboid:
