@@ -38,11 +38,19 @@ def sim_checkpoint(tmp_path_factory) -> Path:
     run_cli(
         "lerobot.scripts.lerobot_train",
         [
-            "--policy.type=embodisteer", "--policy.preset=tiny", "--policy.device=cpu", "--policy.push_to_hub=false",
-            "--dataset.repo_id=local/place_demos", f"--dataset.root={root / 'demos'}", "--steps=10",
-            "--batch_size=8", "--num_workers=0", "--save_freq=10", f"--output_dir={root / 'train'}",
+            "--policy.type=embodisteer",
+            "--policy.preset=tiny",
+            "--policy.device=cpu",
+            "--policy.push_to_hub=false",
+            "--dataset.repo_id=local/place_demos",
+            f"--dataset.root={root / 'demos'}",
+            "--steps=10",
+            "--batch_size=8",
+            "--num_workers=0",
+            "--save_freq=10",
+            f"--output_dir={root / 'train'}",
             "--trackio.enable=false",
         ],
         cwd=root,
-    )  # fmt: skip
+    )
     return root / "train" / "checkpoints" / "last" / "pretrained_model"

@@ -163,8 +163,10 @@ class FakeHub:
             return [dict(c) for c in self._repos[repo_id].commits]
 
     def log_text(self) -> str:
-        lines = [f"{e['method']:6} {e['path']} -> {e['status']}" + (f"  ({e['note']})" if e["note"] else "")
-                 for e in self.log]  # fmt: skip
+        lines = [
+            f"{e['method']:6} {e['path']} -> {e['status']}" + (f"  ({e['note']})" if e["note"] else "")
+            for e in self.log
+        ]
         return "fake hub request log:\n  " + ("\n  ".join(lines) if lines else "(no requests)")
 
     def requests(self, method: str, pattern: str) -> list[dict]:
@@ -340,21 +342,46 @@ class _Handler(BaseHTTPRequestHandler):
         hub = self.hub
         if method == "GET" and path == "/api/whoami-v2":
             self._check_token()
-            return self._json({"type": "user", "name": hub.user, "fullname": hub.user, "orgs": [],
-                               "auth": {"type": "access_token", "accessToken": {"role": "write"}}})  # fmt: skip
+            return self._json(
+                {
+                    "type": "user",
+                    "name": hub.user,
+                    "fullname": hub.user,
+                    "orgs": [],
+                    "auth": {"type": "access_token", "accessToken": {"role": "write"}},
+                }
+            )
         if method == "POST" and path == "/api/repos/create":
             return self._create_repo(self._body_json(body))
         if method == "POST" and path == "/api/validate-yaml":
             return self._validate_yaml(self._body_json(body))
         routes = [
-            ("POST", rf"/api/models/{_REPO}/preupload/{_REV}", lambda m: self._preupload(m["repo"], m["rev"], body)),
-            ("POST", rf"/api/models/{_REPO}/commit/{_REV}", lambda m: self._commit(m["repo"], m["rev"], query, body)),
-            ("GET", rf"/api/models/{_REPO}(?:/revision/{_REV})?", lambda m: self._repo_info(m["repo"], m["rev"])),
-            ("GET", rf"/api/models/{_REPO}/tree/{_REV}(?:/(?P<sub>.+))?",
-             lambda m: self._tree(m["repo"], m["rev"], unquote(m["sub"] or ""), query)),
-            ("GET|HEAD", rf"/{_REPO}/resolve/{_REV}/(?P<file>.+)",
-             lambda m: self._resolve(m["repo"], m["rev"], unquote(m["file"]))),
-        ]  # fmt: skip
+            (
+                "POST",
+                rf"/api/models/{_REPO}/preupload/{_REV}",
+                lambda m: self._preupload(m["repo"], m["rev"], body),
+            ),
+            (
+                "POST",
+                rf"/api/models/{_REPO}/commit/{_REV}",
+                lambda m: self._commit(m["repo"], m["rev"], query, body),
+            ),
+            (
+                "GET",
+                rf"/api/models/{_REPO}(?:/revision/{_REV})?",
+                lambda m: self._repo_info(m["repo"], m["rev"]),
+            ),
+            (
+                "GET",
+                rf"/api/models/{_REPO}/tree/{_REV}(?:/(?P<sub>.+))?",
+                lambda m: self._tree(m["repo"], m["rev"], unquote(m["sub"] or ""), query),
+            ),
+            (
+                "GET|HEAD",
+                rf"/{_REPO}/resolve/{_REV}/(?P<file>.+)",
+                lambda m: self._resolve(m["repo"], m["rev"], unquote(m["file"])),
+            ),
+        ]
         for methods, pattern, handle in routes:
             if method in methods.split("|") and (m := re.fullmatch(pattern, path)):
                 return handle(m)
@@ -424,9 +451,21 @@ class _Handler(BaseHTTPRequestHandler):
         with self.hub._lock:
             sha = self.hub._resolve(repo_id, rev or "main")
             siblings = [{"rfilename": p} for p in self.hub._files(repo_id)]
-        info = {"_id": repo_id, "id": repo_id, "modelId": repo_id, "author": repo_id.split("/")[0], "sha": sha,
-                "private": False, "disabled": False, "gated": False, "downloads": 0, "likes": 0,
-                "library_name": "lerobot", "tags": [], "siblings": siblings}  # fmt: skip
+        info = {
+            "_id": repo_id,
+            "id": repo_id,
+            "modelId": repo_id,
+            "author": repo_id.split("/")[0],
+            "sha": sha,
+            "private": False,
+            "disabled": False,
+            "gated": False,
+            "downloads": 0,
+            "likes": 0,
+            "library_name": "lerobot",
+            "tags": [],
+            "siblings": siblings,
+        }
         return self._json(info)
 
     def _tree(self, repo_id: str, rev: str, sub: str, query: dict) -> tuple[int, dict, bytes]:

@@ -51,8 +51,16 @@ def test_relative_conditioning_ignores_the_slam_frame():
     assert EmbodiSteerConfig(action_source="future_state").resolved_state_conditioning == "relative"
     assert EmbodiSteerConfig().resolved_state_conditioning == "relative_absolute"
     codec = StateCodec()
-    codec.set_stats({"obs_pos_min": [-0.1] * 3, "obs_pos_max": [0.1] * 3, "abs_pos_min": [-1.0] * 3,
-                     "abs_pos_max": [1.0] * 3, "grip_min": [0.0], "grip_max": [0.08]})  # fmt: skip
+    codec.set_stats(
+        {
+            "obs_pos_min": [-0.1] * 3,
+            "obs_pos_max": [0.1] * 3,
+            "abs_pos_min": [-1.0] * 3,
+            "abs_pos_max": [1.0] * 3,
+            "grip_min": [0.0],
+            "grip_max": [0.08],
+        }
+    )
     g = torch.Generator().manual_seed(0)
     pos = torch.rand(4, 2, 3, generator=g) * 0.2
     rot = torch.from_numpy(Rotation.random(8, random_state=0).as_rotvec()).float().reshape(4, 2, 3)
@@ -79,13 +87,23 @@ def test_lerobot_train_on_the_umi_schema(umi_root, tmp_path):
     run_cli(
         "lerobot.scripts.lerobot_train",
         [
-            "--policy.type=embodisteer", "--policy.preset=tiny", "--policy.device=cpu", "--policy.push_to_hub=false",
-            "--policy.action_source=future_state", "--dataset.repo_id=local/umi_schema", f"--dataset.root={umi_root}",
-            "--steps=2", "--batch_size=2", "--num_workers=0", "--save_freq=2", f"--output_dir={out}",
-            "--trackio.enable=false", "--seed=0",
+            "--policy.type=embodisteer",
+            "--policy.preset=tiny",
+            "--policy.device=cpu",
+            "--policy.push_to_hub=false",
+            "--policy.action_source=future_state",
+            "--dataset.repo_id=local/umi_schema",
+            f"--dataset.root={umi_root}",
+            "--steps=2",
+            "--batch_size=2",
+            "--num_workers=0",
+            "--save_freq=2",
+            f"--output_dir={out}",
+            "--trackio.enable=false",
+            "--seed=0",
         ],
         cwd=tmp_path,
-    )  # fmt: skip
+    )
     policy = EmbodiSteerPolicy.from_pretrained(out / "checkpoints" / "last" / "pretrained_model")
     assert set(policy.config.input_features) == {"observation.image", "observation.state"}
     assert policy.config.resolved_state_conditioning == "relative"

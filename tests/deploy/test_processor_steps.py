@@ -153,10 +153,12 @@ def test_finetuning_saves_pipelines_that_load_without_remote_code(tmp_path):
     # What lerobot-train passes when it fine-tunes or resumes from a checkpoint.
     overrides = {
         "device_processor": {"device": "cpu"},
-        "normalizer_processor": {"features": {**cfg.input_features, **cfg.output_features},
-                                 "norm_map": cfg.normalization_mapping},
+        "normalizer_processor": {
+            "features": {**cfg.input_features, **cfg.output_features},
+            "norm_map": cfg.normalization_mapping,
+        },
         "rename_observations_processor": {"rename_map": {}},
-    }  # fmt: skip
+    }
     pre, post = make_pre_post_processors(cfg, pretrained_path=str(path), preprocessor_overrides=overrides)
     assert "JointStateInputStep" not in [type(s).__name__ for s in pre.steps]
     assert "JointTargetGuardStep" not in [type(s).__name__ for s in post.steps]

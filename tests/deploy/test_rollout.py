@@ -21,8 +21,11 @@ SEED = 9  # place / UR5 / random obstacles: a cuboid near the path, which Embodi
 
 
 def test_sim_robot_is_a_follower_arm(tmp_path):
-    robot = EmbodisteerSim(EmbodisteerSimConfig(arm="panda", task_state=False, max_relative_target=0.05,
-                                                stats_path=str(tmp_path / "s.json")))  # fmt: skip
+    robot = EmbodisteerSim(
+        EmbodisteerSimConfig(
+            arm="panda", task_state=False, max_relative_target=0.05, stats_path=str(tmp_path / "s.json")
+        )
+    )
     joints = [f"panda_joint{i}.pos" for i in range(1, 8)]
     assert list(robot.action_features) == [*joints, "gripper.pos"]
     assert list(robot.observation_features) == [*joints, "gripper.pos"]
@@ -43,21 +46,43 @@ def test_sim_robot_is_a_follower_arm(tmp_path):
 @pytest.mark.slow  # a full CLI pipeline: `pytest -m slow` (.ci/run runs both sets)
 def test_lerobot_rollout_steers_the_sim_arm_like_embodisteer_eval(tmp_path):
     cell = tmp_path / "cell.yaml"
-    assert embodisteer(["export-scene", "--tasks=place", "--robots=ur5", "--obstacles=random",
-                        f"--seed={SEED}", f"--out={cell}"]) == 0  # fmt: skip
+    assert (
+        embodisteer(
+            [
+                "export-scene",
+                "--tasks=place",
+                "--robots=ur5",
+                "--obstacles=random",
+                f"--seed={SEED}",
+                f"--out={cell}",
+            ]
+        )
+        == 0
+    )
     assert len(yaml.safe_load(cell.read_text())["cuboids"]) >= 1
     stats = tmp_path / "stats.json"
     proc = run_cli(
         "lerobot.scripts.lerobot_rollout",
         [
-            "--strategy.type=base", f"--policy.path={embedded_checkpoint('place')}", "--device=cpu",
-            "--policy.steering.method=embodisteer", "--policy.steering.robot=ur5", f"--policy.steering.scene={cell}",
-            "--robot.type=embodisteer_sim", "--robot.arm=ur5", "--robot.task=place", f"--robot.obstacles={cell}",
-            f"--robot.seed={SEED}", f"--robot.stats_path={stats}", "--duration=8", "--fps=10",
-            "--play_sounds=false", "--return_to_initial_position=false",
+            "--strategy.type=base",
+            f"--policy.path={embedded_checkpoint('place')}",
+            "--device=cpu",
+            "--policy.steering.method=embodisteer",
+            "--policy.steering.robot=ur5",
+            f"--policy.steering.scene={cell}",
+            "--robot.type=embodisteer_sim",
+            "--robot.arm=ur5",
+            "--robot.task=place",
+            f"--robot.obstacles={cell}",
+            f"--robot.seed={SEED}",
+            f"--robot.stats_path={stats}",
+            "--duration=8",
+            "--fps=10",
+            "--play_sounds=false",
+            "--return_to_initial_position=false",
         ],
         cwd=tmp_path,
-    )  # fmt: skip
+    )
     run = json.loads(stats.read_text())
     assert run["steps"] >= 20, proc.stderr[-3000:]
     # The arm works on the task: the TCP closes in on the object it must pick (in the table plane), or the task
@@ -67,8 +92,17 @@ def test_lerobot_rollout_steers_the_sim_arm_like_embodisteer_eval(tmp_path):
     end = np.linalg.norm(np.asarray(run["end_tcp"])[:2] - obj)
     assert end < 0.5 * start or run["max_reward"] >= 0.4, (start, end, run["max_reward"])
     # Same arm, seed and cuboids through embodisteer eval: no contact there, none here, and the clearance is kept.
-    evaluate(embedded_checkpoint("place"), tmp_path / "eval", ["place"], ["ur5"], ["embodisteer"], ["random"],
-             n_episodes=1, seed=SEED, progress=False)  # fmt: skip
+    evaluate(
+        embedded_checkpoint("place"),
+        tmp_path / "eval",
+        ["place"],
+        ["ur5"],
+        ["embodisteer"],
+        ["random"],
+        n_episodes=1,
+        seed=SEED,
+        progress=False,
+    )
     ep = json.loads((tmp_path / "eval" / "episodes.jsonl").read_text().splitlines()[0])
     assert not ep["collision"] and not run["collision"]
     assert run["min_clearance"] > 0 and run["min_clearance"] >= ep["min_clearance"] - 0.01, (run, ep)

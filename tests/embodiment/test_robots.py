@@ -67,9 +67,14 @@ def test_descriptor_errors_name_the_field(tmp_path):
         RobotDescriptor.from_yaml(_yaml(tmp_path, q_start=[0.0, 0.0]))
     with pytest.raises(DescriptorError, match="do not match the movable joints"):
         load_embodiment(
-            _yaml(tmp_path, joints=["shoulder_pan_joint", "shoulder_lift_joint"], q_start=[0.0, 0.0],
-                  rated_torque=None, rated_velocity=None)
-        )  # fmt: skip
+            _yaml(
+                tmp_path,
+                joints=["shoulder_pan_joint", "shoulder_lift_joint"],
+                q_start=[0.0, 0.0],
+                rated_torque=None,
+                rated_velocity=None,
+            )
+        )
     with pytest.raises(DescriptorError, match=r"rated_torque \(one per joint in `joints`\): expected 6"):
         RobotDescriptor.from_yaml(_yaml(tmp_path, rated_torque=[150.0, 150.0]))
     with pytest.raises(DescriptorError, match="rated_velocity: must be positive"):

@@ -18,9 +18,13 @@ def test_defaults_and_custom_values():
 
 @pytest.mark.parametrize(
     ("spec", "needle"),
-    [("beta", "choose from"), ("gamma=abc", "must be a number"), ("gamma=-1", "must be a number"),
-     ("schedule=linear", "scheduled")],
-)  # fmt: skip
+    [
+        ("beta", "choose from"),
+        ("gamma=abc", "must be a number"),
+        ("gamma=-1", "must be a number"),
+        ("schedule=linear", "scheduled"),
+    ],
+)
 def test_bad_specs_are_named(spec, needle):
     with pytest.raises(ValueError, match=needle):
         parse_ablation(spec)
@@ -32,8 +36,10 @@ def test_an_empty_value_list_means_the_defaults():
 
 def test_overrides_reach_a_saved_config(sim_checkpoint):
     for name, value, field, expected in (
-        ("gamma", "2.0", "gamma", 2.0), ("schedule", "constant", "constant_gamma", True),
-        ("rho", "0.5", "rho", 0.5), ("lambda_cbf", "0.1", "lambda_cbf", 0.1),
-    ):  # fmt: skip
+        ("gamma", "2.0", "gamma", 2.0),
+        ("schedule", "constant", "constant_gamma", True),
+        ("rho", "0.5", "rho", 0.5),
+        ("lambda_cbf", "0.1", "lambda_cbf", 0.1),
+    ):
         cfg = PreTrainedConfig.from_pretrained(sim_checkpoint, cli_overrides=ABLATIONS[name].overrides(value))
         assert getattr(cfg.steering, field) == expected

@@ -25,8 +25,9 @@ def test_embedded_checkpoint_is_a_lerobot_checkpoint():
 
 @pytest.mark.slow
 def test_demo_runs_and_reports(sim_checkpoint, tmp_path):
-    res = run_demo(tmp_path / "demo", ["ur5"], DEFAULT_TASK, "random", 1, checkpoint=sim_checkpoint,
-                   progress=False)  # fmt: skip
+    res = run_demo(
+        tmp_path / "demo", ["ur5"], DEFAULT_TASK, "random", 1, checkpoint=sim_checkpoint, progress=False
+    )
     assert (
         res["robots"] == ["ur5"]
         and set(res["ee"]) == {"tsr", "cor"}
@@ -44,8 +45,11 @@ def test_demo_runs_and_reports(sim_checkpoint, tmp_path):
 
 @pytest.mark.slow  # a full CLI pipeline: `pytest -m slow` (.ci/run runs both sets)
 def test_demo_cli_last_line_is_json(tmp_path):
-    proc = run_cli("lerobot_embodisteer.cli", ["demo", "--robots=ur5", "--episodes=1", "--rrd=false",
-                                               f"--out={tmp_path / 'd'}"], cwd=tmp_path)  # fmt: skip
+    proc = run_cli(
+        "lerobot_embodisteer.cli",
+        ["demo", "--robots=ur5", "--episodes=1", "--rrd=false", f"--out={tmp_path / 'd'}"],
+        cwd=tmp_path,
+    )
     last = json.loads(proc.stdout.strip().splitlines()[-1])
     assert set(last) == {"robots", "ee", "embodisteer"} and last["robots"] == ["ur5"]
     assert "| task | robot | method |" in proc.stdout

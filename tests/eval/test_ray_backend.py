@@ -14,10 +14,21 @@ from lerobot_embodisteer.eval.reproduce import ReproduceConfig, reproduce, resol
 
 def _cfg(out, backend: str) -> ReproduceConfig:
     return ReproduceConfig(
-        out=out, tasks=["place"], robots=["ur5", "panda"], methods=["ee"], obstacles=["none"],
-        protocol="legacy", episodes=1, eval_batch=1, checkpoints={"place": str(embedded_checkpoint())},
-        floating=False, embed_task=None, progress=False, backend=backend, ray=RayArgs(workers=2),
-    )  # fmt: skip
+        out=out,
+        tasks=["place"],
+        robots=["ur5", "panda"],
+        methods=["ee"],
+        obstacles=["none"],
+        protocol="legacy",
+        episodes=1,
+        eval_batch=1,
+        checkpoints={"place": str(embedded_checkpoint())},
+        floating=False,
+        embed_task=None,
+        progress=False,
+        backend=backend,
+        ray=RayArgs(workers=2),
+    )
 
 
 def _rows(res: dict) -> list[dict]:
@@ -70,8 +81,15 @@ def test_eval_cli_on_ray_matches_local(tmp_path, capsys):
     pytest.importorskip("ray", reason="the Ray backend needs the `ray` extra: pip install '.[ray]'")
     from lerobot_embodisteer.cli import main
 
-    args = [f"--policy.path={embedded_checkpoint()}", "--tasks=place", "--robots=ur5", "--methods=ee",
-            "--obstacles=none", "--protocol=legacy", "--episodes=1"]  # fmt: skip
+    args = [
+        f"--policy.path={embedded_checkpoint()}",
+        "--tasks=place",
+        "--robots=ur5",
+        "--methods=ee",
+        "--obstacles=none",
+        "--protocol=legacy",
+        "--episodes=1",
+    ]
     assert main(["eval", *args, f"--out={tmp_path / 'local'}"]) == 0
     local = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
     assert main(["eval", *args, f"--out={tmp_path / 'ray'}", "--backend=ray", "--ray.workers=1"]) == 0

@@ -50,10 +50,12 @@ def _episode_key(e: dict) -> tuple:
 def _outcome(e: dict) -> dict:
     clearance = e.get("min_clearance")
     return {
-        "success": e["success"], "collision": e["collision"], "steps": e["steps"],
+        "success": e["success"],
+        "collision": e["collision"],
+        "steps": e["steps"],
         "protective_stop": e.get("protective_stop"),
         "min_clearance": None if clearance is None else round(clearance, 6),
-    }  # fmt: skip
+    }
 
 
 @pytest.mark.slow  # ~1 min: `pytest -m slow` (.ci/run runs both sets)
@@ -66,11 +68,31 @@ def test_benchmark_and_demo_slices_regenerate_identically(tmp_path):
     assert torch.get_num_threads() == 1  # actions are bitwise reproducible at a fixed thread count only
     ckpt = embedded_checkpoint()
     # The legacy protocol (the rules these episodes were recorded under) must still reproduce them exactly.
-    evaluate(ckpt, tmp_path / "bench", ["place"], ["ur5", "panda"], ["ee", "joint", "embodisteer"], ["random"],
-             n_episodes=2, seed=0, batch_size=2, progress=False, protocol="legacy")  # fmt: skip
+    evaluate(
+        ckpt,
+        tmp_path / "bench",
+        ["place"],
+        ["ur5", "panda"],
+        ["ee", "joint", "embodisteer"],
+        ["random"],
+        n_episodes=2,
+        seed=0,
+        batch_size=2,
+        progress=False,
+        protocol="legacy",
+    )
     episodes = [json.loads(line) for line in (tmp_path / "bench" / "episodes.jsonl").read_text().splitlines()]
-    demo = run_demo(tmp_path / "demo", ["ur5"], obstacles="random", episodes=2, seed=0, record=False, progress=False,
-                    protocol="legacy", side_by_side=False)  # fmt: skip
+    demo = run_demo(
+        tmp_path / "demo",
+        ["ur5"],
+        obstacles="random",
+        episodes=2,
+        seed=0,
+        record=False,
+        progress=False,
+        protocol="legacy",
+        side_by_side=False,
+    )
     got = {
         "benchmark": {"|".join(map(str, _episode_key(e))): _outcome(e) for e in episodes},
         "demo": {k: demo[k] for k in ("robots", "ee", "embodisteer")},

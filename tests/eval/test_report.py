@@ -49,8 +49,13 @@ def test_main_table_layout(rows):
     assert table[0].startswith("| Obstacles | Method | place TSR | place RWD | place COR | lever TSR")
     assert table[0].endswith("Average TSR | Average RWD | Average COR | Paper TSR | Paper RWD | Paper COR |")
     body = {tuple(c.strip() for c in line.split("|")[1:3]): line for line in table[2:]}
-    assert set(body) == {("w/o obs.", "EE"), ("w/o obs.", "Joint"), ("w/ obs. (random)", "EE"),
-                         ("w/ obs. (random)", "EE w/ CBF"), ("w/ obs. (random)", "EmbodiSteer")}  # fmt: skip
+    assert set(body) == {
+        ("w/o obs.", "EE"),
+        ("w/o obs.", "Joint"),
+        ("w/ obs. (random)", "EE"),
+        ("w/ obs. (random)", "EE w/ CBF"),
+        ("w/ obs. (random)", "EmbodiSteer"),
+    }
     cells = [c.strip() for c in body[("w/ obs. (random)", "EmbodiSteer")].split("|")[3:-1]]
     # best TSR, tied RWD and lowest COR in bold; the averages carry binomial 95 % intervals over the pooled episodes
     n = average(rows, obstacles="random", method="embodisteer")["n_episodes"]
@@ -90,8 +95,11 @@ def test_targets_report_misses(rows):
 
 
 def test_ablation_table():
-    rows = [dict(_row("place", r, "embodisteer", "random", t, c), ablation="gamma", value=v)
-            for v, t, c in (("0.0", 40, 50), ("1.0", 60, 10)) for r in ("ur5", "panda")]  # fmt: skip
+    rows = [
+        dict(_row("place", r, "embodisteer", "random", t, c), ablation="gamma", value=v)
+        for v, t, c in (("0.0", 40, 50), ("1.0", 60, 10))
+        for r in ("ur5", "panda")
+    ]
     lines = ablation_table(rows).splitlines()
     # Wilson intervals of 8 / 20 and 10 / 20 (scipy's binomtest(...).proportion_ci(method="wilson") agrees)
     assert (
@@ -121,8 +129,11 @@ def test_significance_table_pools_arms_and_tests_against_ee(rows):
 
 
 def test_safe_success_table():
-    rows = [dict(_row("place", r, m, "random", 50, c), ssr=s)
-            for r in ("ur5", "panda") for m, c, s in (("ee", 60, 10), ("embodisteer", 10, 45))]  # fmt: skip
+    rows = [
+        dict(_row("place", r, m, "random", 50, c), ssr=s)
+        for r in ("ur5", "panda")
+        for m, c, s in (("ee", 60, 10), ("embodisteer", 10, 45))
+    ]
     lines = safe_success_table(rows).splitlines()
     assert lines[2] == "| random | EE | 50.0 | 60.0 | 10.0 |"
     assert lines[3] == "| random | EmbodiSteer | 50.0 | 10.0 | 45.0 |"
@@ -196,13 +207,38 @@ def _merge_script():
 
 
 def _results(rows, tasks, created, **config):
-    machine = {"processor": "x86_64", "cpu_count": 2, "torch": "2", "torch_threads": 1, "device": "cpu",
-               "lerobot": "0.7.1", "mujoco": "4", "platform": "Linux", "python": "3.12"}  # fmt: skip
-    cfg = {"tasks": tasks, "robots": ["ur5", "panda"], "methods": ["ee", "ee_cbf", "embodisteer"],
-           "obstacles": ["none", "random"], "seed": 0, "floating": True, "preset": "cpu", **config}  # fmt: skip
-    meta = {"created": created, "machine": machine, "seeds": [0, 9], "episodes_per_row": 10, "config": cfg,
-            "checkpoints": {t: f"ckpt/{t}" for t in tasks}, "recipes": {t: {"steps": 8000} for t in tasks},
-            "embedded": None, "wall_s": 60.0}  # fmt: skip
+    machine = {
+        "processor": "x86_64",
+        "cpu_count": 2,
+        "torch": "2",
+        "torch_threads": 1,
+        "device": "cpu",
+        "lerobot": "0.7.1",
+        "mujoco": "4",
+        "platform": "Linux",
+        "python": "3.12",
+    }
+    cfg = {
+        "tasks": tasks,
+        "robots": ["ur5", "panda"],
+        "methods": ["ee", "ee_cbf", "embodisteer"],
+        "obstacles": ["none", "random"],
+        "seed": 0,
+        "floating": True,
+        "preset": "cpu",
+        **config,
+    }
+    meta = {
+        "created": created,
+        "machine": machine,
+        "seeds": [0, 9],
+        "episodes_per_row": 10,
+        "config": cfg,
+        "checkpoints": {t: f"ckpt/{t}" for t in tasks},
+        "recipes": {t: {"steps": 8000} for t in tasks},
+        "embedded": None,
+        "wall_s": 60.0,
+    }
     return {"meta": meta, "rows": [r for r in rows if r["task"] in tasks], "ablations": [], "targets": []}
 
 
@@ -268,9 +304,18 @@ def test_some_tasks_of_a_run_merge_with_a_rerun_of_the_others(rows, tmp_path):
     assert sorted(merged["meta"]["config"]["tasks"]) == ["lever", "place"]
     assert sorted(map(json.dumps, merged["rows"])) == sorted(map(json.dumps, [*lever["rows"], *new["rows"]]))
     # Without the selection the place rows would be there twice: refused with the reason.
-    bad = subprocess.run([sys.executable, str(script), str(tmp_path / "old.json"), str(tmp_path / "new.json"),
-                          "--out", str(tmp_path / "x")],
-                         capture_output=True, text=True)  # fmt: skip
+    bad = subprocess.run(
+        [
+            sys.executable,
+            str(script),
+            str(tmp_path / "old.json"),
+            str(tmp_path / "new.json"),
+            "--out",
+            str(tmp_path / "x"),
+        ],
+        capture_output=True,
+        text=True,
+    )
     assert bad.returncode == 2 and "task 'place' is in both" in bad.stderr
 
 
@@ -287,7 +332,7 @@ def _episodes(seeds, robot, method, mult):
             "max_reward": (s % 7) / 7,
             "collision": s * mult % 4 == 0,
             "protective_stop": s % 5 == 0,
-        }  # fmt: skip
+        }
         for s in seeds
     ]
 
@@ -299,8 +344,12 @@ def test_seed_ranges_pool_to_the_rows_of_all_their_episodes(tmp_path):
     merge_seed_ranges = _merge_script().merge_seed_ranges
 
     def run(seeds, n):
-        eps = [e for robot in ("ur5", "panda") for m in ("ee", "embodisteer")
-               for e in _episodes(seeds, robot, m, 2 if m == "ee" else 1)]  # fmt: skip
+        eps = [
+            e
+            for robot in ("ur5", "panda")
+            for m in ("ee", "embodisteer")
+            for e in _episodes(seeds, robot, m, 2 if m == "ee" else 1)
+        ]
         res = _results(summarize(eps), ["place"], f"run{seeds[0]}")
         res["meta"]["seeds"], res["meta"]["episodes_per_row"] = [seeds[0], seeds[-1]], n
         return res, eps

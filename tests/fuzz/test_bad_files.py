@@ -17,19 +17,33 @@ from lerobot_embodisteer.embodiment.registry import load_descriptor, robot_yaml_
 from lerobot_embodisteer.scene.obstacles import load_scene
 
 SCENE = {
-    "name": "cell", "d_safe": 0.05,
-    "cuboids": [{"name": "beam", "xyz": [0.4, 0.2, 0.3], "rpy": [0, 0, 0.1], "half_extents": [0.02, 0.02, 0.3]}],
+    "name": "cell",
+    "d_safe": 0.05,
+    "cuboids": [
+        {"name": "beam", "xyz": [0.4, 0.2, 0.3], "rpy": [0, 0, 0.1], "half_extents": [0.02, 0.02, 0.3]}
+    ],
     "spheres": [{"name": "ball", "center": [0.3, -0.2, 0.2], "radius": 0.05}],
-}  # fmt: skip
+}
 BAD_NUMBERS = [math.nan, math.inf, -math.inf, 1e30, -1e30, "abc", None, [1, 2], {"a": 1}]
 
 # (path into the scene, what the field is): every numeric leaf and the sizes that must be positive.
-SCENE_LEAVES = [("d_safe",), ("cuboids", 0, "xyz", 1), ("cuboids", 0, "rpy", 2), ("cuboids", 0, "half_extents", 0),
-                ("spheres", 0, "center", 0), ("spheres", 0, "radius")]  # fmt: skip
+SCENE_LEAVES = [
+    ("d_safe",),
+    ("cuboids", 0, "xyz", 1),
+    ("cuboids", 0, "rpy", 2),
+    ("cuboids", 0, "half_extents", 0),
+    ("spheres", 0, "center", 0),
+    ("spheres", 0, "radius"),
+]
 ROBOT = yaml.safe_load(robot_yaml_path("ur5").read_text())
 ROBOT_REQUIRED = ["name", "model", "base_link", "flange_link", "joints", "q_start", "spheres"]
-ROBOT_LEAVES = [("q_start", 0), ("base_pose", "xyz", 0), ("flange_to_gripper", "rpy", 1), ("rated_torque", 2),
-                ("rated_velocity", 0)]  # fmt: skip
+ROBOT_LEAVES = [
+    ("q_start", 0),
+    ("base_pose", "xyz", 0),
+    ("flange_to_gripper", "rpy", 1),
+    ("rated_torque", 2),
+    ("rated_velocity", 0),
+]
 
 
 def _set(data: dict, path: tuple, value) -> dict:

@@ -40,9 +40,12 @@ def _toy_kin(toy_urdf):
 def test_clearance_gradient_matches_finite_differences(toy_urdf):
     kin = _toy_kin(toy_urdf)
     obs = Obstacles.create(
-        box_center=[[0.35, 0.1, 0.45], [-0.2, 0.3, 0.6]], box_half=[[0.1, 0.05, 0.2], [0.05, 0.2, 0.05]],
-        sphere_center=[[0.1, -0.3, 0.5]], sphere_radius=[0.08], dtype=torch.float64,
-    )  # fmt: skip
+        box_center=[[0.35, 0.1, 0.45], [-0.2, 0.3, 0.6]],
+        box_half=[[0.1, 0.05, 0.2], [0.05, 0.2, 0.05]],
+        sphere_center=[[0.1, -0.3, 0.5]],
+        sphere_radius=[0.08],
+        dtype=torch.float64,
+    )
     q = torch.tensor(np.random.default_rng(2).uniform(-1.5, 1.5, (16, 5)))
     q[:, 3] = q[:, 3] * 0.05
     h, g, _ = clearance_and_grad(kin, q, obs)

@@ -68,17 +68,22 @@ def test_sphere_inside_box_is_negative_penetration():
 def test_capsule_and_sphere_obstacles_and_padding():
     p = torch.tensor([[0.0, 0.3, 0.5], [2.0, 0.0, 0.0]], dtype=torch.float64)
     d, n = sphere_capsule_distance(
-        p, torch.tensor([0.1, 0.1], dtype=torch.float64),
-        torch.tensor([[0.0, 0.0, 0.0]], dtype=torch.float64), torch.tensor([[0.0, 0.0, 1.0]], dtype=torch.float64),
+        p,
+        torch.tensor([0.1, 0.1], dtype=torch.float64),
+        torch.tensor([[0.0, 0.0, 0.0]], dtype=torch.float64),
+        torch.tensor([[0.0, 0.0, 1.0]], dtype=torch.float64),
         torch.tensor([0.05], dtype=torch.float64),
-    )  # fmt: skip
+    )
     assert torch.allclose(d[:, 0], torch.tensor([0.15, 2.0 - 0.15], dtype=torch.float64))
     assert torch.allclose(n[0, 0], torch.tensor([0.0, 1.0, 0.0], dtype=torch.float64))
     obs = Obstacles.create(
-        box_center=[[0.0, 0.0, 0.0], [5.0, 5.0, 5.0]], box_half=[[0.1, 0.1, 0.1]] * 2,
-        sphere_center=[[2.0, 0.0, 0.3]], sphere_radius=[0.1],
-        box_valid=torch.tensor([True, False]), dtype=torch.float64,
-    )  # fmt: skip
+        box_center=[[0.0, 0.0, 0.0], [5.0, 5.0, 5.0]],
+        box_half=[[0.1, 0.1, 0.1]] * 2,
+        sphere_center=[[2.0, 0.0, 0.3]],
+        sphere_radius=[0.1],
+        box_valid=torch.tensor([True, False]),
+        dtype=torch.float64,
+    )
     dist, normal = sphere_obstacle_distance(p, torch.tensor([0.0, 0.0], dtype=torch.float64), obs)
     assert dist.shape == (2, 3) and normal.shape == (2, 3, 3)
     assert torch.isinf(dist[:, 1]).all()  # the padding box never binds

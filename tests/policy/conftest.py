@@ -25,13 +25,23 @@ def tiny_checkpoint(tmp_path_factory, reach_dataset) -> Path:
     run_cli(
         "lerobot.scripts.lerobot_train",
         [
-            "--policy.type=embodisteer", "--policy.preset=tiny", "--policy.device=cpu", "--policy.push_to_hub=false",
-            "--dataset.repo_id=local/synthetic_reach", f"--dataset.root={reach_dataset}",
-            "--steps=30", "--batch_size=8", "--num_workers=0", "--save_freq=30", "--log_freq=10",
-            f"--output_dir={out}", "--trackio.enable=false", "--seed=0",
+            "--policy.type=embodisteer",
+            "--policy.preset=tiny",
+            "--policy.device=cpu",
+            "--policy.push_to_hub=false",
+            "--dataset.repo_id=local/synthetic_reach",
+            f"--dataset.root={reach_dataset}",
+            "--steps=30",
+            "--batch_size=8",
+            "--num_workers=0",
+            "--save_freq=30",
+            "--log_freq=10",
+            f"--output_dir={out}",
+            "--trackio.enable=false",
+            "--seed=0",
         ],
         cwd=out.parent,
-    )  # fmt: skip
+    )
     ckpt = out / "checkpoints" / "last" / "pretrained_model"
     assert (ckpt / "model.safetensors").is_file()
     return ckpt

@@ -29,15 +29,40 @@ def test_accelerate_two_process_training_saves_a_loadable_checkpoint(
     env = {**os.environ, "HF_HUB_OFFLINE": "1", "OMP_NUM_THREADS": "1"}
     proc = subprocess.run(
         [
-            str(accelerate), "launch", "--multi_gpu", "--num_processes", "2", "--num_machines", "1",
-            "--mixed_precision", "no", "--dynamo_backend", "no", "-m", "lerobot.scripts.lerobot_train",
-            "--policy.type=embodisteer", "--policy.preset=tiny", "--policy.device=cpu", "--policy.push_to_hub=false",
-            "--dataset.repo_id=local/synthetic_reach", f"--dataset.root={reach_dataset}",
-            "--steps=30", "--batch_size=8", "--num_workers=0", "--save_freq=30", "--log_freq=10",
-            f"--output_dir={out}", "--trackio.enable=false", "--seed=0",
+            str(accelerate),
+            "launch",
+            "--multi_gpu",
+            "--num_processes",
+            "2",
+            "--num_machines",
+            "1",
+            "--mixed_precision",
+            "no",
+            "--dynamo_backend",
+            "no",
+            "-m",
+            "lerobot.scripts.lerobot_train",
+            "--policy.type=embodisteer",
+            "--policy.preset=tiny",
+            "--policy.device=cpu",
+            "--policy.push_to_hub=false",
+            "--dataset.repo_id=local/synthetic_reach",
+            f"--dataset.root={reach_dataset}",
+            "--steps=30",
+            "--batch_size=8",
+            "--num_workers=0",
+            "--save_freq=30",
+            "--log_freq=10",
+            f"--output_dir={out}",
+            "--trackio.enable=false",
+            "--seed=0",
         ],
-        cwd=tmp_path, env=env, capture_output=True, text=True, timeout=900,
-    )  # fmt: skip
+        cwd=tmp_path,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=900,
+    )
     log = proc.stdout + proc.stderr
     assert proc.returncode == 0, log[-6000:]
     assert "x 2 dp workers" in log, log[-3000:]

@@ -93,13 +93,22 @@ def test_relative_env_policy_trains_with_lerobot_train_and_evaluates(tmp_path):
     run_cli(
         "lerobot.scripts.lerobot_train",
         [
-            "--policy.type=embodisteer", "--policy.preset=tiny", "--policy.device=cpu", "--policy.push_to_hub=false",
-            "--policy.env_state_conditioning=relative", "--dataset.repo_id=local/place_rel",
-            f"--dataset.root={tmp_path / 'demos'}", "--steps=3", "--batch_size=4", "--num_workers=0",
-            "--save_freq=3", f"--output_dir={tmp_path / 'train'}", "--trackio.enable=false",
+            "--policy.type=embodisteer",
+            "--policy.preset=tiny",
+            "--policy.device=cpu",
+            "--policy.push_to_hub=false",
+            "--policy.env_state_conditioning=relative",
+            "--dataset.repo_id=local/place_rel",
+            f"--dataset.root={tmp_path / 'demos'}",
+            "--steps=3",
+            "--batch_size=4",
+            "--num_workers=0",
+            "--save_freq=3",
+            f"--output_dir={tmp_path / 'train'}",
+            "--trackio.enable=false",
         ],
         cwd=tmp_path,
-    )  # fmt: skip
+    )
     ckpt = tmp_path / "train" / "checkpoints" / "last" / "pretrained_model"
     config = json.loads((ckpt / "config.json").read_text())
     assert (
@@ -119,9 +128,19 @@ def test_relative_env_policy_trains_with_lerobot_train_and_evaluates(tmp_path):
     assert feats[:, [0, 1, 2, 9, 10, 11]].abs().max() <= 1.0
     assert feats[:, [0, 1, 2, 9, 10, 11]].abs().max() > 0.8  # fitted, not a wide default
     # The env's 14-D object poses reach the policy raw (no LeRobot normaliser) on the floating gripper and an arm.
-    rows = evaluate(ckpt, tmp_path / "eval", ["place"], ["floating", "panda"], ["ee", "embodisteer"], ["none"],
-                    n_episodes=2, seed=10000, progress=False, overrides=["--steering.n_candidates=2"],
-                    batch_size=2)  # fmt: skip
+    rows = evaluate(
+        ckpt,
+        tmp_path / "eval",
+        ["place"],
+        ["floating", "panda"],
+        ["ee", "embodisteer"],
+        ["none"],
+        n_episodes=2,
+        seed=10000,
+        progress=False,
+        overrides=["--steering.n_candidates=2"],
+        batch_size=2,
+    )
     assert {(r["robot"], r["method"]) for r in rows} >= {("panda", "ee"), ("panda", "embodisteer")}
     assert all(r["n_episodes"] == 2 for r in rows)
 

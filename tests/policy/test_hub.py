@@ -97,9 +97,15 @@ def _tiny_policy() -> EmbodiSteerPolicy:
     policy = EmbodiSteerPolicy(cfg).eval()
     policy.action_codec.set_stats([-0.2] * 3, [0.2] * 3, [0.0], [0.085])
     policy.state_codec.set_stats(
-        {"obs_pos_min": [-0.02] * 3, "obs_pos_max": [0.02] * 3, "abs_pos_min": [0.2, -0.4, 0.0],
-         "abs_pos_max": [0.8, 0.4, 0.6], "grip_min": [0.0], "grip_max": [0.085]}
-    )  # fmt: skip
+        {
+            "obs_pos_min": [-0.02] * 3,
+            "obs_pos_max": [0.02] * 3,
+            "abs_pos_min": [0.2, -0.4, 0.0],
+            "abs_pos_max": [0.8, 0.4, 0.6],
+            "grip_min": [0.0],
+            "grip_max": [0.085],
+        }
+    )
     return policy
 
 

@@ -14,10 +14,17 @@ from lerobot.utils.constants import ACTION, OBS_ENV_STATE, OBS_STATE
 
 def _model() -> DiffusionModel:
     cfg = DiffusionConfig(
-        n_obs_steps=2, horizon=8, n_action_steps=2, down_dims=(16, 32), diffusion_step_embed_dim=16,
-        input_features={OBS_STATE: PolicyFeature(FeatureType.STATE, (3,)), OBS_ENV_STATE: PolicyFeature(FeatureType.ENV, (4,))},
+        n_obs_steps=2,
+        horizon=8,
+        n_action_steps=2,
+        down_dims=(16, 32),
+        diffusion_step_embed_dim=16,
+        input_features={
+            OBS_STATE: PolicyFeature(FeatureType.STATE, (3,)),
+            OBS_ENV_STATE: PolicyFeature(FeatureType.ENV, (4,)),
+        },
         output_features={ACTION: PolicyFeature(FeatureType.ACTION, (5,))},
-    )  # fmt: skip
+    )
     return DiffusionModel(cfg)
 
 

@@ -41,13 +41,22 @@ def test_dataset_without_actions_trains_on_future_states(tmp_path):
     run_cli(
         "lerobot.scripts.lerobot_train",
         [
-            "--policy.type=embodisteer", "--policy.preset=tiny", "--policy.action_source=future_state",
-            "--policy.device=cpu", "--policy.push_to_hub=false", "--dataset.repo_id=local/no_action",
-            f"--dataset.root={tmp_path / 'ds'}", "--steps=5", "--batch_size=4", "--num_workers=0",
-            "--save_freq=5", f"--output_dir={tmp_path / 'run'}", "--trackio.enable=false",
+            "--policy.type=embodisteer",
+            "--policy.preset=tiny",
+            "--policy.action_source=future_state",
+            "--policy.device=cpu",
+            "--policy.push_to_hub=false",
+            "--dataset.repo_id=local/no_action",
+            f"--dataset.root={tmp_path / 'ds'}",
+            "--steps=5",
+            "--batch_size=4",
+            "--num_workers=0",
+            "--save_freq=5",
+            f"--output_dir={tmp_path / 'run'}",
+            "--trackio.enable=false",
         ],
         cwd=tmp_path,
-    )  # fmt: skip
+    )
     ckpt = tmp_path / "run" / "checkpoints" / "last" / "pretrained_model"
     policy = _load(ckpt)
     assert policy.config.action_source == "future_state"

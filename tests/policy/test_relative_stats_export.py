@@ -15,10 +15,14 @@ from lerobot_embodisteer.policy.relative_stats import relative_ranges
 def _write(root, states, actions, episodes):
     (root / "data" / "chunk-000").mkdir(parents=True)
     frame = [int(np.sum(episodes[:i] == e)) for i, e in enumerate(episodes)]
-    df = pd.DataFrame({
-        "observation.state": list(np.asarray(states, np.float32)), "action": list(np.asarray(actions, np.float32)),
-        "episode_index": episodes, "frame_index": frame,
-    })  # fmt: skip
+    df = pd.DataFrame(
+        {
+            "observation.state": list(np.asarray(states, np.float32)),
+            "action": list(np.asarray(actions, np.float32)),
+            "episode_index": episodes,
+            "frame_index": frame,
+        }
+    )
     df.to_parquet(root / "data" / "chunk-000" / "file-000.parquet")
 
 

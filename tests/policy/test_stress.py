@@ -36,8 +36,19 @@ def _policy(robot: str) -> EmbodiSteerPolicy:
 
 finite = st.floats(-1.0, 1.0, allow_nan=False, width=32)
 # Which part of the input is broken, if any; "none" twice as likely so most calls also exercise the queue.
-FAULTS = ["none", "none", "nan_state", "inf_joints", "joint_count", "obstacle_shape", "nan_obstacle",
-          "missing_joints", "state_dim", "missing_env", "other_arm"]  # fmt: skip
+FAULTS = [
+    "none",
+    "none",
+    "nan_state",
+    "inf_joints",
+    "joint_count",
+    "obstacle_shape",
+    "nan_obstacle",
+    "missing_joints",
+    "state_dim",
+    "missing_env",
+    "other_arm",
+]
 ERRORS = {
     "nan_state": (ValueError, "observation 'observation.state' contains NaN or inf"),
     "inf_joints": (ValueError, "observation.joint_pos contains NaN or inf"),
@@ -64,8 +75,20 @@ def calls(draw, robot: str):
     k = draw(st.integers(0, 3))
     boxes = torch.zeros(1, 4, 10)
     for i in range(k):
-        boxes[0, i] = torch.tensor([0.3 + 0.3 * draw(finite), 0.4 * draw(finite), 0.3 + 0.3 * draw(finite),
-                                    1, 0, 0, 0, 0.05 + 0.04 * draw(finite), 0.05, 0.05])  # fmt: skip
+        boxes[0, i] = torch.tensor(
+            [
+                0.3 + 0.3 * draw(finite),
+                0.4 * draw(finite),
+                0.3 + 0.3 * draw(finite),
+                1,
+                0,
+                0,
+                0,
+                0.05 + 0.04 * draw(finite),
+                0.05,
+                0.05,
+            ]
+        )
     batch = {
         "observation.state": state,
         "observation.environment_state": torch.rand(1, 14) * 2 - 1,

@@ -26,15 +26,27 @@ def _stock(tmp_path, scheduler: str = "DDIM", action_mode: str = "MIN_MAX", acti
     """A tiny stock DiffusionPolicy with random weights and dataset-like stats, saved with its processors."""
     torch.manual_seed(0)
     cfg = DiffusionConfig(
-        n_obs_steps=N_OBS, horizon=H, n_action_steps=3, down_dims=(16, 32), diffusion_step_embed_dim=16,
-        noise_scheduler_type=scheduler, num_train_timesteps=20, num_inference_steps=5 if scheduler == "DDIM" else None,
-        device="cpu", push_to_hub=False,
-        normalization_mapping={"VISUAL": NormalizationMode.MEAN_STD, "STATE": NormalizationMode.MIN_MAX,
-                               "ACTION": NormalizationMode(action_mode)},
-        input_features={OBS_STATE: PolicyFeature(FeatureType.STATE, (7,)),
-                        OBS_ENV_STATE: PolicyFeature(FeatureType.ENV, (14,))},
+        n_obs_steps=N_OBS,
+        horizon=H,
+        n_action_steps=3,
+        down_dims=(16, 32),
+        diffusion_step_embed_dim=16,
+        noise_scheduler_type=scheduler,
+        num_train_timesteps=20,
+        num_inference_steps=5 if scheduler == "DDIM" else None,
+        device="cpu",
+        push_to_hub=False,
+        normalization_mapping={
+            "VISUAL": NormalizationMode.MEAN_STD,
+            "STATE": NormalizationMode.MIN_MAX,
+            "ACTION": NormalizationMode(action_mode),
+        },
+        input_features={
+            OBS_STATE: PolicyFeature(FeatureType.STATE, (7,)),
+            OBS_ENV_STATE: PolicyFeature(FeatureType.ENV, (14,)),
+        },
         output_features={ACTION: PolicyFeature(FeatureType.ACTION, (action_dim,))},
-    )  # fmt: skip
+    )
     lo = torch.tensor([0.3, -0.3, 0.05, 2.5, -0.5, -0.5, 0.0])
     hi = torch.tensor([0.7, 0.3, 0.40, 3.3, 0.5, 0.5, 0.08])
     if action_dim != 7:
@@ -158,8 +170,14 @@ def test_absolute_codec_round_trip(rotation):
     rot = so3_exp(torch.randn(n, 3, generator=g, dtype=torch.float64))
     from lerobot_embodisteer.steering.absolute_codec import _from_matrix
 
-    raw = torch.cat([torch.rand(n, 3, generator=g, dtype=torch.float64), _from_matrix(rotation, rot, None),
-                     torch.rand(n, 1, generator=g, dtype=torch.float64) * 0.08], -1)  # fmt: skip
+    raw = torch.cat(
+        [
+            torch.rand(n, 3, generator=g, dtype=torch.float64),
+            _from_matrix(rotation, rot, None),
+            torch.rand(n, 1, generator=g, dtype=torch.float64) * 0.08,
+        ],
+        -1,
+    )
     x = codec.norm.normalize(raw)
     p0 = torch.randn(n, 3, generator=g, dtype=torch.float64)
     r0 = so3_exp(torch.randn(n, 3, generator=g, dtype=torch.float64))

@@ -20,15 +20,27 @@ def test_stock_diffusion_train_wrap_eval(tmp_path, capsys):
     run_cli(
         "lerobot.scripts.lerobot_train",
         [
-            "--policy.type=diffusion", "--policy.down_dims=[16,32]", "--policy.diffusion_step_embed_dim=16",
-            "--policy.horizon=8", "--policy.n_action_steps=4", "--policy.noise_scheduler_type=DDIM",
-            "--policy.num_train_timesteps=20", "--policy.num_inference_steps=4", "--policy.device=cpu",
-            "--policy.push_to_hub=false", "--dataset.repo_id=local/place_stock", f"--dataset.root={demos}",
-            "--steps=4", "--batch_size=4", "--num_workers=0", "--save_freq=4", f"--output_dir={tmp_path / 'train'}",
+            "--policy.type=diffusion",
+            "--policy.down_dims=[16,32]",
+            "--policy.diffusion_step_embed_dim=16",
+            "--policy.horizon=8",
+            "--policy.n_action_steps=4",
+            "--policy.noise_scheduler_type=DDIM",
+            "--policy.num_train_timesteps=20",
+            "--policy.num_inference_steps=4",
+            "--policy.device=cpu",
+            "--policy.push_to_hub=false",
+            "--dataset.repo_id=local/place_stock",
+            f"--dataset.root={demos}",
+            "--steps=4",
+            "--batch_size=4",
+            "--num_workers=0",
+            "--save_freq=4",
+            f"--output_dir={tmp_path / 'train'}",
             "--trackio.enable=false",
         ],
         cwd=tmp_path,
-    )  # fmt: skip
+    )
     stock = tmp_path / "train" / "checkpoints" / "last" / "pretrained_model"
     wrapped = tmp_path / "wrapped"
     # The layout is read from the dataset's action names (x, y, z, rx, ry, rz, gripper).
@@ -42,18 +54,38 @@ def test_stock_diffusion_train_wrap_eval(tmp_path, capsys):
     run_cli(
         "lerobot.scripts.lerobot_eval",
         [
-            f"--policy.path={wrapped}", "--policy.device=cpu", "--policy.steering.method=embodisteer",
-            "--policy.steering.robot=ur5", "--env.type=embodisteer", "--env.task=place", "--env.robot=ur5",
-            "--env.control_mode=joint", "--env.obstacles=protocol", "--env.episode_length=8", "--eval.n_episodes=1",
-            "--eval.batch_size=1", f"--output_dir={tmp_path / 'eval'}",
+            f"--policy.path={wrapped}",
+            "--policy.device=cpu",
+            "--policy.steering.method=embodisteer",
+            "--policy.steering.robot=ur5",
+            "--env.type=embodisteer",
+            "--env.task=place",
+            "--env.robot=ur5",
+            "--env.control_mode=joint",
+            "--env.obstacles=protocol",
+            "--env.episode_length=8",
+            "--eval.n_episodes=1",
+            "--eval.batch_size=1",
+            f"--output_dir={tmp_path / 'eval'}",
         ],
         cwd=tmp_path,
-    )  # fmt: skip
+    )
     info = json.loads((tmp_path / "eval" / "eval_info.json").read_text())
     assert info["overall"]["n_episodes"] == 1
     # The legacy protocol's shorter episodes keep the test short (an untrained policy never finishes early).
-    code = main(["eval", f"--policy.path={wrapped}", "--tasks=place", "--robots=ur5", "--methods=embodisteer",
-                 "--protocol=legacy", "--obstacles=random", "--episodes=1", f"--out={tmp_path / 'ours'}"])  # fmt: skip
+    code = main(
+        [
+            "eval",
+            f"--policy.path={wrapped}",
+            "--tasks=place",
+            "--robots=ur5",
+            "--methods=embodisteer",
+            "--protocol=legacy",
+            "--obstacles=random",
+            "--episodes=1",
+            f"--out={tmp_path / 'ours'}",
+        ]
+    )
     assert code == 0
     rows = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
     assert [(r["robot"], r["method"], r["n_episodes"]) for r in rows] == [("ur5", "embodisteer", 1)]

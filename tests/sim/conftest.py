@@ -27,7 +27,7 @@ _UR5_DESCRIPTOR = {
         "wrist_1_joint",
         "wrist_2_joint",
         "wrist_3_joint",
-    ],  # fmt: skip
+    ],
     "q_start": [-0.245, -1.67, 1.875, -1.776, -1.571, -0.245],
     "spheres": "spheres/none.yaml",
 }

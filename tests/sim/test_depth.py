@@ -71,9 +71,17 @@ def test_bad_obstacle_source_names_the_choices():
 @pytest.mark.slow
 def test_policy_steers_around_the_perceived_cloud(tmp_path):
     rows = evaluate(
-        embedded_checkpoint("place"), tmp_path, ["place"], ["panda"], ["embodisteer"], ["mixed"], 1,
-        progress=False, obstacle_source="depth", overrides=["--steering.diagnostics=true"],
-    )  # fmt: skip
+        embedded_checkpoint("place"),
+        tmp_path,
+        ["place"],
+        ["panda"],
+        ["embodisteer"],
+        ["mixed"],
+        1,
+        progress=False,
+        obstacle_source="depth",
+        overrides=["--steering.diagnostics=true"],
+    )
     assert rows[0]["obstacles"] == "mixed-depth" and rows[0]["n_episodes"] == 1
     ep = json.loads((tmp_path / "episodes.jsonl").read_text().splitlines()[0])
     assert ep["obstacles"] == "mixed-depth" and ep["steps"] > 5
@@ -84,13 +92,23 @@ def test_lerobot_eval_with_depth_obstacles(tmp_path):
     run_cli(
         "lerobot.scripts.lerobot_eval",
         [
-            f"--policy.path={embedded_checkpoint('place')}", "--policy.device=cpu",
-            "--policy.steering.method=embodisteer", "--policy.steering.robot=ur5", "--env.type=embodisteer",
-            "--env.task=place", "--env.robot=ur5", "--env.control_mode=joint", "--env.obstacles=mixed",
-            "--env.obstacle_source=depth", "--env.episode_length=12", "--eval.n_episodes=1", "--eval.batch_size=1",
-            "--eval.use_async_envs=false", f"--output_dir={tmp_path / 'eval'}",
+            f"--policy.path={embedded_checkpoint('place')}",
+            "--policy.device=cpu",
+            "--policy.steering.method=embodisteer",
+            "--policy.steering.robot=ur5",
+            "--env.type=embodisteer",
+            "--env.task=place",
+            "--env.robot=ur5",
+            "--env.control_mode=joint",
+            "--env.obstacles=mixed",
+            "--env.obstacle_source=depth",
+            "--env.episode_length=12",
+            "--eval.n_episodes=1",
+            "--eval.batch_size=1",
+            "--eval.use_async_envs=false",
+            f"--output_dir={tmp_path / 'eval'}",
         ],
         cwd=tmp_path,
-    )  # fmt: skip
+    )
     info = json.loads((tmp_path / "eval" / "eval_info.json").read_text())
     assert info["overall"]["n_episodes"] == 1

@@ -21,14 +21,23 @@ def test_wrist_image_policy_trains_without_object_poses_and_evaluates(tmp_path):
     run_cli(
         "lerobot.scripts.lerobot_train",
         [
-            "--policy.type=embodisteer", "--policy.preset=tiny", "--policy.device=cpu", "--policy.push_to_hub=false",
-            f"--policy.input_keys=[observation.state,{WRIST}]", "--policy.crop_shape=[28,28]",
-            "--dataset.repo_id=local/lever_img", f"--dataset.root={tmp_path / 'demos'}", "--steps=3",
-            "--batch_size=4", "--num_workers=0", "--save_freq=3", f"--output_dir={tmp_path / 'train'}",
+            "--policy.type=embodisteer",
+            "--policy.preset=tiny",
+            "--policy.device=cpu",
+            "--policy.push_to_hub=false",
+            f"--policy.input_keys=[observation.state,{WRIST}]",
+            "--policy.crop_shape=[28,28]",
+            "--dataset.repo_id=local/lever_img",
+            f"--dataset.root={tmp_path / 'demos'}",
+            "--steps=3",
+            "--batch_size=4",
+            "--num_workers=0",
+            "--save_freq=3",
+            f"--output_dir={tmp_path / 'train'}",
             "--trackio.enable=false",
         ],
         cwd=tmp_path,
-    )  # fmt: skip
+    )
     ckpt = tmp_path / "train" / "checkpoints" / "last" / "pretrained_model"
     config = json.loads((ckpt / "config.json").read_text())
     feats = config["input_features"]
@@ -36,8 +45,18 @@ def test_wrist_image_policy_trains_without_object_poses_and_evaluates(tmp_path):
     assert config["use_group_norm"] is True  # the from-scratch backbone's default
     # The evaluation turns on the wrist camera the checkpoint needs; the env's object poses go unused. (The
     # observation queue holds the cameras stacked: inference once failed on it while training worked.)
-    rows = evaluate(ckpt, tmp_path / "eval", ["lever"], ["floating", "panda"], ["ee", "embodisteer"], ["none"],
-                    n_episodes=2, seed=10000, progress=False, overrides=["--steering.n_candidates=2"],
-                    batch_size=2)  # fmt: skip
+    rows = evaluate(
+        ckpt,
+        tmp_path / "eval",
+        ["lever"],
+        ["floating", "panda"],
+        ["ee", "embodisteer"],
+        ["none"],
+        n_episodes=2,
+        seed=10000,
+        progress=False,
+        overrides=["--steering.n_candidates=2"],
+        batch_size=2,
+    )
     assert {(r["robot"], r["method"]) for r in rows} >= {("panda", "ee"), ("panda", "embodisteer")}
     assert all(r["n_episodes"] == 2 for r in rows)  # two lockstep episodes: batched image observations

@@ -33,19 +33,34 @@ def _lerobot_eval(tmp_path, batch: int, extra: list[str]) -> dict:
     run_cli(
         "lerobot.scripts.lerobot_eval",
         [
-            f"--policy.path={embedded_checkpoint('place')}", "--policy.device=cpu", "--env.type=embodisteer",
-            "--env.task=place", "--env.episode_length=6", f"--eval.n_episodes={batch}",
-            f"--eval.batch_size={batch}", f"--output_dir={tmp_path / 'eval'}", *extra,
+            f"--policy.path={embedded_checkpoint('place')}",
+            "--policy.device=cpu",
+            "--env.type=embodisteer",
+            "--env.task=place",
+            "--env.episode_length=6",
+            f"--eval.n_episodes={batch}",
+            f"--eval.batch_size={batch}",
+            f"--output_dir={tmp_path / 'eval'}",
+            *extra,
         ],
         cwd=tmp_path,
-    )  # fmt: skip
+    )
     return json.loads((tmp_path / "eval" / "eval_info.json").read_text())
 
 
 @pytest.mark.slow  # a lerobot-eval CLI run with two worker processes
 def test_lerobot_eval_batch_size_2_with_async_envs(tmp_path):
-    info = _lerobot_eval(tmp_path, 2, ["--policy.steering.method=embodisteer", "--policy.steering.robot=ur5",
-                                      "--env.robot=ur5", "--env.control_mode=joint", "--env.obstacles=protocol"])  # fmt: skip
+    info = _lerobot_eval(
+        tmp_path,
+        2,
+        [
+            "--policy.steering.method=embodisteer",
+            "--policy.steering.robot=ur5",
+            "--env.robot=ur5",
+            "--env.control_mode=joint",
+            "--env.obstacles=protocol",
+        ],
+    )
     assert info["overall"]["n_episodes"] == 2
 
 

@@ -60,8 +60,15 @@ def test_paper_contact_rule_gripper_counts_held_object_and_fixture_fingers_do_no
     # The fingers enter the slot to release the block (they touch its walls): no collision for the floating
     # gripper's scripted episodes, which all succeed.
     env = gym.make(gym_id("place"), robot="floating", obstacles="none")
-    recs = [run_episodes([env], ExpertActor(tail=10), [s], {"task": "place", "robot": "floating", "method": "x",
-            "obstacles": "none"})[0] for s in range(10000, 10005)]  # fmt: skip
+    recs = [
+        run_episodes(
+            [env],
+            ExpertActor(tail=10),
+            [s],
+            {"task": "place", "robot": "floating", "method": "x", "obstacles": "none"},
+        )[0]
+        for s in range(10000, 10005)
+    ]
     assert all(r.success and not r.collision and r.protocol == "paper" for r in recs)
     env.close()
 
@@ -130,8 +137,9 @@ def test_task_layouts_are_never_dropped_on_the_nine_arms():
             env = EmbodiSteerEnv(task, robot=robot, obstacles=PROTOCOL_LAYOUT)
             for seed in range(10000, 10050):
                 _, info = env.reset(seed=seed)
-                drawn = layouts.make_layout(env.scene.name, env.task_obj, env._params,
-                                            np.random.default_rng([seed, 1]))  # fmt: skip
+                drawn = layouts.make_layout(
+                    env.scene.name, env.task_obj, env._params, np.random.default_rng([seed, 1])
+                )
                 assert info["dropped_obstacles"] == [] and env.scene.cuboids == drawn.cuboids
             env.close()
 

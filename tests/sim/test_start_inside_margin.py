@@ -22,8 +22,15 @@ def _cell_beside_the_elbow(env: EmbodiSteerEnv, gap: float) -> Scene:
     c = st.sphere_centers.numpy()
     j = int(np.argmax(np.where(kin.sphere_movable.numpy(), c[:, 2], -1.0)))
     for dy in np.arange(0.0, 0.3, 0.002):
-        scene = Scene("cell", (Cuboid("cube", Pose((float(c[j, 0]), float(c[j, 1] + dy), float(c[j, 2]))),
-                                      (0.01, 0.01, 0.01)),), d_safe=0.05)  # fmt: skip
+        scene = Scene(
+            "cell",
+            (
+                Cuboid(
+                    "cube", Pose((float(c[j, 0]), float(c[j, 1] + dy), float(c[j, 2]))), (0.01, 0.01, 0.01)
+                ),
+            ),
+            d_safe=0.05,
+        )
         env.set_obstacles(scene)
         if env.min_clearance() >= gap:
             return scene

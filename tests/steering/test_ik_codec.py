@@ -85,8 +85,13 @@ def test_min_max_ranges_map_the_fitted_range_onto_the_unit_interval():
     )
     # Both of the policy's codecs keep their checkpoint buffer names.
     assert [n for n, _ in StateCodec().named_buffers()] == [
-        "obs_pos_min", "obs_pos_max", "abs_pos_min", "abs_pos_max", "grip_min", "grip_max",
-    ]  # fmt: skip
+        "obs_pos_min",
+        "obs_pos_max",
+        "abs_pos_min",
+        "abs_pos_max",
+        "grip_min",
+        "grip_max",
+    ]
     assert [n for n, _ in RelativeActionCodec().named_buffers()] == [
         "pos_min",
         "pos_max",

@@ -53,8 +53,9 @@ def _reference_step(cfg, prob, codec, q, tcp_pos, tcp_rot, jac, x_prev, gamma_t)
         h, grad, st = clearance_and_grad(kin, q, obstacles, cfg.top_k, cfg.tau, form=cfg.soft_min)
         b = gamma_t * (margin - h)
         if bool((b > 0).any()):
-            metric = task_metric(st.jacobian, cfg.w_pos, cfg.w_rot, cfg.lambda_cbf, st.tcp_rot[..., :, 2],
-                                 cfg.w_rot_axis)  # fmt: skip
+            metric = task_metric(
+                st.jacobian, cfg.w_pos, cfg.w_rot, cfg.lambda_cbf, st.tcp_rot[..., :, 2], cfg.w_rot_axis
+            )
             dq = cbf_correction(grad, b, metric, cfg.cbf_eps).clamp(-cfg.dq_cbf_max, cfg.dq_cbf_max)
             q = torch.maximum(torch.minimum(q + dq, prob.upper), prob.lower)
     elif cfg.method == "joint_cg" and cfg.cg_form == "authors":
@@ -172,8 +173,17 @@ def _compare_step(cfg: SteeringConfig, prob: ArmProblem, seed: int, gamma: float
     torch.testing.assert_close(x_new, x_ref, atol=1e-9, rtol=0)
     torch.testing.assert_close(pos_w, st_ref.tcp_pos, atol=1e-9, rtol=0)
     torch.testing.assert_close(rot_w, st_ref.tcp_rot, atol=1e-9, rtol=0)
-    lifted = _reference_step(dataclasses.replace(cfg, method="joint"), prob, codec, q, st.tcp_pos, st.tcp_rot,
-                             st.jacobian, x_prev, gamma_t)[0]  # fmt: skip
+    lifted = _reference_step(
+        dataclasses.replace(cfg, method="joint"),
+        prob,
+        codec,
+        q,
+        st.tcp_pos,
+        st.tcp_rot,
+        st.jacobian,
+        x_prev,
+        gamma_t,
+    )[0]
     return {"corrected": float((q_ref - lifted).abs().max())}
 
 
@@ -206,8 +216,17 @@ def test_tool_axis_weight_matches_reference_and_changes_the_correction(w_rot_axi
     q, x_prev = _step_inputs(prob, 0)
     st = prob.kin(q)
     gamma_t = torch.tensor(0.8, dtype=F64)
-    paper = _reference_step(dataclasses.replace(cfg, w_rot_axis=None), prob, codec, q, st.tcp_pos, st.tcp_rot,
-                            st.jacobian, x_prev, gamma_t)[0]  # fmt: skip
+    paper = _reference_step(
+        dataclasses.replace(cfg, w_rot_axis=None),
+        prob,
+        codec,
+        q,
+        st.tcp_pos,
+        st.tcp_rot,
+        st.jacobian,
+        x_prev,
+        gamma_t,
+    )[0]
     axis = _reference_step(cfg, prob, codec, q, st.tcp_pos, st.tcp_rot, st.jacobian, x_prev, gamma_t)[0]
     assert float((paper - axis).abs().max()) > 1e-6
 
@@ -232,7 +251,7 @@ def test_step_with_sphere_obstacles_takes_the_general_path():
             torch.full(near.shape[:-1], 0.05, dtype=F64),
             box_valid=prob.obstacles.box_valid,
             dtype=F64,
-        )  # fmt: skip
+        )
     )
     cfg = SteeringConfig(method="embodisteer", robot="panda")
     assert not _JointStep(cfg, prob, _codec(), Timer(False, torch.device("cpu")), H).ck.boxes_only
@@ -294,8 +313,9 @@ def test_eager_step_op_budget(case):
     centre = kin(q0).sphere_centers[:, [30]] + torch.tensor([0.0, 0.0, 0.05])
     far = torch.tensor([[[3.0, 0, 0]]]).expand(1, 3, 3)
     active = case == "embodisteer_active"
-    obstacles = Obstacles.create(torch.cat([centre if active else far[:, :1], far], 1), None,
-                                 torch.full((1, 4, 3), 0.05))  # fmt: skip
+    obstacles = Obstacles.create(
+        torch.cat([centre if active else far[:, :1], far], 1), None, torch.full((1, 4, 3), 0.05)
+    )
     prob = ArmProblem(kin, q0, st.tcp_pos, st.tcp_rot, obstacles, lower, upper, torch.tensor([0.05]))
     codec = RelativeActionCodec()
     codec.set_stats([-0.15] * 3, [0.15] * 3, [0.0], [0.08])
@@ -329,8 +349,9 @@ def test_twist_matches_pose_twist_near_pi():
     rot_b = so3_exp(axis * angle) @ rot_a
     pos_a, pos_b = torch.randn(2, 64, 3, generator=g, dtype=F64)
     fs = dataclasses.replace(stepper.ck.fk(prob.q_start), tcp_pos=pos_a, tcp_rot=rot_a)
-    torch.testing.assert_close(stepper.ck.twist(fs, pos_b, rot_b), pose_twist(pos_a, rot_a, pos_b, rot_b),
-                               atol=1e-9, rtol=0)  # fmt: skip
+    torch.testing.assert_close(
+        stepper.ck.twist(fs, pos_b, rot_b), pose_twist(pos_a, rot_a, pos_b, rot_b), atol=1e-9, rtol=0
+    )
 
 
 def _reference_ik(

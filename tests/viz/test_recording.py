@@ -14,10 +14,18 @@ from lerobot_embodisteer.eval.rollout import PolicyRunner
 from lerobot_embodisteer.viz.recording import clearance_colors, record_episode
 
 ENTITIES = (
-    "world/obstacles", "world/arm/spheres", "world/arm/links", "world/tcp_trail", "world/chunk/base",
-    "world/chunk/steered", "world/denoising", "camera/scene", "metrics/min_clearance_m",
-    "diagnostics/active_constraints", "diagnostics/min_clearance_m",
-)  # fmt: skip
+    "world/obstacles",
+    "world/arm/spheres",
+    "world/arm/links",
+    "world/tcp_trail",
+    "world/chunk/base",
+    "world/chunk/steered",
+    "world/denoising",
+    "camera/scene",
+    "metrics/min_clearance_m",
+    "diagnostics/active_constraints",
+    "diagnostics/min_clearance_m",
+)
 
 
 def test_clearance_colors():
@@ -32,8 +40,17 @@ def test_clearance_colors():
 def test_record_episode_writes_a_loadable_rrd(sim_checkpoint, tmp_path):
     runner = PolicyRunner(sim_checkpoint, overrides=["--n_action_steps=16"])
     frames: list = []
-    res = record_episode(runner, "place", "ur5", "embodisteer", "random", 0, tmp_path / "ep.rrd",
-                         render_size=(48, 64), frames=frames)  # fmt: skip
+    res = record_episode(
+        runner,
+        "place",
+        "ur5",
+        "embodisteer",
+        "random",
+        0,
+        tmp_path / "ep.rrd",
+        render_size=(48, 64),
+        frames=frames,
+    )
     path = tmp_path / "ep.rrd"
     assert path.stat().st_size > 10_000 and res["steps"] + 1 == len(frames) and res["chunks"] >= 1
     assert frames[0].shape == (48, 64, 3)
@@ -43,7 +60,8 @@ def test_record_episode_writes_a_loadable_rrd(sim_checkpoint, tmp_path):
     if rerun is None:
         pytest.skip("the rerun CLI is not on PATH")
     subprocess.run([rerun, "rrd", "verify", str(path)], check=True, capture_output=True, timeout=120)
-    printed = subprocess.run([rerun, "rrd", "print", str(path)], check=True, capture_output=True, text=True,
-                             timeout=120).stdout  # fmt: skip
+    printed = subprocess.run(
+        [rerun, "rrd", "print", str(path)], check=True, capture_output=True, text=True, timeout=120
+    ).stdout
     for entity in ENTITIES:
         assert entity in printed, entity
