@@ -12,10 +12,11 @@ that the oracle cannot solve without contact on >= 80 % of its seeds is flagged 
 
 from __future__ import annotations
 
-import argparse
 import json
+from dataclasses import asdict, dataclass
 from pathlib import Path
 
+import draccus
 import numpy as np
 import torch
 
@@ -108,17 +109,22 @@ def run(robot: str, task: str, element: str, seeds: list[int], tol: float, stop:
     }
 
 
+@dataclass
+class OracleArgs:
+    """Which arms, tasks, obstacle elements and seeds, and where the tables go."""
+
+    out: Path  # folder of oracle.json and oracle.md
+    robots: str = "ur5,panda,xarm6"  # comma-separated registered arms
+    tasks: str = "place"  # comma-separated tasks
+    elements: str = ",".join(ELEMENTS)  # comma-separated obstacle elements of the random layout (sim.layouts)
+    seeds: int = 10  # seeds 0..N-1 per arm x task x element
+    tol: float = 0.01  # tool position tolerance (m) the oracle may use
+    no_protective_stop: bool = False  # arms without their protective stop
+
+
 def main() -> None:
     """Every arm x task x element; writes oracle.json and oracle.md."""
-    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--out", type=Path, required=True)
-    p.add_argument("--robots", default="ur5,panda,xarm6")
-    p.add_argument("--tasks", default="place")
-    p.add_argument("--elements", default=",".join(ELEMENTS))
-    p.add_argument("--seeds", type=int, default=10)
-    p.add_argument("--tol", type=float, default=0.01, help="tool position tolerance (m) the oracle may use")
-    p.add_argument("--no-protective-stop", action="store_true")
-    args = p.parse_args()
+    args = draccus.parse(OracleArgs)
     args.out.mkdir(parents=True, exist_ok=True)
     rows = []
     for task in args.tasks.split(","):
@@ -128,7 +134,7 @@ def main() -> None:
                 rows.append(r)
                 print(json.dumps({k: v for k, v in r.items() if k != "episodes"}), flush=True)
     (args.out / "oracle.json").write_text(
-        json.dumps({"settings": vars(args) | {"out": str(args.out)}, "rows": rows}, indent=1)
+        json.dumps({"settings": asdict(args) | {"out": str(args.out)}, "rows": rows}, indent=1)
     )
     lines = ["| task | arm | element | seeds run | dropped | oracle TSR | oracle COR | unavoidable (COR >= 80 %) |",
              "|---|---|---|---|---|---|---|---|"]  # fmt: skip
