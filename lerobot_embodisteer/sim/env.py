@@ -318,7 +318,9 @@ class EmbodiSteerEnv(gym.Env):
             seed = int(self.np_random.integers(0, 2**31 - 1))
         self.episode_seed = int(seed)
         if self._depth is not None:
-            self._depth.reseed(self.episode_seed)  # the sensor faults' noise and calibration error follow the seed
+            self._depth.reseed(
+                self.episode_seed
+            )  # the sensor faults' noise and calibration error follow the seed
         m, d = self.model, self.data
         mujoco.mj_resetData(m, d)
         task_rng = np.random.default_rng([self.episode_seed, 0])
