@@ -53,6 +53,9 @@ class SafetyArgs:
     seeds_from: str | None = None  # closed_loop.json of an earlier run: its avoidable seeds, no oracle
     per_arm: int | None = None  # at most this many avoidable seeds per arm
     interp: int = 8  # joint-space points per control step for the executed clearance
+    # Guidance keeps d_safe from the padded spheres that enclose the meshes (the policy's deployment default; the
+    # benchmark protocols use the bare spheres)
+    pad_spheres: bool = True
     checkpoint: str | None = None  # default: the task's embedded checkpoint
     out: str = "results/safety/closed_loop"  # output folder
 
@@ -109,7 +112,7 @@ def run_arm(args: SafetyArgs, runner, robot: str) -> dict:
                  max_episode_steps=proto.horizon_steps(args.task))
         for _ in seeds
     ]  # fmt: skip
-    runner.configure(METHOD, robot, proto.task_guidance(args.task))
+    runner.configure(METHOD, robot, {**proto.task_guidance(args.task), "pad_spheres": args.pad_spheres})
     hook = TrajectoryHook(len(envs))
     labels = {"task": args.task, "robot": robot, "method": METHOD, "obstacles": layout}
     records = run_episodes(envs, runner, seeds, labels, [hook])
@@ -142,7 +145,8 @@ def markdown(args: SafetyArgs, rows: list[dict]) -> str:
     lines = [
         f"Closed-loop safety, {METHOD}, task {args.task} on the `{args.protocol}` protocol's layout, {source}, "
         "only the seeds the oracle executes without contact (`python scripts/closed_loop_safety.py "
-        f"--seeds={args.seeds} --task={args.task}`). Clearance in cm: at the control steps (the env's), and over "
+        f"--seeds={args.seeds} --task={args.task}`), guidance on the "
+        f"{'padded' if args.pad_spheres else 'bare'} spheres. Clearance in cm: at the control steps (the env's), and over "
         f"the executed joint trajectory ({args.interp} points per step) for the bare and the padded spheres.",
         "",
         "| arm | avoidable episodes | contacts | success | min clearance, steps | executed | executed, padded |",

@@ -58,6 +58,9 @@ class SweepArgs:
     seeds: int = 20  # episodes per arm, level and method
     seed0: int = EVAL_SEED  # first seed
     chunk: int = 10  # seeds per unit (one lockstep batch; the resume granularity)
+    # Guidance keeps d_safe from the padded spheres that enclose the meshes (the policy's deployment default; the
+    # benchmark protocols use the bare spheres)
+    pad_spheres: bool = True
     levels: str = ""  # comma-separated level names to run (empty: all)
     out: str = "results/faults"  # folder of units.jsonl, faults.json, faults.md
     report_only: bool = False  # write the table from the finished units, run nothing
@@ -78,7 +81,7 @@ def run_unit(runner, args: SweepArgs, robot: str, level: tuple, method: str, see
         )
         for _ in seeds
     ]  # fmt: skip
-    runner.configure(method, robot, proto.task_guidance(args.task))
+    runner.configure(method, robot, {**proto.task_guidance(args.task), "pad_spheres": args.pad_spheres})
     records = rollout_batch(envs, runner, seeds, args.task, robot, method, layout)
     for env in envs:
         env.close()
@@ -110,7 +113,8 @@ def table(units: list[dict], args: SweepArgs) -> tuple[list[dict], str]:
     robots = [r.strip() for r in args.robots.split(",") if r.strip()]
     md = [
         f"Faults, task {args.task}, `{args.protocol}` protocol, arms {', '.join(robots)}, held-out seeds from "
-        f"{args.seed0}, TSR / COR in % pooled over the arms with 95 % Wilson intervals; per arm TSR / COR.",
+        f"{args.seed0}, guidance on the {'padded' if args.pad_spheres else 'bare'} spheres, TSR / COR in % pooled "
+        "over the arms with 95 % Wilson intervals; per arm TSR / COR.",
         "",
         "| fault | method | episodes | TSR | COR | " + " | ".join(robots) + " |",
         "|---|---|---|---|---|" + "---|" * len(robots),

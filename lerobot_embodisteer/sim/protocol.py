@@ -34,6 +34,13 @@ TASK_STEPS = {"place": 120, "lever": 100, "mug": 120}
 PROTOCOL_LAYOUT = "protocol"
 
 
+# Guidance keeps d_safe from the bare fitted spheres in both protocols, not from the padded set that encloses the
+# meshes (`steering.pad_spheres`, the policy's default for deployment): the task layouts leave the hand less room
+# than d_safe plus the links' overhang (on the demo's seeds padding takes EmbodiSteer's place TSR from 60 / 40 / 85 %
+# to 15 / 15 / 35 % on UR5 / Panda / xArm6, results/safety/pads.md), and the legacy rows were recorded so.
+_BARE_SPHERES = {"pad_spheres": False}
+
+
 @dataclass(frozen=True)
 class Protocol:
     """One benchmark protocol (see the module doc)."""
@@ -94,11 +101,11 @@ PROTOCOLS: dict[str, Protocol] = {
         layouts={"place": "place_row", "lever": "lever_box", "mug": "mug_boxes"},
         guidance={
             # The authors' PlaceToast config: gamma 1.5 (d_safe 0.05 m is the layout's).
-            "place": {"gamma": 1.5},
+            "place": {"gamma": 1.5, **_BARE_SPHERES},
             # TurnOnFaucet / MakeCoffee: rotation weight 1.0 (post-hoc CBF too), CG scale 0.025 / 0.05; d_safe
             # 0.07 m comes with the layout (observation.d_safe).
-            "lever": {"w_rot": 1.0, "rho": 0.025},
-            "mug": {"w_rot": 1.0, "rho": 0.05},
+            "lever": {"w_rot": 1.0, "rho": 0.025, **_BARE_SPHERES},
+            "mug": {"w_rot": 1.0, "rho": 0.05, **_BARE_SPHERES},
         },
     ),
     "legacy": Protocol(
@@ -109,8 +116,7 @@ PROTOCOLS: dict[str, Protocol] = {
         end_on_contact=False,
         protective_stop=True,
         layouts={"place": "random", "lever": "random", "mug": "random"},
-        # Recorded before guidance padded the spheres (`steering.pad_spheres`).
-        guidance={task: {"pad_spheres": False} for task in TASK_STEPS},
+        guidance={task: dict(_BARE_SPHERES) for task in TASK_STEPS},
         default_obstacles="random",
     ),
 }
