@@ -152,7 +152,7 @@ class FitSpheresCmd:
     gripper: bool = False  # also fit the shared gripper
     seed: int = 0  # seed of the fit (and of the surface sample the pads are computed on)
     # keep the spheres as they are and only (re)compute each sphere's pad (the growth that makes the set enclose
-    # the collision mesh) in the arm's and the gripper's sphere files
+    # the collision mesh) in the arm's sphere file (and in the shared gripper's with --gripper=true)
     pads_only: bool = False
 
 

@@ -134,7 +134,7 @@ def cmd_fit_spheres(args) -> int:
         from lerobot_embodisteer.embodiment.fitting import pad_robot_spheres
 
         for name in names:
-            sph = pad_robot_spheres(load_embodiment(name), seed=args.seed)
+            sph = pad_robot_spheres(load_embodiment(name), seed=args.seed, gripper=args.gripper)
             print(f"{name}: overhang per link before padding (m) {sph.metadata['overhang_m']}")
         return 0
     if args.gripper or requested == ["all"]:

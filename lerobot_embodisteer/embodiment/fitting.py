@@ -38,12 +38,13 @@ def _record_pads(spheres: LinkSpheres, meshes: dict, seed: int) -> None:
     spheres.metadata["overhang_m"] = {k: round(v, 5) for k, v in overhang.items()}
 
 
-def pad_robot_spheres(emb: Embodiment, seed: int = 0) -> LinkSpheres:
-    """Add pads to the arm's existing sphere file (and the shared gripper's) without refitting any sphere."""
+def pad_robot_spheres(emb: Embodiment, seed: int = 0, gripper: bool = False) -> LinkSpheres:
+    """Add pads to the arm's existing sphere file without refitting any sphere (gripper: also to the shared
+    gripper's file)."""
     meshes = link_meshes(emb)
     meshes[GRIPPER_LINK] = gripper_mesh(emb.gripper)
     files = [(emb.descriptor.spheres_path(), _ARM_HEADER.format(name=emb.name))]
-    if emb.gripper.spheres_path().is_file():
+    if gripper and emb.gripper.spheres_path().is_file():
         files.append((emb.gripper.spheres_path(), _GRIPPER_HEADER.format(name=emb.gripper.name)))
     for path, header in files:
         spheres = read_spheres(path)

@@ -86,3 +86,26 @@ def test_a_file_without_pads_is_padded_on_load(caplog):
         computed = emb.sphere_pads()
     assert "has no pads" in caplog.text and "--pads_only=true" in caplog.text
     assert np.allclose(computed, stored, atol=3e-4)
+
+
+def test_pads_only_adds_pads_to_a_users_file_and_leaves_the_spheres(tmp_path):
+    import yaml
+
+    from lerobot_embodisteer.cli import main
+    from lerobot_embodisteer.embodiment.registry import robot_yaml_path
+
+    shipped = load_embodiment("ur5")
+    desc = yaml.safe_load(robot_yaml_path("ur5").read_text())
+    desc["spheres"] = "spheres/my_ur5.yaml"
+    path = tmp_path / "my_ur5.yaml"
+    path.write_text(yaml.safe_dump(desc))
+    bare = LinkSpheres(dict(shipped.spheres.links))  # the same spheres, no pads
+    write_spheres(tmp_path / "spheres" / "my_ur5.yaml", bare)
+    gripper_file = shipped.gripper.spheres_path().read_text()
+    assert main(["fit-spheres", f"--robots={path}", "--pads_only=true"]) == 0
+    back = read_spheres(tmp_path / "spheres" / "my_ur5.yaml")
+    assert set(back.pads) == set(back.links) and "overhang_m" in back.metadata
+    for link, (c, r) in shipped.spheres.links.items():
+        assert np.array_equal(back.links[link][0], c) and np.array_equal(back.links[link][1], r)
+        assert np.allclose(back.pads[link], shipped.spheres.pads[link], atol=3e-4)
+    assert shipped.gripper.spheres_path().read_text() == gripper_file  # the shared file is left alone
