@@ -26,6 +26,7 @@ __all__ = [
     "ENV_STATE_CONDITIONINGS",
     "ENV_STATE_DIM",
     "ACTION_LAYOUTS",
+    "IMAGE_ENCODERS",
 ]
 
 # observation.state and absolute actions: [position xyz (m), axis-angle (rad), gripper width] (UMI layout).
@@ -37,6 +38,7 @@ PRESETS = {
     "tiny": {"down_dims": (16, 32), "diffusion_step_embed_dim": 16},
 }
 ACTION_SOURCES = ("action", "future_state")
+IMAGE_ENCODERS = ("resnet", "small_conv")
 STATE_CONDITIONINGS = ("auto", "relative", "relative_absolute")
 ENV_STATE_CONDITIONINGS = ("absolute", "relative")
 # The U-Net's action space: this type's UMI-relative actions, or a wrapped stock checkpoint's absolute ones.
@@ -48,6 +50,7 @@ StateConditioning = Literal[STATE_CONDITIONINGS]
 EnvStateConditioning = Literal[ENV_STATE_CONDITIONINGS]
 ActionLayout = Literal[ACTION_LAYOUTS]
 NormMode = Literal[NORM_MODES]
+ImageEncoder = Literal[IMAGE_ENCODERS]
 # observation.environment_state of the simulator's tasks: object pose then target pose, [xyz, quaternion wxyz] each.
 ENV_STATE_DIM = 14
 
@@ -73,6 +76,11 @@ class EmbodiSteerConfig(DiffusionConfig):
     # A backbone trained from scratch uses GroupNorm (Diffusion Policy's choice: BatchNorm's running statistics do
     # not average well into EMA weights, and its dry run fails on small crops whose feature map is 1 x 1).
     use_group_norm: bool = True
+    # The image backbone: `resnet` (LeRobot's, `vision_backbone`) or `small_conv` (four 3x3 convolutions with
+    # GroupNorm, two strided, trained from scratch: sized for training on a CPU); both feed LeRobot's spatial
+    # softmax keypoints.
+    image_encoder: ImageEncoder = "resnet"
+    small_conv_width: int = 32  # channels of small_conv's first two layers (the last two have twice as many)
     # U-Net size: paper | cpu | tiny set down_dims and the step embedding; `custom` keeps the fields as given.
     preset: Preset = "paper"
     # Where the action chunk comes from: the dataset's `action` column (absolute EE targets, 7-D) or, for
@@ -135,6 +143,12 @@ class EmbodiSteerConfig(DiffusionConfig):
         if self.env_state_conditioning == "relative":
             # The policy needs the raw poses to move them into the gripper frame; it normalises the result itself.
             self.normalization_mapping = {**self.normalization_mapping, "ENV": NormalizationMode.IDENTITY}
+        if self.image_encoder not in IMAGE_ENCODERS:
+            raise ValueError(
+                f"policy.image_encoder={self.image_encoder!r} is not one of {list(IMAGE_ENCODERS)}"
+            )
+        if self.small_conv_width < 1:
+            raise ValueError(f"policy.small_conv_width must be >= 1, got {self.small_conv_width}")
         if self.action_source not in ACTION_SOURCES:
             raise ValueError(
                 f"policy.action_source={self.action_source!r} is not one of {list(ACTION_SOURCES)}"

@@ -35,6 +35,7 @@ from lerobot_embodisteer.policy.representation import (
     cond_state_dim,
     state_pose,
 )
+from lerobot_embodisteer.policy.small_encoder import use_small_encoder
 from lerobot_embodisteer.scene.obstacles import (
     DEFAULT_D_SAFE,
     Scene,
@@ -92,6 +93,8 @@ class EmbodiSteerPolicy(DiffusionPolicy):
         # Only policies that condition on relative object poses carry env_codec.* buffers (older checkpoints load).
         self.env_codec = EnvStateCodec() if config.env_state_conditioning == "relative" else None
         self.diffusion = DiffusionModel(_inner_config(config))
+        if config.image_features and config.image_encoder == "small_conv":
+            use_small_encoder(self.diffusion, config)
         if dataset_meta is not None:
             self.fit_relative_stats(Path(dataset_meta.root))
         self._embodiment: Embodiment | None = None
