@@ -30,9 +30,9 @@ import torch
 
 from lerobot_embodisteer.embodiment.registry import list_robots
 from lerobot_embodisteer.geometry.clearance import clearance_and_grad
-from lerobot_embodisteer.sim._math import axis_angle_to_mat, mat_to_axis_angle, rot_z
 from lerobot_embodisteer.sim.env import EmbodiSteerEnv
 from lerobot_embodisteer.sim.episode import ExpertActor, run_episodes
+from lerobot_embodisteer.sim.pose_math import axis_angle_to_mat, mat_to_axis_angle, rot_z
 from lerobot_embodisteer.sim.protocol import PROTOCOL_LAYOUT, get_protocol
 from lerobot_embodisteer.steering.cbf import cbf_correction, task_metric
 from lerobot_embodisteer.steering.ik import solve_ik

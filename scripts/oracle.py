@@ -22,10 +22,10 @@ import torch
 
 from lerobot_embodisteer.geometry.clearance import clearance_and_grad
 from lerobot_embodisteer.scene.obstacles import Scene
-from lerobot_embodisteer.sim._math import axis_angle_to_mat
 from lerobot_embodisteer.sim.contacts import cuboids_inside_margin
 from lerobot_embodisteer.sim.env import EmbodiSteerEnv
 from lerobot_embodisteer.sim.layouts import ELEMENTS, LAYOUT_D_SAFE, START_MARGIN
+from lerobot_embodisteer.sim.pose_math import axis_angle_to_mat
 from lerobot_embodisteer.sim.world import cuboids_near_robot
 from lerobot_embodisteer.steering.cbf import cbf_correction, task_metric
 from lerobot_embodisteer.steering.ik import solve_ik
@@ -64,7 +64,8 @@ def run(robot: str, task: str, element: str, seeds: list[int], tol: float, stop:
     for seed in seeds:
         env.reset(seed=seed)
         rng = np.random.default_rng([seed, 1])
-        scene = Scene("oracle", (ELEMENTS[element](env.task_obj.keypoints(env._params), rng),), d_safe=d_safe)
+        keypoints = env.task_obj.keypoints(env.task_params)
+        scene = Scene("oracle", (ELEMENTS[element](keypoints, rng),), d_safe=d_safe)
         env.set_obstacles(scene)
         if cuboids_near_robot(env.world, START_MARGIN) or cuboids_inside_margin(
             env.driver.kin, env.joint_pos(), scene

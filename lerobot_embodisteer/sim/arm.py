@@ -30,8 +30,8 @@ from lerobot_embodisteer.config_files import Pose
 from lerobot_embodisteer.embodiment.model_source import mujoco_spec
 from lerobot_embodisteer.embodiment.registry import FLOATING
 from lerobot_embodisteer.embodiment.robot import Embodiment, load_embodiment
-from lerobot_embodisteer.sim._math import pose_quat
 from lerobot_embodisteer.sim.gripper import GRIPPER_ROOT, build_gripper_spec
+from lerobot_embodisteer.sim.pose_math import pose_quat
 
 __all__ = [
     "HOME_TCP",

@@ -23,7 +23,7 @@ import numpy as np
 import torch
 
 from lerobot_embodisteer.scene.point_cloud import backproject_depth, crop_points, pad_points, voxel_downsample
-from lerobot_embodisteer.sim._math import axis_angle_to_mat
+from lerobot_embodisteer.sim.pose_math import axis_angle_to_mat
 from lerobot_embodisteer.sim.world import REAR_CAM, SCENE_CAM, TABLE_TOP_Z
 
 __all__ = ["OBSTACLE_SOURCES", "DepthSettings", "DepthSensor"]

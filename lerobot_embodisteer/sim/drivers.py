@@ -11,7 +11,7 @@ import numpy as np
 import torch
 
 from lerobot_embodisteer.geometry.poses import pose_twist
-from lerobot_embodisteer.sim._math import axis_angle_to_mat, slerp
+from lerobot_embodisteer.sim.pose_math import axis_angle_to_mat, slerp
 from lerobot_embodisteer.sim.tasks import OPEN
 from lerobot_embodisteer.sim.world import CONTROL_HZ, PHYSICS_DT, World, gripper_base_from_tcp
 from lerobot_embodisteer.steering.ik import solve_ik

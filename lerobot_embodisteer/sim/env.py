@@ -37,7 +37,6 @@ import torch
 
 from lerobot_embodisteer.scene.obstacles import CUBOID_DIM, Scene
 from lerobot_embodisteer.sim import layouts
-from lerobot_embodisteer.sim._math import mat_to_axis_angle
 from lerobot_embodisteer.sim.arm import (
     FLOATING,
     HOME_TCP,
@@ -61,6 +60,7 @@ from lerobot_embodisteer.sim.episode_obstacles import draw_obstacles
 from lerobot_embodisteer.sim.gripper import (
     WRIST_CAM,
 )
+from lerobot_embodisteer.sim.pose_math import mat_to_axis_angle
 from lerobot_embodisteer.sim.protocol import DEFAULT_PROTOCOL, get_protocol
 from lerobot_embodisteer.sim.spaces import action_space, observation_space
 from lerobot_embodisteer.sim.tasks import R_HOME, make_task
@@ -181,12 +181,6 @@ class EmbodiSteerEnv(gym.Env):
             self.driver = ArmDriver(w, emb, self.ik_iters)
             self.dof = emb.dof
             self._arm_qadr = w.arm_qadr
-            # The arm's kinematics and limits, for clearance and for scripts that solve IK on the env's arm.
-            self._kin, self._lower_t, self._upper_t = (
-                self.driver.kin,
-                self.driver.lower_t,
-                self.driver.upper_t,
-            )
             self._q_lower = emb.lower.copy()
             self._q_upper = emb.upper.copy()
         # Contacts that count as collisions: any robot geom with an obstacle, and, when the protocol counts them,
@@ -225,6 +219,11 @@ class EmbodiSteerEnv(gym.Env):
         return float(self.data.qpos[self.world.finger_qadr] + self.data.qpos[self.world.finger_qadr_r])
 
     @property
+    def task_params(self) -> dict:
+        """The current episode's task parameters (the object and target poses reset drew)."""
+        return self._params
+
+    @property
     def depth_sensor(self) -> DepthSensor | None:
         """The depth cameras of obstacle_source="depth" (None otherwise)."""
         return self._depth
@@ -243,14 +242,14 @@ class EmbodiSteerEnv(gym.Env):
         # Called every step: the episode's obstacle tensors are built once per scene, not per call.
         if self._clearance_obstacles[0] is not self.scene:
             self._clearance_obstacles = (self.scene, self.scene.obstacles(torch.float64))
-        return sphere_min_clearance(self._kin, self.joint_pos(), self._clearance_obstacles[1])
+        return sphere_min_clearance(self.driver.kin, self.joint_pos(), self._clearance_obstacles[1])
 
     def closest_sphere(self) -> tuple[np.ndarray, float, float] | None:
         """The arm's collision sphere nearest the cuboids: (centre, radius, clearance m); None without arm or cuboids."""
         if self.embodiment is None or not self.scene.cuboids:
             return None
         self.min_clearance()  # builds the episode's obstacle tensors once
-        return closest_sphere(self._kin, self.joint_pos(), self._clearance_obstacles[1])
+        return closest_sphere(self.driver.kin, self.joint_pos(), self._clearance_obstacles[1])
 
     def render_frame(self, height: int, width: int, markers=()) -> np.ndarray:
         """A frame of the scene camera at any size, with marker spheres (`sim.cameras.Marker`) drawn in."""
@@ -305,7 +304,7 @@ class EmbodiSteerEnv(gym.Env):
         """Cuboids closer than the scene's d_safe to a movable collision sphere of the arm's start pose."""
         if self.embodiment is None:
             return set()
-        return cuboids_inside_margin(self._kin, self.joint_pos(), scene)
+        return cuboids_inside_margin(self.driver.kin, self.joint_pos(), scene)
 
     # ----- reset / step -------------------------------------------------------------------------------------
     def _set_robot_home(self) -> None:
@@ -336,7 +335,7 @@ class EmbodiSteerEnv(gym.Env):
             if override is None
             else self.protocol.resolve_obstacles(str(override), self.task_name)
         )
-        kin = self._kin if self.embodiment is not None else None
+        kin = self.driver.kin if self.embodiment is not None else None
         self.scene, self.dropped_obstacles = draw_obstacles(
             self.world,
             kin,
@@ -504,8 +503,8 @@ class EmbodiSteerEnv(gym.Env):
         """The arm's collision spheres at the measured joints (world frame), for the depth self-filter."""
         if self.embodiment is None:
             return None
-        st = self._kin(torch.as_tensor(self.joint_pos(), dtype=torch.float64))
-        return st.sphere_centers, self._kin.sphere_radius
+        st = self.driver.kin(torch.as_tensor(self.joint_pos(), dtype=torch.float64))
+        return st.sphere_centers, self.driver.kin.sphere_radius
 
     def close(self) -> None:
         self._cameras.close()

@@ -17,8 +17,8 @@ import gymnasium as gym
 import numpy as np
 import torch
 
-from lerobot_embodisteer.sim._math import axis_angle_to_mat, mat_to_axis_angle
 from lerobot_embodisteer.sim.depth import DepthSettings
+from lerobot_embodisteer.sim.pose_math import axis_angle_to_mat, mat_to_axis_angle
 
 __all__ = ["FaultSettings", "ObservationFaults"]
 

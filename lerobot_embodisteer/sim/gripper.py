@@ -13,7 +13,7 @@ import mujoco
 import numpy as np
 
 from lerobot_embodisteer.embodiment.descriptor import GripperDescriptor
-from lerobot_embodisteer.sim._math import mat_to_quat, pose_quat
+from lerobot_embodisteer.sim.pose_math import mat_to_quat, pose_quat
 
 __all__ = [
     "build_gripper_spec",

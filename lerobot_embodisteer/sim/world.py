@@ -14,7 +14,6 @@ import numpy as np
 
 from lerobot_embodisteer.embodiment.robot import Embodiment, load_gripper
 from lerobot_embodisteer.scene.obstacles import Scene
-from lerobot_embodisteer.sim._math import mat_to_quat, pose_quat
 from lerobot_embodisteer.sim.arm import (
     ARM_PREFIX,
     GRIPPER_PREFIX,
@@ -31,6 +30,7 @@ from lerobot_embodisteer.sim.gripper import (
     TCP_SITE,
     build_gripper_spec,
 )
+from lerobot_embodisteer.sim.pose_math import mat_to_quat, pose_quat
 from lerobot_embodisteer.sim.protocol import CONTROL_HZ as _PROTOCOL_HZ
 from lerobot_embodisteer.sim.tasks import R_HOME, Task
 

@@ -12,7 +12,7 @@ from safetensors.torch import load_file
 
 from lerobot_embodisteer.geometry.poses import axis_angle_to_matrix, matrix_to_axis_angle
 from lerobot_embodisteer.policy.representation import EnvStateCodec
-from lerobot_embodisteer.sim._math import mat_to_quat
+from lerobot_embodisteer.sim.pose_math import mat_to_quat
 
 
 def _random_rotations(n: int, gen: torch.Generator) -> torch.Tensor:

@@ -210,8 +210,8 @@ def test_policy_kinematics_match_the_simulator(arm):
     import torch
 
     from lerobot_embodisteer.embodiment.robot import load_embodiment
-    from lerobot_embodisteer.sim._math import axis_angle_to_mat
     from lerobot_embodisteer.sim.arm import base_placement, sim_embodiment
+    from lerobot_embodisteer.sim.pose_math import axis_angle_to_mat
 
     env = EmbodiSteerEnv("mug", robot=arm)
     obs, _ = env.reset(seed=4)

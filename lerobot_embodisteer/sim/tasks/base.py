@@ -8,7 +8,7 @@ import math
 import mujoco
 import numpy as np
 
-from lerobot_embodisteer.sim._math import mat_to_quat, rot_z
+from lerobot_embodisteer.sim.pose_math import mat_to_quat, rot_z
 
 __all__ = [
     "CLOSED",

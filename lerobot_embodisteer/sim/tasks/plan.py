@@ -8,7 +8,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from lerobot_embodisteer.sim._math import mat_to_axis_angle
+from lerobot_embodisteer.sim.pose_math import mat_to_axis_angle
 from lerobot_embodisteer.sim.tasks.base import CLOSED, OPEN, home_rot
 
 __all__ = ["FAST", "SLOW", "Keyframe", "expert_actions", "nearest_mod", "pick_and_place", "wrap_angle"]
