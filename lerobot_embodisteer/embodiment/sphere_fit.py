@@ -87,6 +87,162 @@ def _propose_relocation(
     return j, points[w] + inward / inward.norm().clamp_min(1e-9) * r_new, torch.log(r_new)
 
 
+def _check_args(n_spheres: float, n_surface: int, iters: int, protrusion_weight: float) -> int:
+    """Reject bad fit arguments; returns n_spheres as an int."""
+    if int(n_spheres) != n_spheres or n_spheres < 1:
+        raise ValueError(f"n_spheres must be an integer >= 1, got {n_spheres}")
+    n_spheres = int(n_spheres)
+    if n_surface < n_spheres:
+        raise ValueError(f"n_surface must be >= n_spheres ({n_spheres}), got {n_surface}")
+    if iters < 0:
+        raise ValueError(f"iters must be >= 0, got {iters}")
+    if not protrusion_weight >= 0.0:
+        raise ValueError(f"protrusion_weight must be >= 0, got {protrusion_weight}")
+    return n_spheres
+
+
+def _initial_spheres(
+    pts: np.ndarray, n_spheres: int, rng: np.random.Generator
+) -> tuple[np.ndarray, np.ndarray]:
+    """k-means centres, each radius just covering its cluster: the optimiser starts gap-free and only trades
+    cover away."""
+    centers0 = _kmeans(pts, n_spheres, rng)
+    label = ((pts[:, None, :] - centers0[None]) ** 2).sum(axis=2).argmin(axis=1)
+    d = np.linalg.norm(pts - centers0[label], axis=1)
+    radii0 = np.full(n_spheres, 1e-3)
+    np.maximum.at(radii0, label, d)
+    return centers0, radii0
+
+
+def _normalised_planes(
+    mesh: trimesh.Trimesh, origin: np.ndarray, scale: float
+) -> tuple[np.ndarray, np.ndarray, int]:
+    """The hulls' half-spaces in the normalised frame stacked (P, 4), the part index of each plane (P,), and
+    the number of parts."""
+    # n·(s x + o) <= d  <=>  n·x <= (d - n·o) / s.
+    planes = [
+        np.concatenate([p[:, :3], ((p[:, 3] - p[:, :3] @ origin) / scale)[:, None]], axis=1)
+        for p in hull_planes(mesh, max_vertices=_MAX_HULL_VERTICES)
+    ]
+    return np.concatenate(planes), np.repeat(np.arange(len(planes)), [len(p) for p in planes]), len(planes)
+
+
+class _Optimiser:
+    """Adam on (centres, log radii) in the normalised frame, with the snapshots a relocation trial undoes to."""
+
+    def __init__(
+        self,
+        pts: np.ndarray,
+        planes: np.ndarray,
+        part_of_plane: np.ndarray,
+        n_parts: int,
+        centers0: np.ndarray,
+        radii0: np.ndarray,
+        protrusion_weight: float,
+        iters: int,
+    ) -> None:
+        dt = torch.float64
+        self.p_t = torch.as_tensor(pts, dtype=dt)
+        self.normals_t = torch.as_tensor(planes[:, :3].T.copy(), dtype=dt)  # (3, P)
+        self.offsets_t = torch.as_tensor(planes[:, 3], dtype=dt)  # (P,)
+        self.dirs = torch.as_tensor(sphere_directions(_N_DIRS_FIT), dtype=dt)  # (D, 3)
+        self.n_parts = n_parts
+        self.part_t = torch.as_tensor(part_of_plane)  # (P,) part index of each plane
+        self.protrusion_weight = protrusion_weight
+        self.c = torch.tensor(centers0, dtype=dt, requires_grad=True)
+        self.log_r = torch.tensor(np.log(radii0), dtype=dt, requires_grad=True)
+        self.opt = torch.optim.Adam([self.c, self.log_r], lr=_LR)
+        # Cosine decay: large early moves to untangle the k-means layout, fine settling at the end.
+        self.sched = torch.optim.lr_scheduler.LambdaLR(
+            self.opt, lambda t: 0.02 + 0.98 * 0.5 * (1.0 + math.cos(math.pi * t / iters))
+        )
+
+    def loss(self) -> torch.Tensor:
+        """mean(gap²) + w·mean(protrusion²) + reg·mean(r²) at the current c, log_r."""
+        c, p_t, normals_t, offsets_t = self.c, self.p_t, self.normals_t, self.offsets_t
+        r = self.log_r.exp()
+        # Both minima below are attained by one sphere (gap) or one plane (protrusion) per sample point, so
+        # find the winner without autograd and differentiate only its term: same value and gradient, but the
+        # backward pass no longer touches the (N, S) and (S*D, P) tables.
+        with torch.no_grad():
+            nearest = (torch.cdist(p_t, c) - r[None]).argmin(dim=1)  # (N,)
+        diff = p_t - c[nearest]
+        # The epsilon keeps the gradient finite if a sample ever lands exactly on a centre.
+        gap = torch.relu(torch.sqrt((diff * diff).sum(-1) + 1e-12) - r[nearest])
+        surf = (c[:, None, :] + r[:, None, None] * self.dirs[None]).reshape(-1, 3)  # (S*D, 3)
+        plane = _active_planes(surf.detach(), normals_t, offsets_t, self.part_t, self.n_parts)
+        prot = torch.relu((surf * normals_t.T[plane]).sum(-1) - offsets_t[plane])
+        return (
+            (gap * gap).mean() + self.protrusion_weight * (prot * prot).mean() + _RADIUS_REG * (r * r).mean()
+        )
+
+    def step(self) -> None:
+        """One Adam step and one learning-rate step."""
+        self.opt.zero_grad(set_to_none=True)
+        self.loss().backward()
+        self.opt.step()
+        self.sched.step()
+
+    def snapshot(self) -> tuple:
+        """Copy of everything a step mutates, so a trial branch can be undone."""
+        return (
+            self.c.detach().clone(),
+            self.log_r.detach().clone(),
+            copy.deepcopy(self.opt.state_dict()),
+            self.sched.state_dict(),
+        )
+
+    def restore(self, state: tuple) -> None:
+        """Undo to a snapshot()."""
+        with torch.no_grad():
+            self.c.copy_(state[0])
+            self.log_r.copy_(state[1])
+        self.opt.load_state_dict(copy.deepcopy(state[2]))
+        self.sched.load_state_dict(state[3])
+
+    def relocation_trial(self, proposal: tuple[int, torch.Tensor, torch.Tensor], trial: int) -> None:
+        """Run `trial` steps from the re-seeded and from the unmoved state; keep whichever ends lower."""
+        base = self.snapshot()
+        j, new_c, new_log_r = proposal
+        with torch.no_grad():
+            self.c[j], self.log_r[j] = new_c, new_log_r
+        self.opt.state.clear()  # stale moments would fling the re-seeded sphere off
+        for _ in range(trial):
+            self.step()
+        with torch.no_grad():
+            moved_loss = float(self.loss())
+        moved = self.snapshot()
+        self.restore(base)
+        for _ in range(trial):
+            self.step()
+        with torch.no_grad():
+            if moved_loss < float(self.loss()):
+                self.restore(moved)
+
+    def run(self, iters: int) -> None:
+        """`iters` steps, a few of them spent on relocation trials early on."""
+        # Gradient descent cannot carry a sphere that covers nothing of its own across the link. A few times
+        # early on, try re-seeding the least useful sphere at the worst-covered point instead (judging the move
+        # by the loss right after it rejects nearly every move: a re-seeded sphere protrudes before it settles).
+        # This cuts gap p95 by up to a third on multi-geom links, e.g. 14.8 -> 9.5 mm on a cylinder + box union
+        # at 6 spheres.
+        relocate_at = {int(iters * f) for f in _RELOCATE_AT}
+        trial = max(1, iters // 10)  # 40 of 400 steps: shorter trials often miss the pay-off of a good move
+        it = 0
+        while it < iters:
+            proposal = (
+                _propose_relocation(self.p_t, self.c, self.log_r)
+                if it in relocate_at and it + trial <= iters
+                else None
+            )
+            if proposal is None:
+                self.step()
+                it += 1
+                continue
+            self.relocation_trial(proposal, trial)
+            it += trial
+
+
 def fit_spheres(
     mesh: trimesh.Trimesh,
     n_spheres: int,
@@ -98,16 +254,7 @@ def fit_spheres(
 ) -> tuple[np.ndarray, np.ndarray]:
     """Fit n spheres to a (possibly non-convex, multi-part) link mesh: returns centers (n,3), radii (n,)."""
     check_mesh(mesh)
-    if int(n_spheres) != n_spheres or n_spheres < 1:
-        raise ValueError(f"n_spheres must be an integer >= 1, got {n_spheres}")
-    n_spheres = int(n_spheres)
-    if n_surface < n_spheres:
-        raise ValueError(f"n_surface must be >= n_spheres ({n_spheres}), got {n_surface}")
-    if iters < 0:
-        raise ValueError(f"iters must be >= 0, got {iters}")
-    if not protrusion_weight >= 0.0:
-        raise ValueError(f"protrusion_weight must be >= 0, got {protrusion_weight}")
-
+    n_spheres = _check_args(n_spheres, n_surface, iters, protrusion_weight)
     # Work in a normalised frame (bbox centre at 0, largest extent 1) so step sizes and loss weights do not
     # depend on whether the link is 5 cm or 50 cm long.
     lo, hi = mesh.bounds
@@ -119,108 +266,13 @@ def fit_spheres(
     rng = np.random.default_rng(seed)
     pts, _ = trimesh.sample.sample_surface(mesh, n_surface, seed=rng.integers(2**32))
     pts = (np.asarray(pts, dtype=np.float64) - origin) / scale
-
-    centers0 = _kmeans(pts, n_spheres, rng)
-    label = ((pts[:, None, :] - centers0[None]) ** 2).sum(axis=2).argmin(axis=1)
-    d = np.linalg.norm(pts - centers0[label], axis=1)
-    # Start each sphere just covering its cluster: the optimiser starts gap-free and only trades cover away.
-    radii0 = np.full(n_spheres, 1e-3)
-    np.maximum.at(radii0, label, d)
-
-    # Same normalised frame for the half-spaces: n·(s x + o) <= d  <=>  n·x <= (d - n·o) / s.
-    planes = [
-        np.concatenate([p[:, :3], ((p[:, 3] - p[:, :3] @ origin) / scale)[:, None]], axis=1)
-        for p in hull_planes(mesh, max_vertices=_MAX_HULL_VERTICES)
-    ]
-    flat = np.concatenate(planes)
-    part_of_plane = np.repeat(np.arange(len(planes)), [len(p) for p in planes])
-
+    centers0, radii0 = _initial_spheres(pts, n_spheres, rng)
+    planes, part_of_plane, n_parts = _normalised_planes(mesh, origin, scale)
     if iters == 0:
         return centers0 * scale + origin, radii0 * scale
 
-    dt = torch.float64
-    p_t = torch.as_tensor(pts, dtype=dt)
-    normals_t = torch.as_tensor(flat[:, :3].T.copy(), dtype=dt)  # (3, P)
-    offsets_t = torch.as_tensor(flat[:, 3], dtype=dt)  # (P,)
-    dirs = torch.as_tensor(sphere_directions(_N_DIRS_FIT), dtype=dt)  # (D, 3)
-    n_parts = len(planes)
-    part_t = torch.as_tensor(part_of_plane)  # (P,) part index of each plane
-    c = torch.tensor(centers0, dtype=dt, requires_grad=True)
-    log_r = torch.tensor(np.log(radii0), dtype=dt, requires_grad=True)
-
-    def loss_fn() -> torch.Tensor:
-        """mean(gap²) + w·mean(protrusion²) + reg·mean(r²) at the current c, log_r."""
-        r = log_r.exp()
-        # Both minima below are attained by one sphere (gap) or one plane (protrusion) per sample point, so
-        # find the winner without autograd and differentiate only its term: same value and gradient, but the
-        # backward pass no longer touches the (N, S) and (S*D, P) tables.
-        with torch.no_grad():
-            nearest = (torch.cdist(p_t, c) - r[None]).argmin(dim=1)  # (N,)
-        diff = p_t - c[nearest]
-        # The epsilon keeps the gradient finite if a sample ever lands exactly on a centre.
-        gap = torch.relu(torch.sqrt((diff * diff).sum(-1) + 1e-12) - r[nearest])
-        surf = (c[:, None, :] + r[:, None, None] * dirs[None]).reshape(-1, 3)  # (S*D, 3)
-        plane = _active_planes(surf.detach(), normals_t, offsets_t, part_t, n_parts)
-        prot = torch.relu((surf * normals_t.T[plane]).sum(-1) - offsets_t[plane])
-        return (gap * gap).mean() + protrusion_weight * (prot * prot).mean() + _RADIUS_REG * (r * r).mean()
-
-    opt = torch.optim.Adam([c, log_r], lr=_LR)
-    # Cosine decay: large early moves to untangle the k-means layout, fine settling at the end.
-    sched = torch.optim.lr_scheduler.LambdaLR(
-        opt, lambda t: 0.02 + 0.98 * 0.5 * (1.0 + math.cos(math.pi * t / iters))
-    )
-
-    def step() -> None:
-        """One Adam step and one learning-rate step."""
-        opt.zero_grad(set_to_none=True)
-        loss_fn().backward()
-        opt.step()
-        sched.step()
-
-    def snapshot() -> tuple:
-        """Copy of everything a step mutates, so a trial branch can be undone."""
-        return c.detach().clone(), log_r.detach().clone(), copy.deepcopy(opt.state_dict()), sched.state_dict()
-
-    def restore(state: tuple) -> None:
-        """Undo to a snapshot()."""
-        with torch.no_grad():
-            c.copy_(state[0])
-            log_r.copy_(state[1])
-        opt.load_state_dict(copy.deepcopy(state[2]))
-        sched.load_state_dict(state[3])
-
-    # Gradient descent cannot carry a sphere that covers nothing of its own across the link. A few times early
-    # on, try re-seeding the least useful sphere at the worst-covered point instead: run a short trial from
-    # both the moved and the unmoved state and keep whichever ends lower. (Judging the move by the loss right
-    # after it rejects nearly every move: a re-seeded sphere protrudes before it settles.) This cuts gap p95
-    # by up to a third on multi-geom links, e.g. 14.8 -> 9.5 mm on a cylinder + box union at 6 spheres.
-    relocate_at = {int(iters * f) for f in _RELOCATE_AT}
-    trial = max(1, iters // 10)  # 40 of 400 steps: shorter trials often miss the pay-off of a good move
-    it = 0
-    while it < iters:
-        proposal = _propose_relocation(p_t, c, log_r) if it in relocate_at and it + trial <= iters else None
-        if proposal is None:
-            step()
-            it += 1
-            continue
-        base = snapshot()
-        j, new_c, new_log_r = proposal
-        with torch.no_grad():
-            c[j], log_r[j] = new_c, new_log_r
-        opt.state.clear()  # stale moments would fling the re-seeded sphere off
-        for _ in range(trial):
-            step()
-        with torch.no_grad():
-            moved_loss = float(loss_fn())
-        moved = snapshot()
-        restore(base)
-        for _ in range(trial):
-            step()
-        with torch.no_grad():
-            if moved_loss < float(loss_fn()):
-                restore(moved)
-        it += trial
-
-    centers = c.detach().numpy() * scale + origin
-    radii = log_r.detach().exp().numpy() * scale
+    fit = _Optimiser(pts, planes, part_of_plane, n_parts, centers0, radii0, protrusion_weight, iters)
+    fit.run(iters)
+    centers = fit.c.detach().numpy() * scale + origin
+    radii = fit.log_r.detach().exp().numpy() * scale
     return centers, radii

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import itertools
 import json
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 
 import gymnasium as gym
@@ -57,8 +57,6 @@ def evaluate(
     obstacle_source="depth" gives the policy the depth cameras' point cloud instead of the cuboids (rows are
     labelled `<obstacles>-depth`); the collisions are still those of the true cuboids.
     """
-    from lerobot_embodisteer.sim.registration import gym_id
-
     check_eval_args(tasks, robots, methods, obstacles, n_episodes, seed, batch_size)
     proto = get_protocol(protocol)
     from lerobot_embodisteer.sim.depth import OBSTACLE_SOURCES
@@ -70,25 +68,16 @@ def evaluate(
     done = _finished_episodes(out / "episodes.jsonl") if resume else {}
     runner = runner or PolicyRunner(checkpoint, device, list(overrides))
     records: list[EpisodeRecord] = []
-    combos = [
-        (t, r, m, o)
-        for t, r, m, o in itertools.product(tasks, robots, methods, obstacles)
-        if not (r == FLOATING and m != "none")
-    ]
-    bar = tqdm(total=len(combos) * n_episodes, desc="eval", unit="ep", disable=not progress, mininterval=0.5,
-               bar_format="{l_bar}{bar}| {n:.1f}/{total_fmt} ep [{elapsed}<{remaining}{postfix}]")  # fmt: skip
+    combos = _combos(tasks, robots, methods, obstacles)
+    bar = _progress_bar(len(combos) * n_episodes, progress)
+    env_kw = dict(image_size=wrist_image_size(runner.policy.config.image_features), min_obstacles=min_obstacles,
+                  protective_stop=protective_stop, obstacle_source=obstacle_source, protocol=protocol)  # fmt: skip
     # Rewrite the kept episodes first: a line cut off by a kill is dropped, never parsed later.
     write_text_atomic(out / "episodes.jsonl", "".join(json.dumps(d) + "\n" for d in done.values()))
     with open(out / "episodes.jsonl", "a") as log:
         for task, robot, method, obst in combos:
             n_env = max(1, min(batch_size, n_episodes))
-            envs = [
-                gym.make(gym_id(task), robot=robot, obstacles=obst, control_mode=control_mode_for(method, robot),
-                         image_size=wrist_image_size(runner.policy.config.image_features), min_obstacles=min_obstacles,
-                         protective_stop=protective_stop, obstacle_source=obstacle_source, protocol=protocol,
-                         max_episode_steps=proto.horizon_steps(task))
-                for _ in range(n_env)
-            ]  # fmt: skip
+            envs = _make_envs(n_env, task, robot, method, obst, proto.horizon_steps(task), env_kw)
             runner.configure(method, robot, proto.task_guidance(task))
             label, obst_label = robot_name(robot), _file_label(obst)  # a YAML path is never a result label
             if obstacle_source != "known" and obst != "none":
@@ -101,27 +90,8 @@ def evaluate(
                     bar.update(len(seeds))
                     continue
                 frames = [[] for s in seeds if s - seed < videos] or None
-                # Per-step progress: the batch's episodes count in proportion to its steps (ETA from the start).
-                done_before = bar.n
-
-                def on_step(t: int, limit: int, base: float = done_before, k: int = len(seeds)) -> None:
-                    bar.update(base + k * min(t, limit) / limit - bar.n)  # tqdm throttles the redraws
-
-                recs = rollout_batch(envs[: len(seeds)], runner, seeds, task, label, method, obst_label, frames,
-                                     on_step=on_step if progress else None)  # fmt: skip
-                bar.n = done_before
-                padded = [*(frames or []), *([None] * (len(recs) - len(frames or [])))]
-                for rec, fr in zip(recs, padded, strict=True):
-                    records.append(rec)
-                    log.write(json.dumps(rec.to_dict()) + "\n")
-                    if fr:
-                        from lerobot.utils.io_utils import write_video
-
-                        vdir = out / "videos"
-                        vdir.mkdir(exist_ok=True)
-                        write_video(vdir / f"{task}_{label}_{method}_{obst_label}_{rec.seed}.mp4", fr, fps=10)
-                log.flush()
-                bar.update(len(recs))
+                key = (task, label, method, obst_label)
+                records += _run_batch(envs, runner, seeds, key, frames, bar, progress, out, log)
                 bar.set_postfix_str(f"{task}/{robot}/{method}")
             for env in envs:
                 env.close()
@@ -129,6 +99,80 @@ def evaluate(
     rows = summarize(records)
     write_json_atomic(out / "summary.json", rows)
     return rows
+
+
+def _run_batch(
+    envs: list[gym.Env],
+    runner: PolicyRunner,
+    seeds: list[int],
+    key: tuple[str, str, str, str],
+    frames: list[list] | None,
+    bar: tqdm,
+    progress: bool,
+    out: Path,
+    log,
+) -> list[EpisodeRecord]:
+    """Roll out one lockstep batch of key = (task, robot label, method, obstacles label) and log its episodes."""
+    done_before = bar.n
+    on_step = _batch_progress(bar, len(seeds)) if progress else None
+    recs = rollout_batch(envs[: len(seeds)], runner, seeds, *key, frames, on_step=on_step)
+    bar.n = done_before
+    _save_batch(out, log, recs, frames, "_".join(key))
+    bar.update(len(recs))
+    return recs
+
+
+def _combos(
+    tasks: Sequence[str], robots: Sequence[str], methods: Sequence[str], obstacles: Sequence[str]
+) -> list[tuple[str, str, str, str]]:
+    """Every (task, robot, method, obstacles) to run; the floating gripper only runs the policy unsteered."""
+    return [
+        (t, r, m, o)
+        for t, r, m, o in itertools.product(tasks, robots, methods, obstacles)
+        if not (r == FLOATING and m != "none")
+    ]
+
+
+def _progress_bar(total: int, progress: bool) -> tqdm:
+    return tqdm(total=total, desc="eval", unit="ep", disable=not progress, mininterval=0.5,
+                bar_format="{l_bar}{bar}| {n:.1f}/{total_fmt} ep [{elapsed}<{remaining}{postfix}]")  # fmt: skip
+
+
+def _make_envs(
+    n_env: int, task: str, robot: str, method: str, obstacles: str, horizon: int, env_kw: dict
+) -> list[gym.Env]:
+    """n_env environments of one combination, stepped in lockstep."""
+    from lerobot_embodisteer.sim.registration import gym_id
+
+    return [
+        gym.make(gym_id(task), robot=robot, obstacles=obstacles, control_mode=control_mode_for(method, robot),
+                 **env_kw, max_episode_steps=horizon)
+        for _ in range(n_env)
+    ]  # fmt: skip
+
+
+def _batch_progress(bar: tqdm, k: int) -> Callable[[int, int], None]:
+    """Per-step progress: the batch's k episodes count in proportion to its steps (ETA from the start)."""
+    base = bar.n
+
+    def on_step(t: int, limit: int) -> None:
+        bar.update(base + k * min(t, limit) / limit - bar.n)  # tqdm throttles the redraws
+
+    return on_step
+
+
+def _save_batch(out: Path, log, recs: list[EpisodeRecord], frames: list[list] | None, name: str) -> None:
+    """Append the batch's episodes to the log and write the videos of those that recorded frames."""
+    padded = [*(frames or []), *([None] * (len(recs) - len(frames or [])))]
+    for rec, fr in zip(recs, padded, strict=True):
+        log.write(json.dumps(rec.to_dict()) + "\n")
+        if fr:
+            from lerobot.utils.io_utils import write_video
+
+            vdir = out / "videos"
+            vdir.mkdir(exist_ok=True)
+            write_video(vdir / f"{name}_{rec.seed}.mp4", fr, fps=10)
+    log.flush()
 
 
 def _file_label(obstacles: str) -> str:

@@ -108,11 +108,9 @@ def _evaluation_section(evaluation: dict | None, config: EmbodiSteerConfig) -> l
     return lines
 
 
-def render_model_card(
-    config: EmbodiSteerConfig, dataset_repo_id: str | None = None, evaluation: dict | None = None
-) -> str:
-    """The card's Markdown (rendered without the Hub's online YAML validation, so saving works offline)."""
-    c, st = config, config.steering
+def _lerobot_card(config: EmbodiSteerConfig, dataset_repo_id: str | None) -> str:
+    """LeRobot's own card (its template and context) for this config."""
+    c = config
     meta = getattr(c, "_runtime_dataset_meta", None)  # set by lerobot-train's make_policy
     context = build_card_context(None, meta, c.input_features, c.output_features)
     context.update(policy_repo_id=c.repo_id, base_model=None)
@@ -126,7 +124,12 @@ def render_model_card(
     )
     template = files("lerobot.templates").joinpath("lerobot_modelcard_template.md").read_text("utf-8")
     # Rendered without the Hub's online YAML validation, so saving works offline.
-    card = str(ModelCard.from_template(data, template_str=template, **context)).rstrip()
+    return str(ModelCard.from_template(data, template_str=template, **context)).rstrip()
+
+
+def _deployment_section(config: EmbodiSteerConfig) -> list[str]:
+    """The card's deployment lines: what the checkpoint is, how it steers, and the commands that run it."""
+    c, st = config, config.steering
     base = str(c.pretrained_path) if c.pretrained_path else "trained from scratch (no base checkpoint)"
     deploy = (
         f"`{st.method}` on the `{st.robot}` arm"
@@ -134,36 +137,41 @@ def render_model_card(
         else "Cartesian (absolute end-effector targets)"
     )
     method = st.method if st.uses_arm else "embodisteer"
+    return [
+        "## EmbodiSteer deployment",
+        "",
+        "A diffusion policy over end-effector actions "
+        + ("(UMI-relative) " if not c.is_absolute else f"(`{c.action_layout}`, a wrapped stock checkpoint) ")
+        + "that deploys zero-shot on any arm with",
+        "whole-body collision guidance (lerobot-embodisteer).",
+        "",
+        f"- **Base checkpoint:** {base}",
+        f"- **Deployment:** {deploy}",
+        f"- **Steering method:** `{st.method}`; **arm:** `{st.robot or 'none'}`; **scene:** `{st.scene or 'from observation'}`",
+        f"- **Horizon / executed steps / inference steps:** {c.horizon} / {c.n_action_steps} / {c.num_inference_steps}",
+        "",
+        "```bash",
+        install_line(),
+        f"lerobot-eval --policy.path=REPO_ID --policy.steering.method={method} "
+        f"--policy.steering.robot={st.robot or 'ur5'} --env.type=embodisteer --env.control_mode=joint "
+        f"--env.robot={st.robot or 'ur5'}",
+        f"lerobot-rollout --strategy.type=base --policy.path=REPO_ID --policy.steering.method={method} "
+        f"--policy.steering.robot={st.robot or 'ur5'} --policy.steering.scene=CELL.yaml --robot.type=...",
+        "```",
+    ]
+
+
+def render_model_card(
+    config: EmbodiSteerConfig, dataset_repo_id: str | None = None, evaluation: dict | None = None
+) -> str:
+    """The card's Markdown (rendered without the Hub's online YAML validation, so saving works offline)."""
     return "\n".join(
         [
-            card,
+            _lerobot_card(config, dataset_repo_id),
             "",
-            "## EmbodiSteer deployment",
+            *_deployment_section(config),
             "",
-            "A diffusion policy over end-effector actions "
-            + (
-                "(UMI-relative) "
-                if not c.is_absolute
-                else f"(`{c.action_layout}`, a wrapped stock checkpoint) "
-            )
-            + "that deploys zero-shot on any arm with",
-            "whole-body collision guidance (lerobot-embodisteer).",
-            "",
-            f"- **Base checkpoint:** {base}",
-            f"- **Deployment:** {deploy}",
-            f"- **Steering method:** `{st.method}`; **arm:** `{st.robot or 'none'}`; **scene:** `{st.scene or 'from observation'}`",
-            f"- **Horizon / executed steps / inference steps:** {c.horizon} / {c.n_action_steps} / {c.num_inference_steps}",
-            "",
-            "```bash",
-            install_line(),
-            f"lerobot-eval --policy.path=REPO_ID --policy.steering.method={method} "
-            f"--policy.steering.robot={st.robot or 'ur5'} --env.type=embodisteer --env.control_mode=joint "
-            f"--env.robot={st.robot or 'ur5'}",
-            f"lerobot-rollout --strategy.type=base --policy.path=REPO_ID --policy.steering.method={method} "
-            f"--policy.steering.robot={st.robot or 'ur5'} --policy.steering.scene=CELL.yaml --robot.type=...",
-            "```",
-            "",
-            *_evaluation_section(evaluation, c),
+            *_evaluation_section(evaluation, config),
             "",
             "## Safety and limits",
             "",

@@ -161,47 +161,9 @@ class Scene:
             raise DescriptorError(f"{where}: unknown field(s) {unknown}; allowed fields: {sorted(allowed)}")
         if "name" not in data:
             raise DescriptorError(f"{where}: missing required field 'name'")
-
-        def vec(v, n, w):
-            return tuple(finite_floats(v, n, w))
-
-        def pos(v, w):
-            return metres(v, w, positive=True)
-
-        def items(key, keys):
-            out = data.get(key) or []
-            for i, it in enumerate(out):
-                if not isinstance(it, dict) or not set(it) <= keys:
-                    raise DescriptorError(
-                        f"{where}.{key}[{i}]: expected keys within {sorted(keys)}, got {it!r}"
-                    )
-            return out
-
-        cuboids = []
-        for i, c in enumerate(items("cuboids", {"name", "xyz", "rpy", "half_extents"})):
-            w = f"{where}.cuboids[{i}]"
-            half = vec(c.get("half_extents"), 3, f"{w}.half_extents")
-            if min(half) <= 0:
-                raise DescriptorError(f"{w}.half_extents: must be positive, got {half}")
-            pose = Pose.parse({"xyz": c.get("xyz", (0, 0, 0)), "rpy": c.get("rpy", (0, 0, 0))}, w)
-            cuboids.append(Cuboid(str(c.get("name", f"cuboid{i}")), pose, half))
-        spheres = [
-            SphereObstacle(
-                str(s.get("name", f"sphere{i}")),
-                vec(s.get("center"), 3, f"{where}.spheres[{i}].center"),
-                pos(s.get("radius"), f"{where}.spheres[{i}].radius"),
-            )
-            for i, s in enumerate(items("spheres", {"name", "center", "radius"}))
-        ]
-        capsules = [
-            CapsuleObstacle(
-                str(c.get("name", f"capsule{i}")),
-                vec(c.get("a"), 3, f"{where}.capsules[{i}].a"),
-                vec(c.get("b"), 3, f"{where}.capsules[{i}].b"),
-                pos(c.get("radius"), f"{where}.capsules[{i}].radius"),
-            )
-            for i, c in enumerate(items("capsules", {"name", "a", "b", "radius"}))
-        ]
+        cuboids = _parse_cuboids(data, where)
+        spheres = _parse_spheres(data, where)
+        capsules = _parse_capsules(data, where)
         d_safe = data.get("d_safe")
         if d_safe is not None:
             d_safe = metres(d_safe, f"{where}.d_safe", positive=False)
@@ -214,6 +176,54 @@ class Scene:
             source_file,
             d_safe,
         )
+
+
+def _vec3(v, where: str) -> tuple[float, ...]:
+    return tuple(finite_floats(v, 3, where))
+
+
+def _entries(data: dict, key: str, keys: set[str], where: str) -> list:
+    """The scene's `key` list, each entry a mapping with keys within `keys`."""
+    out = data.get(key) or []
+    for i, it in enumerate(out):
+        if not isinstance(it, dict) or not set(it) <= keys:
+            raise DescriptorError(f"{where}.{key}[{i}]: expected keys within {sorted(keys)}, got {it!r}")
+    return out
+
+
+def _parse_cuboids(data: dict, where: str) -> list[Cuboid]:
+    cuboids = []
+    for i, c in enumerate(_entries(data, "cuboids", {"name", "xyz", "rpy", "half_extents"}, where)):
+        w = f"{where}.cuboids[{i}]"
+        half = _vec3(c.get("half_extents"), f"{w}.half_extents")
+        if min(half) <= 0:
+            raise DescriptorError(f"{w}.half_extents: must be positive, got {half}")
+        pose = Pose.parse({"xyz": c.get("xyz", (0, 0, 0)), "rpy": c.get("rpy", (0, 0, 0))}, w)
+        cuboids.append(Cuboid(str(c.get("name", f"cuboid{i}")), pose, half))
+    return cuboids
+
+
+def _parse_spheres(data: dict, where: str) -> list[SphereObstacle]:
+    return [
+        SphereObstacle(
+            str(s.get("name", f"sphere{i}")),
+            _vec3(s.get("center"), f"{where}.spheres[{i}].center"),
+            metres(s.get("radius"), f"{where}.spheres[{i}].radius", positive=True),
+        )
+        for i, s in enumerate(_entries(data, "spheres", {"name", "center", "radius"}, where))
+    ]
+
+
+def _parse_capsules(data: dict, where: str) -> list[CapsuleObstacle]:
+    return [
+        CapsuleObstacle(
+            str(c.get("name", f"capsule{i}")),
+            _vec3(c.get("a"), f"{where}.capsules[{i}].a"),
+            _vec3(c.get("b"), f"{where}.capsules[{i}].b"),
+            metres(c.get("radius"), f"{where}.capsules[{i}].radius", positive=True),
+        )
+        for i, c in enumerate(_entries(data, "capsules", {"name", "a", "b", "radius"}, where))
+    ]
 
 
 def list_scenes() -> list[str]:

@@ -12,6 +12,7 @@ from dataclasses import dataclass, field
 import mujoco
 import numpy as np
 
+from lerobot_embodisteer.embodiment.descriptor import GripperDescriptor
 from lerobot_embodisteer.embodiment.robot import Embodiment, load_gripper
 from lerobot_embodisteer.scene.obstacles import Scene
 from lerobot_embodisteer.sim.arm import (
@@ -19,6 +20,7 @@ from lerobot_embodisteer.sim.arm import (
     GRIPPER_PREFIX,
     HOME_TCP,
     MOCAP_BODY,
+    ArmBuild,
     attach_arm,
     attach_floating_gripper,
     build_arm_spec,
@@ -113,14 +115,8 @@ def _add_lookat_camera(scene: mujoco.MjSpec, name: str, pos, target, fovy: float
     scene.worldbody.add_camera(name=name, pos=pos.tolist(), quat=mat_to_quat(rot).tolist(), fovy=fovy)
 
 
-def build_world(
-    task_obj: Task,
-    embodiment: Embodiment | None,
-    name: str,
-    max_cuboids: int,
-    offscreen: tuple[int, int],
-) -> World:
-    """Compile the cell for this task and embodiment; offscreen = (width, height) of the largest render."""
+def _new_spec(name: str, offscreen: tuple[int, int]) -> mujoco.MjSpec:
+    """An empty spec with the cell's physics and rendering options."""
     scene = mujoco.MjSpec()
     scene.compiler.degree = False
     scene.modelname = name
@@ -134,6 +130,11 @@ def build_world(
     vis.global_.offwidth, vis.global_.offheight = offscreen
     vis.headlight.ambient = [0.4, 0.4, 0.4]
     vis.headlight.diffuse = [0.5, 0.5, 0.5]
+    return scene
+
+
+def _add_cell(scene: mujoco.MjSpec, task_obj: Task, max_cuboids: int) -> None:
+    """Light, floor, table, the fixed cameras, the task's objects and the parked obstacle slots."""
     wb = scene.worldbody
     wb.add_light(pos=[0.4, -0.4, 1.5], dir=[0.0, 0.2, -1.0], castshadow=False, diffuse=[0.5, 0.5, 0.5])
     wb.add_geom(name="floor", type=mujoco.mjtGeom.mjGEOM_PLANE, pos=[0, 0, -0.75], size=[3, 3, 0.1],
@@ -150,33 +151,39 @@ def build_world(
         b.add_geom(name=f"obstacle{i}", type=mujoco.mjtGeom.mjGEOM_BOX, size=[0.01, 0.01, 0.01],
                    rgba=[0.9, 0.25, 0.2, 0.55], contype=0, conaffinity=0, priority=1,
                    solref=list(_OBST_SOLREF), solimp=list(_OBST_SOLIMP))  # fmt: skip
-    gripper_desc = embodiment.gripper if embodiment is not None else load_gripper()
+
+
+def _add_robot(
+    scene: mujoco.MjSpec,
+    embodiment: Embodiment | None,
+    gripper_desc: GripperDescriptor,
+    base_in_tcp: np.ndarray,
+) -> tuple[ArmBuild | None, str, str]:
+    """Attach the arm (on a pedestal) or the floating gripper: (arm build, gripper prefix, robot root body)."""
     gspec = build_gripper_spec(gripper_desc)
-    base_in_tcp = np.linalg.inv(gripper_desc.tcp_matrix())
-    arm_build = None
     if embodiment is None:
         gpos, gquat = gripper_base_from_tcp(base_in_tcp, np.asarray(HOME_TCP), R_HOME)
         attach_floating_gripper(scene, gspec, gpos, gquat)
-        prefix = GRIPPER_PREFIX
-        robot_bodies_root = GRIPPER_PREFIX + "base"
-    else:
-        arm_build = build_arm_spec(embodiment, gspec)
-        attach_arm(scene, arm_build, embodiment.descriptor.base_pose)
-        prefix = ARM_PREFIX + GRIPPER_PREFIX
-        robot_bodies_root = ARM_PREFIX + arm_build.root_body
-        # A pedestal under the base, for the looks only.
-        bp = np.asarray(embodiment.descriptor.base_pose.xyz)
-        h = (bp[2] + 0.75) / 2
-        wb.add_geom(name="pedestal", type=mujoco.mjtGeom.mjGEOM_CYLINDER, pos=[bp[0], bp[1], bp[2] - h],
-                    size=[0.09, h, 0], rgba=[0.3, 0.3, 0.33, 1], contype=0, conaffinity=0)  # fmt: skip
-    # Robot geoms that collide at all collide with the world (bit 1) and the obstacles (bit 2).
-    stack = [scene.body(robot_bodies_root)]
+        return None, GRIPPER_PREFIX, GRIPPER_PREFIX + "base"
+    arm_build = build_arm_spec(embodiment, gspec)
+    attach_arm(scene, arm_build, embodiment.descriptor.base_pose)
+    # A pedestal under the base, for the looks only.
+    bp = np.asarray(embodiment.descriptor.base_pose.xyz)
+    h = (bp[2] + 0.75) / 2
+    scene.worldbody.add_geom(name="pedestal", type=mujoco.mjtGeom.mjGEOM_CYLINDER, pos=[bp[0], bp[1], bp[2] - h],
+                             size=[0.09, h, 0], rgba=[0.3, 0.3, 0.33, 1], contype=0, conaffinity=0)  # fmt: skip
+    return arm_build, ARM_PREFIX + GRIPPER_PREFIX, ARM_PREFIX + arm_build.root_body
+
+
+def _set_collision_bits(scene: mujoco.MjSpec, robot_root: str, prefix: str, recolour_arm: bool) -> None:
+    """Robot and task geoms that collide at all collide with the world (bit 1) and the obstacles (bit 2)."""
+    stack = [scene.body(robot_root)]
     while stack:
         b = stack.pop()
         for g in b.geoms:
             if g.contype or g.conaffinity:
                 g.contype, g.conaffinity = BIT_WORLD | BIT_OBST, BIT_WORLD | BIT_OBST
-            if embodiment is not None and not b.name.startswith(prefix):
+            if recolour_arm and not b.name.startswith(prefix):
                 g.rgba = [0.72, 0.74, 0.78, 1.0]
         stack.extend(b.bodies)
     for b in scene.bodies:
@@ -185,16 +192,32 @@ def build_world(
                 if b.mocap:
                     continue
                 g.contype, g.conaffinity = BIT_WORLD | BIT_OBST, BIT_WORLD | BIT_OBST
-    m = scene.compile()
-    d = mujoco.MjData(m)
-    task_obj.bind(m)
-    robot_geom = np.zeros(m.ngeom, dtype=bool)
-    root_id = m.body(robot_bodies_root).id
+
+
+def _subtree_geoms(m: mujoco.MjModel, root_body: str) -> np.ndarray:
+    """(ngeom,) mask of the geoms on root_body or below it."""
+    mask = np.zeros(m.ngeom, dtype=bool)
+    root_id = m.body(root_body).id
     for gid in range(m.ngeom):
         b = m.geom_bodyid[gid]
         while b != 0 and b != root_id:
             b = m.body_parentid[b]
-        robot_geom[gid] = b == root_id
+        mask[gid] = b == root_id
+    return mask
+
+
+def _index_world(
+    m: mujoco.MjModel,
+    d: mujoco.MjData,
+    embodiment: Embodiment | None,
+    gripper_desc: GripperDescriptor,
+    base_in_tcp: np.ndarray,
+    prefix: str,
+    robot_root: str,
+    max_cuboids: int,
+    arm_build: ArmBuild | None,
+) -> World:
+    """The compiled model with the ids and addresses the env reads every step."""
     obst_geom_ids = [m.geom(f"obstacle{i}").id for i in range(max_cuboids)]
     obst_geom = np.zeros(m.ngeom, dtype=bool)
     obst_geom[obst_geom_ids] = True
@@ -205,7 +228,7 @@ def build_world(
         finger_qadr=m.jnt_qposadr[m.joint(prefix + FINGER_JOINTS[0]).id],
         finger_qadr_r=m.jnt_qposadr[m.joint(prefix + FINGER_JOINTS[1]).id],
         finger_geoms=[np.flatnonzero(m.geom_bodyid == m.body(prefix + fb).id) for fb in FINGER_BODIES],
-        robot_geom=robot_geom, obst_geom=obst_geom, obst_geom_ids=obst_geom_ids,
+        robot_geom=_subtree_geoms(m, robot_root), obst_geom=obst_geom, obst_geom_ids=obst_geom_ids,
         obst_mocap=[m.body_mocapid[m.body(f"obstacle{i}").id] for i in range(max_cuboids)],
         arm_build=arm_build,
     )  # fmt: skip
@@ -219,6 +242,28 @@ def build_world(
         world.arm_dadr = np.array([m.jnt_dofadr[m.joint(ARM_PREFIX + j).id] for j in joints])
         world.arm_act = np.array([m.actuator(ARM_PREFIX + a).id for a in arm_build.actuators])
     return world
+
+
+def build_world(
+    task_obj: Task,
+    embodiment: Embodiment | None,
+    name: str,
+    max_cuboids: int,
+    offscreen: tuple[int, int],
+) -> World:
+    """Compile the cell for this task and embodiment; offscreen = (width, height) of the largest render."""
+    scene = _new_spec(name, offscreen)
+    _add_cell(scene, task_obj, max_cuboids)
+    gripper_desc = embodiment.gripper if embodiment is not None else load_gripper()
+    base_in_tcp = np.linalg.inv(gripper_desc.tcp_matrix())
+    arm_build, prefix, robot_root = _add_robot(scene, embodiment, gripper_desc, base_in_tcp)
+    _set_collision_bits(scene, robot_root, prefix, recolour_arm=embodiment is not None)
+    m = scene.compile()
+    d = mujoco.MjData(m)
+    task_obj.bind(m)
+    return _index_world(
+        m, d, embodiment, gripper_desc, base_in_tcp, prefix, robot_root, max_cuboids, arm_build
+    )
 
 
 def apply_cuboids(world: World, scene: Scene) -> None:
