@@ -73,7 +73,7 @@ def _contact_probe(contacts: list[dict]) -> None:
         if hit and not self._probed and self.embodiment is not None:
             self._probed = True
             kin = self.embodiment.kinematics(torch.float64)
-            q = torch.as_tensor(self.data.qpos[self._arm_qadr], dtype=torch.float64)
+            q = torch.as_tensor(self.joint_pos(), dtype=torch.float64)
             d, _ = sphere_clearance(
                 kin(q).sphere_centers, kin.sphere_radius, self.scene.obstacles(torch.float64), normals=False
             )
