@@ -119,46 +119,15 @@ class RobotDescriptor:
         )  # fmt: skip
         if "source_file" in data:
             raise DescriptorError(f"{where}: `source_file` is set by the loader, not in YAML")
-        joints = data["joints"]
-        if not isinstance(joints, list) or not joints or not all(isinstance(j, str) for j in joints):
-            raise DescriptorError(f"{where}.joints: expected a non-empty list of joint names, got {joints!r}")
-        if len(set(joints)) != len(joints):
-            raise DescriptorError(f"{where}.joints: duplicate joint names in {joints}")
+        joints = _parse_joints(data["joints"], where)
         q_start = finite_floats(data["q_start"], len(joints), f"{where}.q_start (one per joint in `joints`)")
         continuous = list(data.get("continuous_joints") or [])
         bad = sorted(set(continuous) - set(joints))
         if bad:
             raise DescriptorError(f"{where}.continuous_joints: {bad} are not in joints {joints}")
-        limits = data.get("joint_limits")
-        if limits is not None:
-            if not isinstance(limits, dict):
-                raise DescriptorError(
-                    f"{where}.joint_limits: expected a mapping joint -> [lower, upper] or null"
-                )
-            bad = sorted(set(limits) - set(joints))
-            if bad:
-                raise DescriptorError(f"{where}.joint_limits: {bad} are not in joints {joints}")
-            parsed = {}
-            for j, lu in limits.items():
-                lo, hi = finite_floats(lu, 2, f"{where}.joint_limits.{j}")
-                if lo >= hi:
-                    raise DescriptorError(f"{where}.joint_limits.{j}: lower {lo} must be below upper {hi}")
-                parsed[j] = (lo, hi)
-            limits = parsed
-        per_link = data.get("spheres_per_link") or {"default": 6}
-        if not isinstance(per_link, dict) or not all(isinstance(v, int) and v > 0 for v in per_link.values()):
-            raise DescriptorError(
-                f"{where}.spheres_per_link: expected a mapping link -> positive int, got {per_link!r}"
-            )
-        rated = {}
-        for key in ("rated_torque", "rated_velocity"):
-            if data.get(key) is not None:
-                vals = finite_floats(data[key], len(joints), f"{where}.{key} (one per joint in `joints`)")
-                if min(vals) <= 0:
-                    raise DescriptorError(f"{where}.{key}: must be positive, got {list(vals)}")
-                rated[key] = tuple(vals)
-        if rated and not str(data.get("rated_source", "")).strip():
-            raise DescriptorError(f"{where}.rated_source: say where rated_torque / rated_velocity come from")
+        limits = _parse_joint_limits(data.get("joint_limits"), joints, where)
+        per_link = _parse_spheres_per_link(data.get("spheres_per_link") or {"default": 6}, where)
+        rated = _parse_rated(data, joints, where)
         name = str(data["name"])
         if not name.replace("_", "").isalnum():
             raise DescriptorError(f"{where}.name: {name!r} must be letters, digits and underscores")
@@ -188,6 +157,56 @@ class RobotDescriptor:
         """Load and validate a robot YAML."""
         path = Path(path).resolve()
         return RobotDescriptor.from_dict(load_yaml_mapping(path), source_file=path)
+
+
+def _parse_joints(joints: Any, where: str) -> list[str]:
+    """The arm's joint names: a non-empty list without duplicates."""
+    if not isinstance(joints, list) or not joints or not all(isinstance(j, str) for j in joints):
+        raise DescriptorError(f"{where}.joints: expected a non-empty list of joint names, got {joints!r}")
+    if len(set(joints)) != len(joints):
+        raise DescriptorError(f"{where}.joints: duplicate joint names in {joints}")
+    return joints
+
+
+def _parse_joint_limits(limits: Any, joints: list[str], where: str) -> dict[str, tuple[float, float]] | None:
+    """joint_limits: joint -> (lower, upper) for joints of the arm, or None (the model file's own)."""
+    if limits is None:
+        return None
+    if not isinstance(limits, dict):
+        raise DescriptorError(f"{where}.joint_limits: expected a mapping joint -> [lower, upper] or null")
+    bad = sorted(set(limits) - set(joints))
+    if bad:
+        raise DescriptorError(f"{where}.joint_limits: {bad} are not in joints {joints}")
+    parsed = {}
+    for j, lu in limits.items():
+        lo, hi = finite_floats(lu, 2, f"{where}.joint_limits.{j}")
+        if lo >= hi:
+            raise DescriptorError(f"{where}.joint_limits.{j}: lower {lo} must be below upper {hi}")
+        parsed[j] = (lo, hi)
+    return parsed
+
+
+def _parse_spheres_per_link(per_link: Any, where: str) -> Any:
+    """spheres_per_link: link (or "default") -> a positive sphere count."""
+    if not isinstance(per_link, dict) or not all(isinstance(v, int) and v > 0 for v in per_link.values()):
+        raise DescriptorError(
+            f"{where}.spheres_per_link: expected a mapping link -> positive int, got {per_link!r}"
+        )
+    return per_link
+
+
+def _parse_rated(data: dict[str, Any], joints: list[str], where: str) -> dict[str, tuple[float, ...]]:
+    """The rated torques / velocities given (positive, one per joint); they must name their source."""
+    rated = {}
+    for key in ("rated_torque", "rated_velocity"):
+        if data.get(key) is not None:
+            vals = finite_floats(data[key], len(joints), f"{where}.{key} (one per joint in `joints`)")
+            if min(vals) <= 0:
+                raise DescriptorError(f"{where}.{key}: must be positive, got {list(vals)}")
+            rated[key] = tuple(vals)
+    if rated and not str(data.get("rated_source", "")).strip():
+        raise DescriptorError(f"{where}.rated_source: say where rated_torque / rated_velocity come from")
+    return rated
 
 
 @dataclass(frozen=True)
