@@ -118,8 +118,7 @@ def run_arm(args: SafetyArgs, runner, robot: str) -> dict:
     records = run_episodes(envs, runner, seeds, labels, [hook])
     bare, padded = [], []
     for env, q in zip(envs, hook.q, strict=True):
-        # The same seed again gives the episode's cuboids (a reset only redraws from the seed).
-        env.unwrapped.reset(seed=int(seeds[len(bare)]))
+        # The episode's cuboids: a scene is set at reset and never edited during the episode.
         obst = env.unwrapped.scene.obstacles(torch.float64)
         emb = env.unwrapped.embodiment
         traj = np.stack(q)
