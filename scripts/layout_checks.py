@@ -142,6 +142,7 @@ class LayoutChecksArgs:
     seeds: int = 50  # episodes per task x arm
     seed0: int = 10000  # first seed (held out from the demos)
     protocol: str = "paper"  # whose layout `protocol` means (sim.protocol)
+    layout: str = PROTOCOL_LAYOUT  # the obstacles to check (`protocol`: the protocol's layout for each task)
     tol: float = 0.01  # tool position tolerance (m) the oracle may use
     no_oracle: bool = False  # skip the oracle (its multi-start IK is the slow part)
 
@@ -163,7 +164,7 @@ def main() -> None:
 
 def _task_rows(task: str, robots: list[str], seeds: list[int], args: LayoutChecksArgs) -> list[dict]:
     """The floating gripper's row, then one per arm, each printed as it is done."""
-    layout = get_protocol(args.protocol).resolve_obstacles(PROTOCOL_LAYOUT, task)
+    layout = get_protocol(args.protocol).resolve_obstacles(args.layout, task)
     free = expert(task, "floating", "none", seeds, args.protocol)
     with_obst = expert(task, "floating", layout, seeds, args.protocol)
     floating = {

@@ -26,10 +26,19 @@ class EmbodisteerSimConfig(RobotConfig):
     max_relative_target: float | None = None
     # Write the run's statistics (steps, success, collision, min clearance) here as JSON on disconnect.
     stats_path: str | None = None
+    # Link faults, drawn per call from the seed (0 = off): the probability that get_observation returns the previous
+    # reading again (a sensor frame that never arrived; the driver repeats its last), and that a send_action is lost
+    # (the arm keeps its previous target while the simulation advances one step).
+    repeat_obs_p: float = 0.0
+    drop_action_p: float = 0.0
 
     def __post_init__(self) -> None:
         super().__post_init__()
         if self.wrist_camera_size < 0:
             raise ValueError(f"robot.wrist_camera_size must be >= 0, got {self.wrist_camera_size}")
+        for name in ("repeat_obs_p", "drop_action_p"):
+            v = getattr(self, name)
+            if not (0.0 <= v < 1.0):
+                raise ValueError(f"robot.{name} is a probability in [0, 1), got {v}")
         if self.max_relative_target is not None and self.max_relative_target <= 0:
             raise ValueError(f"robot.max_relative_target must be positive, got {self.max_relative_target}")

@@ -51,6 +51,9 @@ class EmbodisteerSim(Robot):
         self._action_names = action_names(joints, None, "gripper")
         self._connected = False
         self._obs: dict | None = None
+        self._shown: dict | None = None  # the last observation returned (what a repeated reading repeats)
+        self._target: dict | None = None  # the last command the arm received (what a lost one keeps)
+        self._faults = np.random.default_rng([int(config.seed), 0x11AC])
         self._ended = False
         self.stats: dict = {}
 
@@ -89,6 +92,8 @@ class EmbodisteerSim(Robot):
         if self._connected:
             raise RuntimeError(f"{self} is already connected")
         self._obs, info = self.env.reset(seed=self.config.seed)
+        self._faults = np.random.default_rng([int(self.config.seed), 0x11AC])
+        self._shown, self._target = None, None
         self._ended = False
         clear = info.get("min_clearance")
         self.stats = {
@@ -102,6 +107,8 @@ class EmbodisteerSim(Robot):
             "max_reward": float(info["reward"]),
             "min_clearance": clear,
             "clamped_steps": 0,
+            "repeated_observations": 0,
+            "dropped_actions": 0,
             "start_tcp": self._obs["agent_pos"][:3].tolist(),
             "object_xyz": self._obs["environment_state"][:3].tolist(),
         }
@@ -123,17 +130,22 @@ class EmbodisteerSim(Robot):
         """Motor positions (and the task state, the camera) as a follower arm reports them."""
         if not self._connected:
             raise RuntimeError(f"{self} is not connected")
+        if self._shown is not None and self._faults.random() < self.config.repeat_obs_p:
+            self.stats["repeated_observations"] += 1
+            return dict(self._shown)
         o = self._obs
         obs: dict = dict(zip(self._action_names, self._present(), strict=True))
         if self.config.task_state:
             obs.update(zip(TASK_STATE_NAMES, o["environment_state"].tolist(), strict=True))
         if self.config.wrist_camera_size:
             obs["wrist"] = o["pixels"]["wrist"]
-        return obs
+        self._shown = obs
+        return dict(obs)
 
     def send_action(self, action: dict) -> dict:
         """Position targets for every motor; other keys (e.g. the task state LeRobot's teardown echoes) are
-        ignored. Returns the targets actually applied (clamped by max_relative_target, NaN -> hold)."""
+        ignored. Returns the targets actually applied (clamped by max_relative_target, NaN -> hold, a lost command ->
+        the previous targets)."""
         if not self._connected:
             raise RuntimeError(f"{self} is not connected")
         missing = [k for k in self._action_names if k not in action]
@@ -155,9 +167,13 @@ class EmbodisteerSim(Robot):
                 {k: (goal[k], present[k]) for k in goal}, float(self.config.max_relative_target)
             )
             self.stats["clamped_steps"] += int(any(abs(goal[k] - before[k]) > 1e-9 for k in goal))
+        if self._target is not None and self._faults.random() < self.config.drop_action_p:
+            self.stats["dropped_actions"] += 1
+            goal = self._target  # the command was lost on the way: the arm keeps its previous target
+        self._target = goal
         if not self._ended:
             self._step(np.array([goal[k] for k in self._action_names], dtype=np.float32))
-        return goal
+        return dict(goal)
 
     def _present(self) -> list[float]:
         o = self._obs

@@ -43,6 +43,32 @@ def test_sim_robot_is_a_follower_arm(tmp_path):
     assert stats["steps"] == 2 and stats["clamped_steps"] == 1
 
 
+def test_sim_robot_repeats_observations_and_loses_commands_as_configured():
+    def run(**faults):
+        robot = EmbodisteerSim(EmbodisteerSimConfig(arm="ur5", task_state=False, seed=3, **faults))
+        robot.connect()
+        first = robot.get_observation()
+        shown, applied = [first], []
+        for i in range(40):
+            applied.append(robot.send_action({k: first[k] + 0.002 * (i + 1) for k in first}))
+            shown.append(robot.get_observation())
+        stats = dict(robot.stats)
+        robot.disconnect()
+        return shown, applied, stats
+
+    clean, sent, stats = run()
+    assert stats["repeated_observations"] == stats["dropped_actions"] == 0
+    assert all(clean[i] != clean[i + 1] for i in range(len(clean) - 1))  # the arm moves every step
+    shown, applied, stats = run(repeat_obs_p=0.3, drop_action_p=0.3)
+    repeats = sum(shown[i] == shown[i - 1] for i in range(1, len(shown)))
+    lost = sum(applied[i] == applied[i - 1] for i in range(1, len(applied)))
+    assert repeats == stats["repeated_observations"] and 4 <= repeats <= 24
+    assert lost == stats["dropped_actions"] and 4 <= lost <= 24
+    assert run(repeat_obs_p=0.3, drop_action_p=0.3)[2] == stats  # the faults follow the seed
+    with pytest.raises(ValueError, match="robot.repeat_obs_p"):
+        EmbodisteerSimConfig(repeat_obs_p=1.0)
+
+
 @pytest.mark.slow  # a full CLI pipeline: `pytest -m slow` (.ci/run runs both sets)
 def test_lerobot_rollout_steers_the_sim_arm_like_embodisteer_eval(tmp_path):
     cell = tmp_path / "cell.yaml"

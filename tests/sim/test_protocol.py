@@ -15,6 +15,7 @@ from lerobot_embodisteer.sim.env import EmbodiSteerEnv
 from lerobot_embodisteer.sim.episode import ExpertActor, run_episodes
 from lerobot_embodisteer.sim.protocol import PROTOCOL_LAYOUT, PROTOCOLS, TASK_STEPS, get_protocol
 from lerobot_embodisteer.sim.registration import gym_id
+from lerobot_embodisteer.sim.task_layouts import TOOL_GAP
 
 
 def _expert_with_touch(protocol: str) -> list[dict]:
@@ -113,7 +114,7 @@ def test_protocol_layout_resolves_per_task_with_its_d_safe(task):
     obs, info = env.reset(seed=10000)
     layout = PROTOCOLS["paper"].layout(task)
     assert env.scene.name == layout and info["dropped_obstacles"] == []
-    assert float(obs["d_safe"][0]) == pytest.approx(0.05 if task == "place" else 0.07)
+    assert float(obs["d_safe"][0]) == pytest.approx(TOOL_GAP if task == "place" else 0.07)
     env.close()
 
 
