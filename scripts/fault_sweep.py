@@ -39,6 +39,16 @@ LEVELS = (
     ("missing pixels 10 %", "depth_dropout=0.1", "depth", ("embodisteer",)),
     ("missing pixels 30 %", "depth_dropout=0.3", "depth", ("embodisteer",)),
     ("extrinsic 1 cm / 2 deg", "extrinsic_m=0.01,extrinsic_deg=2", "depth", ("embodisteer",)),
+    # The same faults with the pipeline told its sensor's spec (safe degradation, `DepthSettings.expected_*`): the
+    # noise raises the crop floor by 3 sigma; the calibration error bounds the perceived positions' shift, 1 cm +
+    # 2 sin(1 deg) x 2.1 m (the farthest box point from the scene camera) = 8.3 cm, added to the margin.
+    ("depth noise 10 mm, declared", "depth_noise_m=0.01,expected_noise_m=0.01", "depth", ("embodisteer",)),
+    (
+        "extrinsic 1 cm / 2 deg, declared",
+        "extrinsic_m=0.01,extrinsic_deg=2,expected_shift_m=0.083",
+        "depth",
+        ("embodisteer",),
+    ),
     ("cloud 1 step stale", "cloud_delay_steps=1", "depth", ("embodisteer",)),
     ("cloud 3 steps stale", "cloud_delay_steps=3", "depth", ("embodisteer",)),
     ("encoder 0.001 rad", "joint_noise_rad=0.001", "known", ("ee", "embodisteer")),
@@ -61,6 +71,9 @@ class SweepArgs:
     # Guidance keeps d_safe from the padded spheres that enclose the meshes (the policy's deployment default; the
     # benchmark protocols use the bare spheres)
     pad_spheres: bool = True
+    # Guidance's margin (m); None = the layout's (place_row 0.03 m since 2026-12-20; the first table was measured at
+    # 0.05 m: --d_safe=0.05 reruns it).
+    d_safe: float | None = None
     levels: str = ""  # comma-separated level names to run (empty: all)
     out: str = "results/faults"  # folder of units.jsonl, faults.json, faults.md
     report_only: bool = False  # write the table from the finished units, run nothing
@@ -81,7 +94,10 @@ def run_unit(runner, args: SweepArgs, robot: str, level: tuple, method: str, see
         )
         for _ in seeds
     ]  # fmt: skip
-    runner.configure(method, robot, {**proto.task_guidance(args.task), "pad_spheres": args.pad_spheres})
+    steering = {**proto.task_guidance(args.task), "pad_spheres": args.pad_spheres}
+    if args.d_safe is not None:
+        steering["d_safe"] = args.d_safe
+    runner.configure(method, robot, steering)
     records = rollout_batch(envs, runner, seeds, args.task, robot, method, layout)
     for env in envs:
         env.close()
@@ -111,9 +127,11 @@ def table(units: list[dict], args: SweepArgs) -> tuple[list[dict], str]:
                 arm["n"] += len(u["seeds"])
             rows.append(row)
     robots = [r.strip() for r in args.robots.split(",") if r.strip()]
+    margin = "of the layout" if args.d_safe is None else f"{args.d_safe} m"
     md = [
         f"Faults, task {args.task}, `{args.protocol}` protocol, arms {', '.join(robots)}, held-out seeds from "
-        f"{args.seed0}, guidance on the {'padded' if args.pad_spheres else 'bare'} spheres, TSR / COR in % pooled "
+        f"{args.seed0}, guidance on the {'padded' if args.pad_spheres else 'bare'} spheres, d_safe {margin}, "
+        "TSR / COR in % pooled "
         "over the arms with 95 % Wilson intervals; per arm TSR / COR.",
         "",
         "| fault | method | episodes | TSR | COR | " + " | ".join(robots) + " |",

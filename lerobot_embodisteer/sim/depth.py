@@ -39,6 +39,9 @@ OBSTACLE_SOURCES = ("known", "depth")
 WORKSPACE_LOWER = (-0.6, -0.9, TABLE_TOP_Z + 0.01)
 WORKSPACE_UPPER = (1.0, 0.9, 1.3)
 _MAX_DEPTH = 4.0  # m: farther pixels are background
+# Noise sigmas the crop floor rises above the table per m of expected depth noise (0.13 % of a Gaussian's returns
+# lie beyond 3 sigma).
+FLOOR_SIGMAS = 3.0
 
 
 @dataclass(frozen=True)
@@ -56,14 +59,34 @@ class DepthSettings:
     dropout: float = 0.0
     extrinsic_m: float = 0.0
     extrinsic_deg: float = 0.0
+    # What the pipeline is told about its sensor (a cell's sensor spec and calibration residual; 0 = exact), so
+    # it degrades safely instead of trusting a faulty cloud: the depth noise (1 sigma, m) it expects raises the
+    # crop floor by FLOOR_SIGMAS sigma above the table (noisy table returns are not obstacles, and they would
+    # fill the point budget next to the hand), and the error of perceived obstacle positions (m) it expects
+    # (calibration) is added to the margin the env reports (`observation.d_safe`), which guidance keeps.
+    expected_noise_m: float = 0.0
+    expected_shift_m: float = 0.0
 
     def __post_init__(self) -> None:
-        for name in ("noise_m", "dropout", "extrinsic_m", "extrinsic_deg"):
+        for name in (
+            "noise_m",
+            "dropout",
+            "extrinsic_m",
+            "extrinsic_deg",
+            "expected_noise_m",
+            "expected_shift_m",
+        ):
             v = getattr(self, name)
             if not (math.isfinite(v) and v >= 0.0):
                 raise ValueError(f"depth.{name} must be a finite number >= 0, got {v}")
         if self.dropout >= 1.0:
             raise ValueError(f"depth.dropout is a fraction of pixels in [0, 1), got {self.dropout}")
+
+    @property
+    def crop_lower(self) -> tuple[float, float, float]:
+        """The workspace's lower corner: its floor raised by FLOOR_SIGMAS x the expected depth noise."""
+        x, y, z = WORKSPACE_LOWER
+        return x, y, z + FLOOR_SIGMAS * self.expected_noise_m
 
     @property
     def faulty(self) -> bool:
@@ -140,7 +163,7 @@ class DepthSensor:
         max_points the points nearest to them are kept."""
         s = self.settings
         pts = torch.cat([self.camera_points(data, c) for c in self.cam_ids])
-        pts = voxel_downsample(crop_points(pts, WORKSPACE_LOWER, WORKSPACE_UPPER), s.voxel)
+        pts = voxel_downsample(crop_points(pts, s.crop_lower, WORKSPACE_UPPER), s.voxel)
         return pad_points(pts, s.max_points, anchor).numpy().astype(np.float32)
 
     def close(self) -> None:

@@ -148,6 +148,8 @@ class EmbodiSteerEnv(gym.Env):
             if obstacle_source == "depth"
             else None
         )
+        # The margin the perception's expected position error adds to the scene's (DepthSettings.expected_shift_m).
+        self._margin_extra = self._depth.settings.expected_shift_m if self._depth is not None else 0.0
         self.scene: Scene = Scene("none")
         self._episode_collision = self._episode_failed = self._step_obstacle_hit = False
         self._max_reward = 0.0
@@ -419,7 +421,7 @@ class EmbodiSteerEnv(gym.Env):
             "obstacles": (
                 self._scene_vector() if self._depth is None else np.zeros(self.max_cuboids * CUBOID_DIM)
             ).astype(np.float32),
-            "d_safe": np.array([self.scene.safety_margin], dtype=np.float32),
+            "d_safe": np.array([self.scene.safety_margin + self._margin_extra], dtype=np.float32),
         }
         if self.embodiment is not None and self.control_mode == "joint":
             obs["joint_pos"] = self.joint_pos().astype(np.float32)

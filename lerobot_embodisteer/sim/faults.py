@@ -38,6 +38,9 @@ class FaultSettings:
     cloud_delay_steps: int = 0  # the point cloud the policy gets is this many control steps old
     joint_noise_rad: float = 0.0  # Gaussian noise on each measured joint position (rad), EE state from it
     obs_delay_steps: int = 0  # the policy sees the robot and task state this many control steps late
+    # Not faults: what the depth pipeline is told to expect, so it degrades safely (`DepthSettings.expected_*`).
+    expected_noise_m: float = 0.0  # depth noise (1 sigma, m): raises the cloud's crop floor by 3 sigma
+    expected_shift_m: float = 0.0  # error of perceived obstacle positions (m): added to the margin
 
     def __post_init__(self) -> None:
         for f in dataclasses.fields(self):
@@ -70,6 +73,7 @@ class FaultSettings:
         return dataclasses.replace(
             base or DepthSettings(), noise_m=self.depth_noise_m, dropout=self.depth_dropout,
             extrinsic_m=self.extrinsic_m, extrinsic_deg=self.extrinsic_deg,
+            expected_noise_m=self.expected_noise_m, expected_shift_m=self.expected_shift_m,
         )  # fmt: skip
 
     @property

@@ -82,6 +82,37 @@ def test_a_stale_cloud_and_faulty_depth_cameras():
         env.close()
 
 
+def _points_near_table(obs: dict, boxes) -> tuple[int, int]:
+    """(points on the boxes (each grown by 2 cm), points below 3 cm above the table off the boxes)."""
+    from lerobot_embodisteer.sim.world import TABLE_TOP_Z
+
+    v = obs["obstacle_points"]
+    v = v[v[:, 3] > 0, :3].astype(np.float64)
+    inside = np.zeros(len(v), dtype=bool)
+    for c in boxes:
+        yaw = c.pose.rpy[2]
+        rot = np.array([[np.cos(yaw), np.sin(yaw), 0], [-np.sin(yaw), np.cos(yaw), 0], [0, 0, 1]])
+        local = (v - np.asarray(c.pose.xyz)) @ rot.T
+        inside |= (np.abs(local) <= np.asarray(c.half_extents) + 0.02).all(1)
+    return int(inside.sum()), int(((v[:, 2] - TABLE_TOP_Z < 0.03) & ~inside).sum())
+
+
+def test_declared_depth_noise_keeps_noisy_table_returns_out_and_declared_shift_widens_the_margin():
+    faults = FaultSettings(depth_noise_m=0.01)
+    noisy = _env(obstacle_source="depth", depth=faults.depth())
+    obs, _ = noisy.reset(seed=10000)
+    n, table = _points_near_table(obs, noisy.scene.cuboids)
+    assert table > 100 and n > 200  # 10 mm noise: the table rises into the cloud (the budget is 512 points)
+    told = FaultSettings(depth_noise_m=0.01, expected_noise_m=0.01, expected_shift_m=0.02)
+    safe = _env(obstacle_source="depth", depth=told.depth())
+    obs_safe, _ = safe.reset(seed=10000)
+    n_safe, table_safe = _points_near_table(obs_safe, safe.scene.cuboids)
+    assert table_safe == 0 and n_safe > 200  # the boxes stay in the cloud
+    assert float(obs_safe["d_safe"][0]) == pytest.approx(float(obs["d_safe"][0]) + 0.02, abs=1e-6)
+    for env in (noisy, safe):
+        env.close()
+
+
 def test_bad_fault_settings_name_the_field():
     assert FaultSettings.parse("") == FaultSettings()
     assert FaultSettings.parse("depth_noise_m=0.005,obs_delay_steps=2") == FaultSettings(
