@@ -55,8 +55,9 @@ def cmd_collect(args) -> int:
         None,
     )
     res = collect_demos(
-        one(args.tasks, "tasks"), args.episodes, args.out, args.repo_id, 96 if args.images else 0, args.seed
-    )
+        one(args.tasks, "tasks"), args.episodes, args.out, args.repo_id, 96 if args.images else 0, args.seed,
+        frames=args.frames,
+    )  # fmt: skip
     print(json.dumps(res))
     return 0 if res["saved"] else 1
 

@@ -164,7 +164,10 @@ class CollectCmd:
     episodes: int = 200  # episodes to roll out (failures are not saved)
     out: str = "data/place"  # dataset root folder
     repo_id: str | None = None  # dataset repo id (default local/embodisteer_TASK)
-    images: bool = False  # also record the 96x96 wrist camera (as video)
+    images: bool = False  # also record the 96x96 wrist camera
+    # how the wrist frames are stored: video (LeRobot's default) | image (PNG per frame: no video decode while
+    # training, the faster choice on a CPU)
+    frames: str = "video"
     seed: int = 0  # first episode seed
 
 

@@ -22,13 +22,21 @@ from lerobot_embodisteer.sim.episode import EpisodeHook, EpisodeRecord, ExpertAc
 from lerobot_embodisteer.sim.seeds import write_demo_seeds
 from lerobot_embodisteer.sim.tasks import ENV_STATE_NAMES
 
-__all__ = ["DemoWriter", "collect_demos", "demo_features"]
+__all__ = ["FRAME_STORAGE", "DemoWriter", "collect_demos", "demo_features"]
 
 _POSE_NAMES = ["x", "y", "z", "rx", "ry", "rz", "gripper"]
 
 
-def demo_features(env_state_dim: int, image_size: int) -> dict:
-    """The dataset schema for one task."""
+# How the wrist frames are stored: `video` (LeRobot's default: small files, decoded per sample while training) or
+# `image` (each frame a PNG in the dataset's files: decoded in microseconds, so a CPU training step does not
+# spend 40 % of its time decoding video, scripts/train_step_breakdown.py).
+FRAME_STORAGE = ("video", "image")
+
+
+def demo_features(env_state_dim: int, image_size: int, frames: str = "video") -> dict:
+    """The dataset schema for one task (`frames`: one of FRAME_STORAGE)."""
+    if frames not in FRAME_STORAGE:
+        raise ValueError(f"frames={frames!r} is not one of {list(FRAME_STORAGE)}")
     feats = {
         OBS_STATE: {"dtype": "float32", "shape": (7,), "names": _POSE_NAMES},
         OBS_ENV_STATE: {
@@ -40,7 +48,7 @@ def demo_features(env_state_dim: int, image_size: int) -> dict:
     }
     if image_size:
         feats[OBS_WRIST_IMAGE] = {
-            "dtype": "video",
+            "dtype": frames,
             "shape": (image_size, image_size, 3),
             "names": ["height", "width", "channels"],
         }
@@ -94,17 +102,20 @@ def collect_demos(
     seed: int = 0,
     keep_failures: bool = False,
     progress: bool = True,
+    frames: str = "video",
 ) -> dict:
-    """Roll the scripted expert out on the floating gripper and save successful episodes; returns counts."""
+    """Roll the scripted expert out on the floating gripper and save successful episodes; returns counts.
+    `frames`: how wrist frames are stored (FRAME_STORAGE)."""
     from lerobot_embodisteer.sim.registration import gym_id
 
     env = gym.make(gym_id(task), robot=FLOATING, obstacles="none", control_mode="ee", image_size=image_size)
     obs, _ = env.reset(seed=seed)
     repo_id = repo_id or f"local/embodisteer_{task}"
-    feats = demo_features(obs["environment_state"].shape[0], image_size)
+    feats = demo_features(obs["environment_state"].shape[0], image_size, frames)
     ds = LeRobotDataset.create(
-        repo_id, 10, feats, root=Path(root), robot_type="floating_gripper", use_videos=bool(image_size)
-    )
+        repo_id, 10, feats, root=Path(root), robot_type="floating_gripper",
+        use_videos=bool(image_size) and frames == "video",
+    )  # fmt: skip
     writer = DemoWriter(ds, bool(image_size), keep_failures)
     bar = tqdm(range(n_episodes), desc=f"collect {task}", disable=not progress)
     labels = {"task": task, "robot": FLOATING, "method": "expert", "obstacles": "none"}
