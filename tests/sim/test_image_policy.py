@@ -11,13 +11,18 @@ from cli_utils import run_cli
 WRIST = "observation.images.wrist"
 
 
-@pytest.mark.slow  # a full CLI pipeline with a ResNet image encoder: `pytest -m slow`
-def test_wrist_image_policy_trains_without_object_poses_and_evaluates(tmp_path):
+@pytest.mark.slow  # a full CLI pipeline with an image encoder: `pytest -m slow`
+@pytest.mark.parametrize(("frames", "encoder"), [("video", "resnet"), ("image", "small_conv")])
+def test_wrist_image_policy_trains_without_object_poses_and_evaluates(tmp_path, frames, encoder):
     from lerobot_embodisteer.data.collect import collect_demos
     from lerobot_embodisteer.eval.runner import evaluate
 
-    res = collect_demos("lever", 2, tmp_path / "demos", "local/lever_img", image_size=32, progress=False)
+    res = collect_demos(
+        "lever", 2, tmp_path / "demos", "local/lever_img", image_size=32, progress=False, frames=frames
+    )
     assert res["saved"] >= 1
+    info = json.loads((tmp_path / "demos" / "meta" / "info.json").read_text())
+    assert info["features"][WRIST]["dtype"] == frames
     run_cli(
         "lerobot.scripts.lerobot_train",
         [
@@ -27,6 +32,7 @@ def test_wrist_image_policy_trains_without_object_poses_and_evaluates(tmp_path):
             "--policy.push_to_hub=false",
             f"--policy.input_keys=[observation.state,{WRIST}]",
             "--policy.crop_shape=[28,28]",
+            f"--policy.image_encoder={encoder}",
             "--dataset.repo_id=local/lever_img",
             f"--dataset.root={tmp_path / 'demos'}",
             "--steps=3",
@@ -42,7 +48,7 @@ def test_wrist_image_policy_trains_without_object_poses_and_evaluates(tmp_path):
     config = json.loads((ckpt / "config.json").read_text())
     feats = config["input_features"]
     assert sorted(feats) == [WRIST, "observation.state"] and feats[WRIST]["shape"] == [3, 32, 32]
-    assert config["use_group_norm"] is True  # the from-scratch backbone's default
+    assert config["use_group_norm"] is True and config["image_encoder"] == encoder
     # The evaluation turns on the wrist camera the checkpoint needs; the env's object poses go unused. (The
     # observation queue holds the cameras stacked: inference once failed on it while training worked.)
     rows = evaluate(
