@@ -149,8 +149,40 @@ def table(units: list[dict], args: SweepArgs) -> tuple[list[dict], str]:
     return rows, "\n".join(md) + "\n"
 
 
+def plot(rows: list[dict], path: Path) -> None:
+    """COR and TSR per fault level (EmbodiSteer bars, EE's beside them where run), 95 % intervals."""
+    import matplotlib
+
+    matplotlib.use("Agg")  # headless
+    import matplotlib.pyplot as plt
+
+    levels = list(dict.fromkeys(r["level"] for r in rows))
+    fig, axes = plt.subplots(2, 1, figsize=(max(8, 0.75 * len(levels)), 6.5), sharex=True)
+    for ax, key, label in zip(axes, ("collision", "success"), ("COR %", "TSR %"), strict=True):
+        for k, (method, color) in enumerate((("ee", "tab:gray"), ("embodisteer", "tab:blue"))):
+            xs, ys, err = [], [], [[], []]
+            for i, level in enumerate(levels):
+                row = next((r for r in rows if r["level"] == level and r["method"] == method), None)
+                if row is None:
+                    continue
+                lo, hi = wilson_interval(row[key], row["n"])
+                xs.append(i + (k - 0.5) * 0.38)
+                ys.append(row[key])
+                err[0].append(row[key] - lo)
+                err[1].append(hi - row[key])
+            ax.bar(xs, ys, 0.36, yerr=err, color=color, label=method, capsize=2)
+        ax.set_ylabel(label)
+        ax.set_ylim(0, 100)
+        ax.grid(axis="y", alpha=0.3)
+    axes[0].legend(loc="upper left")
+    axes[1].set_xticks(range(len(levels)), levels, rotation=35, ha="right", fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
 def main() -> None:
-    """Run the missing units, then write the table."""
+    """Run the missing units, then write the table and the plot."""
     args = draccus.parse(config_class=SweepArgs)
     torch.set_num_threads(1)
     out = Path(args.out)
@@ -169,6 +201,7 @@ def main() -> None:
         json.dumps({"meta": {"args": vars(args), **machine_info("cpu")}, "rows": rows})
     )
     (out / "faults.md").write_text(md)
+    plot(rows, out / "faults.png")
     print(md)
 
 
