@@ -44,7 +44,7 @@ LEVELS = (
     # 2 sin(1 deg) x 2.1 m (the farthest box point from the scene camera) = 8.3 cm, added to the margin.
     ("depth noise 10 mm (declared)", "depth_noise_m=0.01,expected_noise_m=0.01", "depth", ("embodisteer",)),
     (
-        "extrinsic 1 cm / 2 deg, declared",
+        "extrinsic 1 cm / 2 deg (declared)",
         "extrinsic_m=0.01,extrinsic_deg=2,expected_shift_m=0.083",
         "depth",
         ("embodisteer",),
