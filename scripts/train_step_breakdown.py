@@ -1,5 +1,6 @@
-"""Where one training step of a wrist-image policy spends its time: video decode, collate + preprocessing, the
-image encoder (LeRobot's resize / crop included) and the rest (U-Net, loss, optimizer), on one thread.
+"""Where one training step of a wrist-image policy spends its time: sample fetch + frame decode, collate +
+preprocessing, the image encoder (LeRobot's resize / crop included) and the rest (U-Net, loss, optimizer), on one
+thread.
 
     python scripts/train_step_breakdown.py --checkpoint=RUN/checkpoints/last/pretrained_model \
         --data=outputs/rgb/data/place --batch_size=64
@@ -88,7 +89,7 @@ def main() -> None:
 
     t_enc = _median_s(encoder, args.repeats)
     parts = {
-        "video decode (per sample, one process)": t_decode,
+        "fetch + frame decode (one process)": t_decode,
         "collate + preprocessor": t_prep,
         "image encoder fwd + bwd": t_enc,
         "U-Net, loss and the rest fwd + bwd": max(t_step - t_enc, 0.0),

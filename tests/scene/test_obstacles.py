@@ -51,4 +51,4 @@ def test_export_scene_of_the_protocol_layout_round_trips(tmp_path, capsys):
     out = tmp_path / "cell.yaml"
     assert main(["export-scene", "--tasks=place", "--robots=ur5", "--seed=1", f"--out={out}"]) == 0
     scene = load_scene(out)
-    assert len(scene.cuboids) == 3 and scene.safety_margin == 0.05
+    assert len(scene.cuboids) == 3 and scene.safety_margin == 0.03  # place_row: the room it leaves the tool
