@@ -35,9 +35,10 @@ PROTOCOL_LAYOUT = "protocol"
 
 
 # Guidance keeps d_safe from the bare fitted spheres in both protocols, not from the padded set that encloses the
-# meshes (`steering.pad_spheres`, the policy's default for deployment): the task layouts leave the hand less room
-# than d_safe plus the links' overhang (on the demo's seeds padding takes EmbodiSteer's place TSR from 60 / 40 / 85 %
-# to 15 / 15 / 35 % on UR5 / Panda / xArm6, results/safety/pads.md), and the legacy rows were recorded so.
+# meshes (`steering.pad_spheres`, the policy's default for deployment): the task layouts leave the hand little
+# room beyond d_safe (at place's earlier 0.05 m margin padding took EmbodiSteer's place TSR from 60 / 40 / 85 % to
+# 15 / 15 / 35 % on UR5 / Panda / xArm6, results/safety/pads.md; at 0.03 m padded guidance gives 86.7 % on the three,
+# results/faults/declared), and the committed rows were recorded so.
 _BARE_SPHERES = {"pad_spheres": False}
 
 
