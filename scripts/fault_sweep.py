@@ -131,8 +131,7 @@ def table(units: list[dict], args: SweepArgs) -> tuple[list[dict], str]:
     md = [
         f"Faults, task {args.task}, `{args.protocol}` protocol, arms {', '.join(robots)}, held-out seeds from "
         f"{args.seed0}, guidance on the {'padded' if args.pad_spheres else 'bare'} spheres, d_safe {margin}, "
-        "TSR / COR in % pooled "
-        "over the arms with 95 % Wilson intervals; per arm TSR / COR.",
+        "TSR / COR in % pooled over the arms with 95 % Wilson intervals; per arm TSR / COR.",
         "",
         "| fault | method | episodes | TSR | COR | " + " | ".join(robots) + " |",
         "|---|---|---|---|---|" + "---|" * len(robots),

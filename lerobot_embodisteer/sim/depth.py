@@ -39,8 +39,7 @@ OBSTACLE_SOURCES = ("known", "depth")
 WORKSPACE_LOWER = (-0.6, -0.9, TABLE_TOP_Z + 0.01)
 WORKSPACE_UPPER = (1.0, 0.9, 1.3)
 _MAX_DEPTH = 4.0  # m: farther pixels are background
-# Noise sigmas the crop floor rises above the table per m of expected depth noise (0.13 % of a Gaussian's returns
-# lie beyond 3 sigma).
+# How many sigmas of the expected depth noise the crop floor rises (0.13 % of a Gaussian's returns lie beyond 3).
 FLOOR_SIGMAS = 3.0
 
 

@@ -161,8 +161,8 @@ PAPER_D_SAFE = {"place_row": 0.05, "lever_box": 0.07, "mug_boxes": 0.07}
 # their forearms pass above boxes placed further out), and a margin larger than the gap the layout leaves the tool
 # makes guidance hold the hand off its own target: with the authors' 0.05 m the guided arm stalls short of the slot
 # (EmbodiSteer place TSR / COR on UR5 / Panda / xArm6: 60/5, 50/5, 90/0 % at 0.05 m on the demo's seeds
-# 10000-10019; 100/0 on all three at 0.03 m on seeds 10000-10009; results/protocol/README.md). lever and mug keep the authors' values (not yet
-# measured with a smaller margin). `--policy.steering.d_safe=...` overrides any of them.
+# 10000-10019; 100/0 on all three at 0.03 m on seeds 10000-10009; results/protocol/README.md). lever and mug keep
+# the authors' values (not yet measured with a smaller margin). `--policy.steering.d_safe=...` overrides any of them.
 TASK_LAYOUT_D_SAFE = {**PAPER_D_SAFE, "place_row": TOOL_GAP}
 
 
