@@ -7,6 +7,7 @@ from pathlib import Path
 
 import pytest
 import torch
+import torchvision  # noqa: F401  (before any MuJoCo renderer: importing it once one exists crashes the process)
 from toy_arm import TOY_URDF
 
 os.environ.setdefault("HF_HUB_OFFLINE", "1")

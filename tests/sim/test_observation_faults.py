@@ -7,7 +7,6 @@ import numpy as np
 import pytest
 import torch
 
-from lerobot_embodisteer.eval.demo import embedded_checkpoint  # noqa: F401  (torchvision before any renderer)
 from lerobot_embodisteer.sim.depth import DepthSettings
 from lerobot_embodisteer.sim.env import EmbodiSteerEnv
 from lerobot_embodisteer.sim.faults import FaultSettings, ObservationFaults
