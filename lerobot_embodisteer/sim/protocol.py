@@ -101,11 +101,10 @@ PROTOCOLS: dict[str, Protocol] = {
         protective_stop=False,
         layouts={"place": "place_row", "lever": "lever_box", "mug": "mug_boxes"},
         guidance={
-            # The authors' PlaceToast config: gamma 1.5. d_safe comes with the layout (observation.d_safe): for
-            # place_row the 0.03 m it leaves the tool, not the authors' 0.05 m (`sim.task_layouts.TASK_LAYOUT_D_SAFE`).
+            # The authors' PlaceToast config: gamma 1.5. d_safe comes with the layout (observation.d_safe): the
+            # 0.03 m each layout leaves the tool, not the authors' 0.05 / 0.07 m (`sim.task_layouts.TASK_LAYOUT_D_SAFE`).
             "place": {"gamma": 1.5, **_BARE_SPHERES},
-            # TurnOnFaucet / MakeCoffee: rotation weight 1.0 (post-hoc CBF too), CG scale 0.025 / 0.05; d_safe
-            # 0.07 m comes with the layout.
+            # TurnOnFaucet / MakeCoffee: rotation weight 1.0 (post-hoc CBF too), CG scale 0.025 / 0.05.
             "lever": {"w_rot": 1.0, "rho": 0.025, **_BARE_SPHERES},
             "mug": {"w_rot": 1.0, "rho": 0.05, **_BARE_SPHERES},
         },

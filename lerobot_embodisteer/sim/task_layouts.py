@@ -156,14 +156,13 @@ def mug_boxes(kp: dict, path: np.ndarray, rng: np.random.Generator) -> tuple[Cub
 TASK_LAYOUTS = {"place_row": place_row, "lever_box": lever_box, "mug_boxes": mug_boxes}
 # The authors' d_safe per task (PlaceToast 0.05 m, TurnOnFaucet and MakeCoffee 0.07 m), for their scenes.
 PAPER_D_SAFE = {"place_row": 0.05, "lever_box": 0.07, "mug_boxes": 0.07}
-# d_safe (m) per layout. `place_row`: TOOL_GAP, the room the layout guarantees the tool. Our row stands closer to
-# the work than the authors' (10 cm beside the target, theirs 20 cm: our arms work 0.37-0.52 m from the base and
-# their forearms pass above boxes placed further out), and a margin larger than the gap the layout leaves the tool
-# makes guidance hold the hand off its own target: with the authors' 0.05 m the guided arm stalls short of the slot
-# (EmbodiSteer place TSR / COR on UR5 / Panda / xArm6: 60/5, 50/5, 90/0 % at 0.05 m on the demo's seeds
-# 10000-10019; 100/0 on all three at 0.03 m on seeds 10000-10009; results/protocol/README.md). lever and mug keep
-# the authors' values (not yet measured with a smaller margin). `--policy.steering.d_safe=...` overrides any of them.
-TASK_LAYOUT_D_SAFE = {**PAPER_D_SAFE, "place_row": TOOL_GAP}
+# d_safe (m) per layout: TOOL_GAP, the room every layout guarantees the tool (`_clear_of_path`). Our boxes stand
+# closer to the work than the authors' (place's row 10 cm beside the target, theirs 20 cm: our arms work 0.37-0.52 m
+# from the base and their forearms pass above boxes placed further out), and a margin larger than the gap the
+# layout leaves the tool makes guidance hold the hand off its own target. Measured, EmbodiSteer TSR / COR, held-out
+# seeds 10000-10009 (results/protocol/README.md): place on UR5 / Panda / xArm6 60/5, 50/5, 90/0 % at 0.05 m, 100/0
+# on all three at 0.03 m; lever over the 9 arms 86.7 / 5.6 at 0.03 m. `--policy.steering.d_safe=...` overrides it.
+TASK_LAYOUT_D_SAFE = {name: TOOL_GAP for name in PAPER_D_SAFE}
 
 
 def make_task_layout(name: str, task, params: dict, rng: np.random.Generator) -> Scene:

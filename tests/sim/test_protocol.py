@@ -114,7 +114,7 @@ def test_protocol_layout_resolves_per_task_with_its_d_safe(task):
     obs, info = env.reset(seed=10000)
     layout = PROTOCOLS["paper"].layout(task)
     assert env.scene.name == layout and info["dropped_obstacles"] == []
-    assert float(obs["d_safe"][0]) == pytest.approx(TOOL_GAP if task == "place" else 0.07)
+    assert float(obs["d_safe"][0]) == pytest.approx(TOOL_GAP)
     env.close()
 
 
