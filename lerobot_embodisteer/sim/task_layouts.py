@@ -159,9 +159,10 @@ PAPER_D_SAFE = {"place_row": 0.05, "lever_box": 0.07, "mug_boxes": 0.07}
 # d_safe (m) per layout: TOOL_GAP, the room every layout guarantees the tool (`_clear_of_path`). Our boxes stand
 # closer to the work than the authors' (place's row 10 cm beside the target, theirs 20 cm: our arms work 0.37-0.52 m
 # from the base and their forearms pass above boxes placed further out), and a margin larger than the gap the
-# layout leaves the tool makes guidance hold the hand off its own target. Measured, EmbodiSteer TSR / COR, held-out
-# seeds 10000-10009 (results/protocol/README.md): place on UR5 / Panda / xArm6 60/5, 50/5, 90/0 % at 0.05 m, 100/0
-# on all three at 0.03 m; lever over the 9 arms 86.7 / 5.6 at 0.03 m. `--policy.steering.d_safe=...` overrides it.
+# layout leaves the tool makes guidance hold the hand off its own target. Measured, EmbodiSteer TSR / COR %
+# (results/protocol/README.md): place on UR5 / Panda / xArm6 60/5, 50/5, 90/0 at 0.05 m (seeds 10000-10019), 100/0
+# on all three at 0.03 m (10000-10009); lever on five arms 66.0 / 0 at 0.07 m, 90.0 / 0 at 0.03 m (10000-10009).
+# `--policy.steering.d_safe=...` overrides it.
 TASK_LAYOUT_D_SAFE = {name: TOOL_GAP for name in PAPER_D_SAFE}
 
 
