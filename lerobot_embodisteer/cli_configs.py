@@ -21,6 +21,8 @@ EVAL_SEED = 10_000
 # = lerobot_embodisteer.sim.protocol.DEFAULT_PROTOCOL / PROTOCOL_LAYOUT (kept equal by a test).
 PROTOCOL = "paper"
 PROTOCOL_LAYOUT = "protocol"
+# = lerobot_embodisteer.wrist_camera.WRIST_FOVY_DEG (kept equal by a test): the wrist camera's field of view (deg).
+WRIST_FOVY_DEG = 80.0
 # Choices as types, so draccus lists them in --help and refuses others (the policy config's own are kept equal by a
 # test: configuration_embodisteer.PRESETS / ENV_STATE_CONDITIONINGS).
 Protocol = Literal["paper", "legacy"]
@@ -169,6 +171,8 @@ class CollectCmd:
     # training, the faster choice on a CPU)
     frames: str = "video"
     seed: int = 0  # first episode seed
+    # the wrist camera's vertical field of view (deg), recorded in the dataset; 80 = the benchmark's default
+    wrist_fovy: float = WRIST_FOVY_DEG
 
 
 @dataclass
@@ -226,6 +230,7 @@ class ReproduceConfig:
     demos: int = 400  # scripted demos per task
     # Record the wrist camera and train on it and the EE state only (the paper's observations)
     images: bool = False
+    wrist_fovy: float = WRIST_FOVY_DEG  # the wrist camera's vertical field of view (deg) for --images demos
     # The state policies' object poses: relative (in the gripper frame, results/training.md) | absolute (world frame)
     env_state_conditioning: EnvStateConditioning = "relative"
     preset: Preset = "cpu"  # U-Net size: paper | cpu | tiny

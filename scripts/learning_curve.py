@@ -38,6 +38,7 @@ def train(args: argparse.Namespace, out: Path) -> float:
         ema=args.ema,
         n_action_steps=args.n_action_steps,
         seed=args.seed,
+        images=args.images,
     )
     cmd = [
         *train_command(cfg, args.task, args.data.resolve(), run.resolve(), args.save_freq),
@@ -121,6 +122,11 @@ def main() -> None:
     p.add_argument("--n-action-steps", type=int, default=8)
     p.add_argument(
         "--ema", action="store_true", help="also keep LeRobot's EMA of the weights (--ema.type=warmup)"
+    )
+    p.add_argument(
+        "--images",
+        action="store_true",
+        help="train on the wrist camera and the EE state only (reproduce's image arguments; the data needs frames)",
     )
     p.add_argument("--episodes", type=int, default=50)
     p.add_argument("--seed", type=int, default=0)

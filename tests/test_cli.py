@@ -92,6 +92,9 @@ def test_reproduce_is_parsed_into_the_python_api_config(tmp_path):
 
     assert set(get_args(cli_configs.Preset)) == set(PRESETS)
     assert set(get_args(cli_configs.EnvStateConditioning)) == set(ENV_STATE_CONDITIONINGS)
+    from lerobot_embodisteer.wrist_camera import WRIST_FOVY_DEG
+
+    assert cli_configs.WRIST_FOVY_DEG == WRIST_FOVY_DEG
 
 
 def test_reproduce_flag_errors_exit_2(capsys, tmp_path):

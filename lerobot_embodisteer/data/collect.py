@@ -21,6 +21,7 @@ from lerobot_embodisteer.obs_keys import OBS_WRIST_IMAGE
 from lerobot_embodisteer.sim.episode import EpisodeHook, EpisodeRecord, ExpertActor, Transition, run_episodes
 from lerobot_embodisteer.sim.seeds import write_demo_seeds
 from lerobot_embodisteer.sim.tasks import ENV_STATE_NAMES
+from lerobot_embodisteer.wrist_camera import WRIST_FOVY_DEG, check_wrist_fovy, write_wrist_fovy
 
 __all__ = ["FRAME_STORAGE", "DemoWriter", "collect_demos", "demo_features"]
 
@@ -103,12 +104,17 @@ def collect_demos(
     keep_failures: bool = False,
     progress: bool = True,
     frames: str = "video",
+    wrist_fovy: float = WRIST_FOVY_DEG,
 ) -> dict:
     """Roll the scripted expert out on the floating gripper and save successful episodes; returns counts.
-    `frames`: how wrist frames are stored (FRAME_STORAGE)."""
+    `frames`: how wrist frames are stored (FRAME_STORAGE); `wrist_fovy`: the wrist camera's field of view (deg)."""
     from lerobot_embodisteer.sim.registration import gym_id
 
-    env = gym.make(gym_id(task), robot=FLOATING, obstacles="none", control_mode="ee", image_size=image_size)
+    wrist_fovy = check_wrist_fovy(wrist_fovy, "wrist_fovy")
+    env = gym.make(
+        gym_id(task), robot=FLOATING, obstacles="none", control_mode="ee", image_size=image_size,
+        wrist_fovy=wrist_fovy,
+    )  # fmt: skip
     obs, _ = env.reset(seed=seed)
     repo_id = repo_id or f"local/embodisteer_{task}"
     feats = demo_features(obs["environment_state"].shape[0], image_size, frames)
@@ -130,6 +136,8 @@ def collect_demos(
         shutil.rmtree(images)
     # The layouts the demos came from, so an evaluation can check that its seeds are held out (sim.seeds).
     write_demo_seeds(root, seed, n_episodes)
+    if image_size:  # the camera the frames came from, so training and evaluation use the same one
+        write_wrist_fovy(root, wrist_fovy)
     return {
         "task": task,
         "episodes": n_episodes,

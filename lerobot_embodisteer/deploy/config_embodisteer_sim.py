@@ -6,6 +6,8 @@ from dataclasses import dataclass
 
 from lerobot.robots.config import RobotConfig
 
+from lerobot_embodisteer.wrist_camera import WRIST_FOVY_DEG, check_wrist_fovy
+
 __all__ = ["EmbodisteerSimConfig"]
 
 
@@ -22,6 +24,9 @@ class EmbodisteerSimConfig(RobotConfig):
     # observation.environment_state; a real cell would get these from a tracker.
     task_state: bool = True
     wrist_camera_size: int = 0  # HxW of the `wrist` camera; 0 = no camera
+    wrist_camera_fovy: float = (
+        WRIST_FOVY_DEG  # its vertical field of view (deg): the policy's training data's
+    )
     # LeRobot's follower-arm guard: the largest joint move one command may ask for (rad); None = no limit.
     max_relative_target: float | None = None
     # Write the run's statistics (steps, success, collision, min clearance) here as JSON on disconnect.
@@ -36,6 +41,7 @@ class EmbodisteerSimConfig(RobotConfig):
         super().__post_init__()
         if self.wrist_camera_size < 0:
             raise ValueError(f"robot.wrist_camera_size must be >= 0, got {self.wrist_camera_size}")
+        self.wrist_camera_fovy = check_wrist_fovy(self.wrist_camera_fovy, "robot.wrist_camera_fovy")
         for name in ("repeat_obs_p", "drop_action_p"):
             v = getattr(self, name)
             if not (0.0 <= v < 1.0):

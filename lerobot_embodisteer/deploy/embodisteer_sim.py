@@ -46,6 +46,7 @@ class EmbodisteerSim(Robot):
             obstacles=config.obstacles,
             control_mode="joint",
             image_size=config.wrist_camera_size,
+            wrist_fovy=config.wrist_camera_fovy,
         )
         joints = self.env.embodiment.descriptor.joints
         self._action_names = action_names(joints, None, "gripper")

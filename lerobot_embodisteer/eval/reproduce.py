@@ -40,6 +40,7 @@ from lerobot_embodisteer.sim.protocol import PROTOCOL_LAYOUT, get_protocol
 from lerobot_embodisteer.sim.seeds import check_held_out
 from lerobot_embodisteer.sim.tasks import TASKS
 from lerobot_embodisteer.steering.config import METHODS, PAPER_METHODS
+from lerobot_embodisteer.wrist_camera import check_wrist_fovy, read_wrist_fovy
 
 __all__ = ["ReproduceConfig", "reproduce", "resolved", "ALL_TASKS", "ALL_METHODS"]
 
@@ -101,6 +102,7 @@ def _check_values(cfg: ReproduceConfig) -> None:
     ):
         if getattr(cfg, name) not in allowed:
             raise ValueError(f"{name}={getattr(cfg, name)!r} is not one of {list(allowed)}")
+    check_wrist_fovy(cfg.wrist_fovy, "wrist_fovy")
     if cfg.ray.workers < 1 or cfg.ray.max_retries < 0:
         raise ValueError("ray.workers must be >= 1 and ray.max_retries >= 0")
     for name in ("episodes", "demos", "steps", "batch_size", "jobs", "eval_batch"):
@@ -133,6 +135,7 @@ def collect_stage(cfg: ReproduceConfig, task: str) -> Path:
         96 if cfg.images else 0,
         cfg.seed,
         progress=cfg.progress,
+        wrist_fovy=cfg.wrist_fovy,
     )
     if not res["saved"]:
         raise RuntimeError(f"the scripted expert produced no successful {task} demo: {res}")
@@ -162,7 +165,7 @@ def train_command(
         f"--steps={cfg.steps}", f"--batch_size={cfg.batch_size}", "--num_workers=1",
         f"--save_freq={save_freq or cfg.steps}", f"--log_freq={max(1, cfg.steps // 20)}", f"--output_dir={out_dir}",
         "--trackio.enable=false", f"--seed={cfg.seed}", *(["--ema.type=warmup"] if cfg.ema else []),
-        *(IMAGE_TRAIN_ARGS if cfg.images else []),
+        *([*IMAGE_TRAIN_ARGS, f"--policy.wrist_fovy={read_wrist_fovy(data_root)}"] if cfg.images else []),
     ]  # fmt: skip
 
 

@@ -70,7 +70,8 @@ def evaluate(
     records: list[EpisodeRecord] = []
     combos = _combos(tasks, robots, methods, obstacles)
     bar = _progress_bar(len(combos) * n_episodes, progress)
-    env_kw = dict(image_size=wrist_image_size(runner.policy.config.image_features), min_obstacles=min_obstacles,
+    env_kw = dict(image_size=wrist_image_size(runner.policy.config.image_features),
+                  wrist_fovy=runner.policy.config.wrist_fovy, min_obstacles=min_obstacles,
                   protective_stop=protective_stop, obstacle_source=obstacle_source, protocol=protocol)  # fmt: skip
     # Rewrite the kept episodes first: a line cut off by a kill is dropped, never parsed later.
     write_text_atomic(out / "episodes.jsonl", "".join(json.dumps(d) + "\n" for d in done.values()))

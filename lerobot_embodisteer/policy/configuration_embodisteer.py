@@ -16,6 +16,7 @@ from lerobot.utils.constants import ACTION, OBS_STATE
 
 from lerobot_embodisteer.steering.absolute_codec import ABSOLUTE_LAYOUTS, NORM_MODES, layout_dim
 from lerobot_embodisteer.steering.config import SteeringConfig
+from lerobot_embodisteer.wrist_camera import WRIST_FOVY_DEG, check_wrist_fovy
 
 __all__ = [
     "EmbodiSteerConfig",
@@ -81,6 +82,9 @@ class EmbodiSteerConfig(DiffusionConfig):
     # softmax keypoints.
     image_encoder: ImageEncoder = "resnet"
     small_conv_width: int = 32  # channels of small_conv's first two layers (the last two have twice as many)
+    # The wrist camera's vertical field of view (deg) the training images were rendered with; the benchmark env
+    # renders its wrist camera with it (`embodisteer collect --wrist_fovy` records it in the dataset).
+    wrist_fovy: float = WRIST_FOVY_DEG
     # U-Net size: paper | cpu | tiny set down_dims and the step embedding; `custom` keeps the fields as given.
     preset: Preset = "paper"
     # Where the action chunk comes from: the dataset's `action` column (absolute EE targets, 7-D) or, for
@@ -149,6 +153,7 @@ class EmbodiSteerConfig(DiffusionConfig):
             )
         if self.small_conv_width < 1:
             raise ValueError(f"policy.small_conv_width must be >= 1, got {self.small_conv_width}")
+        self.wrist_fovy = check_wrist_fovy(self.wrist_fovy, "policy.wrist_fovy")
         if self.action_source not in ACTION_SOURCES:
             raise ValueError(
                 f"policy.action_source={self.action_source!r} is not one of {list(ACTION_SOURCES)}"

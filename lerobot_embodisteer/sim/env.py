@@ -11,7 +11,8 @@ every substep.
 Observation (dict): `agent_pos` float32[7] = TCP position + axis-angle + measured gripper width (UMI layout);
 `environment_state` float32[14] = task object pose + target pose (xyz + quaternion wxyz each); `joint_pos`
 float32[D] (arms in joint mode only); `obstacles` float32[max_cuboids * 10] (lerobot_embodisteer.scene.obstacles layout);
-`pixels` = {"scene": uint8[S, S, 3] when scene_image_size > 0, "wrist": uint8[H, W, 3] when image_size > 0}.
+`pixels` = {"scene": uint8[S, S, 3] when scene_image_size > 0, "wrist": uint8[H, W, 3] when image_size > 0}; the
+wrist camera's vertical field of view is `wrist_fovy` degrees (default WRIST_FOVY_DEG = 80).
 
 The benchmark protocol (`sim.protocol`, default `paper`) decides what success and a collision mean: under `paper`
 a robot contact with an obstacle fails the episode for good (success = task done and no contact so far) and ends
@@ -72,6 +73,7 @@ from lerobot_embodisteer.sim.world import (
     build_world,
     cuboids_near_robot,
 )
+from lerobot_embodisteer.wrist_camera import WRIST_FOVY_DEG, check_wrist_fovy
 
 __all__ = ["EmbodiSteerEnv", "CONTROL_HZ", "PHYSICS_DT"]
 
@@ -92,6 +94,7 @@ class EmbodiSteerEnv(gym.Env):
         control_mode: str = "ee",
         image_size: int = 0,
         scene_image_size: int = 0,
+        wrist_fovy: float = WRIST_FOVY_DEG,
         render_mode: str | None = "rgb_array",
         max_cuboids: int = 8,
         render_size: tuple[int, int] = (240, 320),
@@ -123,6 +126,7 @@ class EmbodiSteerEnv(gym.Env):
         self.obstacles_option = obstacles
         self.control_mode = control_mode
         self.image_size = int(image_size)
+        self.wrist_fovy = check_wrist_fovy(wrist_fovy, "wrist_fovy")
         self.scene_image_size = int(scene_image_size)
         self.render_mode = render_mode
         self.max_cuboids = int(max_cuboids)
@@ -142,6 +146,8 @@ class EmbodiSteerEnv(gym.Env):
         self.task_description = self.task_obj.description
         self.embodiment = None if robot == FLOATING else sim_embodiment(robot, base_rule)
         self._build()
+        # The compiled model's wrist camera takes the asked field of view (the gripper is built with the default).
+        self.model.cam_fovy[self.model.camera(self.world.gripper_prefix + WRIST_CAM).id] = self.wrist_fovy
         self._cameras = Cameras(self.model)
         self._depth = (
             DepthSensor(self.model, depth or DepthSettings(), self.world.robot_geom)

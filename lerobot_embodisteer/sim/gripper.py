@@ -14,6 +14,7 @@ import numpy as np
 
 from lerobot_embodisteer.embodiment.descriptor import GripperDescriptor
 from lerobot_embodisteer.sim.pose_math import mat_to_quat, pose_quat
+from lerobot_embodisteer.wrist_camera import WRIST_FOVY_DEG
 
 __all__ = [
     "build_gripper_spec",
@@ -53,7 +54,7 @@ def _box_geom(
     return g
 
 
-def build_gripper_spec(gripper: GripperDescriptor, camera_fovy: float = 80.0) -> mujoco.MjSpec:
+def build_gripper_spec(gripper: GripperDescriptor, camera_fovy: float = WRIST_FOVY_DEG) -> mujoco.MjSpec:
     """The gripper as a standalone MjSpec (root body `base`), ready to attach to a flange or a free body."""
     spec = mujoco.MjSpec()
     spec.compiler.degree = False

@@ -32,6 +32,7 @@ from lerobot_embodisteer.sim.depth import OBSTACLE_SOURCES, DepthSettings
 from lerobot_embodisteer.sim.protocol import DEFAULT_PROTOCOL, get_protocol
 from lerobot_embodisteer.sim.registration import gym_id, task_name
 from lerobot_embodisteer.sim.tasks import ENV_STATE_DIM
+from lerobot_embodisteer.wrist_camera import WRIST_FOVY_DEG, check_wrist_fovy
 
 __all__ = ["CONTROL_MODES", "EE_NAMES", "EmbodiSteerEnvConfig", "joint_action_names"]
 
@@ -61,6 +62,7 @@ class EmbodiSteerEnvConfig(EnvConfig):
     protocol: str = DEFAULT_PROTOCOL
     control_mode: str = "ee"  # ee | joint (arms only)
     image_size: int = 0  # wrist camera HxW; 0 = no image
+    wrist_fovy: float = WRIST_FOVY_DEG  # the wrist camera's vertical field of view (deg): the training data's
     scene_image_size: int = 128  # scene camera HxW in the observation (lerobot-eval's videos); 0 = none
     episode_length: int | None = None  # None = the protocol's horizon for the task
     max_cuboids: int = 8  # rows of observation.obstacles (unused rows are zero)
@@ -78,6 +80,7 @@ class EmbodiSteerEnvConfig(EnvConfig):
     def __post_init__(self):
         gym_id(self.task or "place")  # validate early
         get_protocol(self.protocol)
+        self.wrist_fovy = check_wrist_fovy(self.wrist_fovy, "env.wrist_fovy")
         if self.control_mode not in CONTROL_MODES:
             raise ValueError(f"env.control_mode={self.control_mode!r} is not one of {sorted(CONTROL_MODES)}")
         if self.robot == FLOATING and self.control_mode == "joint":
@@ -129,6 +132,7 @@ class EmbodiSteerEnvConfig(EnvConfig):
             "obstacles": self.obstacles,
             "control_mode": self.control_mode,
             "image_size": self.image_size,
+            "wrist_fovy": self.wrist_fovy,
             "scene_image_size": self.scene_image_size,
             "max_cuboids": self.max_cuboids,
             "render_mode": self.render_mode,

@@ -1,0 +1,73 @@
+"""The wrist camera's field of view: the env renders with the one asked for, every option that sets it checks it,
+and a dataset's record reaches the training command."""
+
+from __future__ import annotations
+
+import math
+
+import mujoco
+import numpy as np
+import pytest
+
+from lerobot_embodisteer.policy.configuration_embodisteer import EmbodiSteerConfig
+from lerobot_embodisteer.sim.env import EmbodiSteerEnv
+from lerobot_embodisteer.sim.gripper import WRIST_CAM
+from lerobot_embodisteer.sim.lerobot_env import EmbodiSteerEnvConfig
+from lerobot_embodisteer.sim.tasks.base import TASK_PREFIX
+from lerobot_embodisteer.wrist_camera import WRIST_FOVY_DEG, read_wrist_fovy, write_wrist_fovy
+
+
+def _block_pixels(fovy: float, size: int = 96) -> tuple[int, np.ndarray]:
+    """Pixels of the place block in the wrist camera's segmentation at reset, and the env's own wrist frame."""
+    env = EmbodiSteerEnv("place", image_size=size, wrist_fovy=fovy)
+    obs, _ = env.reset(seed=3)
+    r = mujoco.Renderer(env.model, size, size)
+    r.enable_segmentation_rendering()
+    r.update_scene(env.data, camera=env.world.gripper_prefix + WRIST_CAM)
+    seg = r.render()[..., 0]
+    r.close()
+    block = env.model.geom(TASK_PREFIX + "block_geom").id
+    n = int((seg == block).sum())
+    env.close()
+    return n, obs["pixels"]["wrist"]
+
+
+def test_wider_field_of_view_shrinks_the_image_as_a_pinhole_does():
+    # A pinhole camera's focal length in pixels is H / (2 tan(fovy / 2)): an object's image area scales with its
+    # square. The block is in view at reset for both (149 and 38 pixels at 96 px).
+    (a_narrow, img_narrow), (a_wide, img_wide) = _block_pixels(70.0), _block_pixels(110.0)
+    expected = (math.tan(math.radians(55.0)) / math.tan(math.radians(35.0))) ** 2  # 4.2
+    assert a_narrow > 0 and a_wide > 0
+    assert a_narrow / a_wide == pytest.approx(expected, rel=0.2)
+    assert not np.array_equal(img_narrow, img_wide)  # the observation is rendered through the same camera
+
+
+def test_default_is_the_built_camera():
+    env = EmbodiSteerEnv("place", image_size=16)
+    cam = env.model.camera(env.world.gripper_prefix + WRIST_CAM).id
+    assert env.model.cam_fovy[cam] == WRIST_FOVY_DEG == 80.0
+    env.close()
+
+
+@pytest.mark.parametrize("bad", [0.0, 180.0, float("nan"), "wide"])
+def test_bad_field_of_view_names_the_option(bad):
+    with pytest.raises(ValueError, match=r"^wrist_fovy must be a number of degrees in \(1, 179\)"):
+        EmbodiSteerEnv("place", wrist_fovy=bad)
+    with pytest.raises(ValueError, match=r"^env\.wrist_fovy"):
+        EmbodiSteerEnvConfig(task="place", wrist_fovy=bad)
+    with pytest.raises(ValueError, match=r"^policy\.wrist_fovy"):
+        EmbodiSteerConfig(wrist_fovy=bad)
+
+
+def test_dataset_record_reaches_the_training_command(tmp_path):
+    from lerobot_embodisteer.eval.reproduce import ReproduceConfig, train_command
+
+    (tmp_path / "meta").mkdir()
+    assert read_wrist_fovy(tmp_path) == WRIST_FOVY_DEG  # datasets without a record: the default camera
+    write_wrist_fovy(tmp_path, 140.0)
+    assert read_wrist_fovy(tmp_path) == 140.0
+    cmd = train_command(ReproduceConfig(images=True), "place", tmp_path, tmp_path / "run")
+    assert "--policy.wrist_fovy=140.0" in cmd
+    assert not any(
+        "wrist_fovy" in c for c in train_command(ReproduceConfig(), "place", tmp_path, tmp_path / "r")
+    )
