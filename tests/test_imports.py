@@ -92,7 +92,7 @@ def test_subpackages_form_layers():
 # Lower layers first; a module may import its own subpackage and any subpackage of a lower layer.
 LAYERS = [
     # primitives, plain config schemas and batch keys: import nothing of the package
-    {"config_files", "cli_configs", "obs_keys"},
+    {"config_files", "cli_configs", "obs_keys", "wrist_camera"},
     {"geometry"},
     {"embodiment"},
     {"scene"},
