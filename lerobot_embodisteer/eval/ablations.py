@@ -3,7 +3,9 @@
 - `gamma`: guidance strength of embodisteer (paper Fig. 5);
 - `lambda_cbf`: CBF-QP regularisation of embodisteer (paper Table 4);
 - `schedule`: scheduled vs constant gamma for embodisteer (paper Table 5);
-- `rho`: cost-gradient scale of joint_cg (paper Fig. 8).
+- `rho`: cost-gradient scale of joint_cg (paper Fig. 8);
+- `d_safe`: embodisteer's safety margin (m), against the protocol's per-layout value (0.03 m): the authors' 0.05 /
+  0.07 m (results/protocol/README.md).
 """
 
 from __future__ import annotations
@@ -34,6 +36,7 @@ ABLATIONS = {
     "lambda_cbf": Ablation("lambda_cbf", "lambda_cbf", "embodisteer", ("0.0", "0.001", "0.01", "0.1", "1.0")),
     "schedule": Ablation("schedule", "constant_gamma", "embodisteer", ("scheduled", "constant")),
     "rho": Ablation("rho", "rho", "joint_cg", ("0.1", "0.5", "1.0", "2.0", "5.0")),
+    "d_safe": Ablation("d_safe", "d_safe", "embodisteer", ("0.03", "0.05", "0.07")),
 }
 
 

@@ -6,6 +6,7 @@ import pytest
 from lerobot.configs.policies import PreTrainedConfig
 
 from lerobot_embodisteer.eval.ablations import ABLATIONS, parse_ablation
+from lerobot_embodisteer.policy import configuration_embodisteer  # noqa: F401  (registers the policy type)
 
 
 def test_defaults_and_custom_values():
@@ -40,6 +41,7 @@ def test_overrides_reach_a_saved_config(sim_checkpoint):
         ("schedule", "constant", "constant_gamma", True),
         ("rho", "0.5", "rho", 0.5),
         ("lambda_cbf", "0.1", "lambda_cbf", 0.1),
+        ("d_safe", "0.07", "d_safe", 0.07),
     ):
         cfg = PreTrainedConfig.from_pretrained(sim_checkpoint, cli_overrides=ABLATIONS[name].overrides(value))
         assert getattr(cfg.steering, field) == expected
