@@ -245,7 +245,7 @@ class ReproduceConfig:
     ray: RayArgs = field(default_factory=RayArgs)
     # TASK=PATH,...: evaluate these checkpoints instead of training
     checkpoints: TaskPaths = field(default_factory=TaskPaths)
-    # semicolon-separated: gamma | lambda_cbf | schedule | rho, optionally NAME=v1,v2 (eval.ablations)
+    # semicolon-separated: gamma | lambda_cbf | schedule | rho | d_safe, optionally NAME=v1,v2 (eval.ablations)
     ablations: SemicolonList = field(default_factory=SemicolonList)
     ablation_robots: CommaList = field(default_factory=CommaList)  # arms for the ablations (empty: --robots)
     ablation_tasks: CommaList = field(default_factory=CommaList)  # tasks for the ablations (empty: --tasks)
