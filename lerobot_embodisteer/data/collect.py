@@ -21,7 +21,7 @@ from lerobot_embodisteer.obs_keys import OBS_WRIST_IMAGE
 from lerobot_embodisteer.sim.episode import EpisodeHook, EpisodeRecord, ExpertActor, Transition, run_episodes
 from lerobot_embodisteer.sim.seeds import write_demo_seeds
 from lerobot_embodisteer.sim.tasks import ENV_STATE_NAMES
-from lerobot_embodisteer.wrist_camera import WRIST_FOVY_DEG, check_wrist_fovy, write_wrist_fovy
+from lerobot_embodisteer.wrist_camera import WRIST_FOVY_DEG, write_wrist_fovy
 
 __all__ = ["FRAME_STORAGE", "DemoWriter", "collect_demos", "demo_features"]
 
@@ -110,7 +110,6 @@ def collect_demos(
     `frames`: how wrist frames are stored (FRAME_STORAGE); `wrist_fovy`: the wrist camera's field of view (deg)."""
     from lerobot_embodisteer.sim.registration import gym_id
 
-    wrist_fovy = check_wrist_fovy(wrist_fovy, "wrist_fovy")
     env = gym.make(
         gym_id(task), robot=FLOATING, obstacles="none", control_mode="ee", image_size=image_size,
         wrist_fovy=wrist_fovy,
@@ -137,7 +136,7 @@ def collect_demos(
     # The layouts the demos came from, so an evaluation can check that its seeds are held out (sim.seeds).
     write_demo_seeds(root, seed, n_episodes)
     if image_size:  # the camera the frames came from, so training and evaluation use the same one
-        write_wrist_fovy(root, wrist_fovy)
+        write_wrist_fovy(root, env.unwrapped.wrist_fovy)  # the env's checked value
     return {
         "task": task,
         "episodes": n_episodes,

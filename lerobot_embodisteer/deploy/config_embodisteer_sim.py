@@ -24,9 +24,8 @@ class EmbodisteerSimConfig(RobotConfig):
     # observation.environment_state; a real cell would get these from a tracker.
     task_state: bool = True
     wrist_camera_size: int = 0  # HxW of the `wrist` camera; 0 = no camera
-    wrist_camera_fovy: float = (
-        WRIST_FOVY_DEG  # its vertical field of view (deg): the policy's training data's
-    )
+    # The wrist camera's vertical field of view (deg): the one the policy's training data was rendered with.
+    wrist_camera_fovy: float = WRIST_FOVY_DEG
     # LeRobot's follower-arm guard: the largest joint move one command may ask for (rad); None = no limit.
     max_relative_target: float | None = None
     # Write the run's statistics (steps, success, collision, min clearance) here as JSON on disconnect.

@@ -161,7 +161,8 @@ PAPER_D_SAFE = {"place_row": 0.05, "lever_box": 0.07, "mug_boxes": 0.07}
 # from the base and their forearms pass above boxes placed further out), and a margin larger than the gap the
 # layout leaves the tool makes guidance hold the hand off its own target. Measured, EmbodiSteer TSR / COR %
 # (results/protocol/README.md): place on UR5 / Panda / xArm6 60/5, 50/5, 90/0 at 0.05 m (seeds 10000-10019), 100/0
-# on all three at 0.03 m (10000-10009); lever on five arms 66.0 / 0 at 0.07 m, 90.0 / 0 at 0.03 m (10000-10009).
+# on all three at 0.03 m (10000-10009); over the 9 arms lever 57.2 / 0 at 0.07 m vs 87.8 / 2.2 at 0.03 m (seeds
+# 10000-10019), mug 6.7 / 30.0 vs 83.3 / 11.1 (10000-10009; results/protocol/d_safe_scan.json).
 # `--policy.steering.d_safe=...` overrides it.
 TASK_LAYOUT_D_SAFE = {name: TOOL_GAP for name in PAPER_D_SAFE}
 
