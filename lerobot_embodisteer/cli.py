@@ -49,14 +49,14 @@ def cmd_collect(args) -> int:
         [one(args.tasks, "tasks")],
         [FLOATING],
         ["none"],
-        ["none"],
+        list(args.obstacles),
         args.episodes,
         args.seed,
         None,
     )
     res = collect_demos(
         one(args.tasks, "tasks"), args.episodes, args.out, args.repo_id, 96 if args.images else 0, args.seed,
-        frames=args.frames, wrist_fovy=args.wrist_fovy,
+        frames=args.frames, wrist_fovy=args.wrist_fovy, obstacles=list(args.obstacles),
     )  # fmt: skip
     print(json.dumps(res))
     return 0 if res["saved"] else 1

@@ -160,7 +160,7 @@ class FitSpheresCmd:
 
 @dataclass
 class CollectCmd:
-    """Scripted floating-gripper demos (no obstacles) written as a LeRobotDataset v3."""
+    """Scripted floating-gripper demos written as a LeRobotDataset v3."""
 
     tasks: str = "place"  # one task: place | lever | mug
     episodes: int = 200  # episodes to roll out (failures are not saved)
@@ -173,6 +173,9 @@ class CollectCmd:
     seed: int = 0  # first episode seed
     # the wrist camera's vertical field of view (deg), recorded in the dataset; 80 = the benchmark's default
     wrist_fovy: float = WRIST_FOVY_DEG
+    # obstacle layouts the demos are recorded in, cycled per episode (none,protocol: every other demo among the
+    # benchmark's boxes, so a wrist-camera policy has seen them); none | protocol | a layout name | a scene YAML
+    obstacles: CommaList = field(default_factory=lambda: CommaList(["none"]))
 
 
 @dataclass

@@ -1,4 +1,8 @@
-"""`embodisteer collect`: scripted floating-gripper demonstrations (no obstacles) written as a LeRobotDataset v3.
+"""`embodisteer collect`: scripted floating-gripper demonstrations written as a LeRobotDataset v3.
+
+By default the demos have no obstacles; `obstacles` records them among a benchmark layout's boxes (the floating
+gripper's tool path stays free of them by construction), so the boxes a wrist camera sees at evaluation were seen
+in training too.
 
 Features follow UMI's layout: `observation.state` 7-D [TCP xyz, axis-angle, gripper width],
 `observation.environment_state` (task object poses), `action` 7-D absolute TCP target, and optionally
@@ -8,6 +12,7 @@ Features follow UMI's layout: `observation.state` 7-D [TCP xyz, axis-angle, grip
 from __future__ import annotations
 
 import shutil
+from collections.abc import Sequence
 from pathlib import Path
 
 import gymnasium as gym
@@ -105,15 +110,22 @@ def collect_demos(
     progress: bool = True,
     frames: str = "video",
     wrist_fovy: float = WRIST_FOVY_DEG,
+    obstacles: Sequence[str] = ("none",),
 ) -> dict:
     """Roll the scripted expert out on the floating gripper and save successful episodes; returns counts.
-    `frames`: how wrist frames are stored (FRAME_STORAGE); `wrist_fovy`: the wrist camera's field of view (deg)."""
+    `frames`: how wrist frames are stored (FRAME_STORAGE); `wrist_fovy`: the wrist camera's field of view (deg);
+    `obstacles`: the layouts the episodes are recorded in, episode i in obstacles[i % len(obstacles)]."""
     from lerobot_embodisteer.sim.registration import gym_id
 
-    env = gym.make(
-        gym_id(task), robot=FLOATING, obstacles="none", control_mode="ee", image_size=image_size,
-        wrist_fovy=wrist_fovy,
-    )  # fmt: skip
+    if isinstance(obstacles, str) or not obstacles:
+        raise ValueError(f"obstacles must be a non-empty list of layout names, got {obstacles!r}")
+    envs = [
+        gym.make(
+            gym_id(task), robot=FLOATING, obstacles=o, control_mode="ee", image_size=image_size, wrist_fovy=wrist_fovy
+        )
+        for o in obstacles
+    ]
+    env = envs[0]
     obs, _ = env.reset(seed=seed)
     repo_id = repo_id or f"local/embodisteer_{task}"
     feats = demo_features(obs["environment_state"].shape[0], image_size, frames)
@@ -123,18 +135,20 @@ def collect_demos(
     )  # fmt: skip
     writer = DemoWriter(ds, bool(image_size), keep_failures)
     bar = tqdm(range(n_episodes), desc=f"collect {task}", disable=not progress)
-    labels = {"task": task, "robot": FLOATING, "method": "expert", "obstacles": "none"}
     for i in bar:
-        run_episodes([env], ExpertActor(dtype=np.float32), [seed + i], labels, [writer])
+        k = i % len(envs)
+        labels = {"task": task, "robot": FLOATING, "method": "expert", "obstacles": obstacles[k]}
+        run_episodes([envs[k]], ExpertActor(dtype=np.float32), [seed + i], labels, [writer])
         bar.set_postfix(success=f"{writer.n_ok}/{i + 1}")
     ds.finalize()
-    env.close()
+    for e in envs:
+        e.close()
     # LeRobot's image writer leaves its (now empty) temporary frame folders behind once frames are in videos.
     images = Path(root) / "images"
     if images.is_dir() and not any(p.is_file() for p in images.rglob("*")):
         shutil.rmtree(images)
     # The layouts the demos came from, so an evaluation can check that its seeds are held out (sim.seeds).
-    write_demo_seeds(root, seed, n_episodes)
+    write_demo_seeds(root, seed, n_episodes, list(obstacles))
     if image_size:  # the camera the frames came from, so training and evaluation use the same one
         write_wrist_fovy(root, env.unwrapped.wrist_fovy)  # the env's checked value
     return {
@@ -142,6 +156,7 @@ def collect_demos(
         "episodes": n_episodes,
         "successes": writer.n_ok,
         "saved": writer.n_saved,
+        "obstacles": list(obstacles),
         "root": str(root),
         "repo_id": repo_id,
     }

@@ -13,7 +13,8 @@ from pathlib import Path
 
 __all__ = ["EVAL_SEED", "DEMO_SEEDS_FILE", "check_held_out", "demo_seeds", "write_demo_seeds"]
 
-# Written by `embodisteer collect` next to LeRobot's own metadata: {"first": seed, "count": episodes rolled out}.
+# Written by `embodisteer collect` next to LeRobot's own metadata: {"first": seed, "count": episodes rolled out,
+# "obstacles": the layouts cycled over the episodes}.
 DEMO_SEEDS_FILE = "meta/embodisteer_demo_seeds.json"
 
 # Far above any demo count this project trains with (400-1600), so the default ranges never meet.
@@ -31,9 +32,11 @@ def check_held_out(demo_seed: int, demos: int, eval_seed: int, episodes: int, fi
         )
 
 
-def write_demo_seeds(root: str | Path, first: int, count: int) -> None:
-    """Record the seeds a dataset's demos were rolled out from (failed ones included: they are not evaluated)."""
-    (Path(root) / DEMO_SEEDS_FILE).write_text(json.dumps({"first": first, "count": count}) + "\n")
+def write_demo_seeds(root: str | Path, first: int, count: int, obstacles: list[str] | None = None) -> None:
+    """Record the seeds a dataset's demos were rolled out from (failed ones included: they are not evaluated) and
+    the obstacle layouts they were recorded in."""
+    record = {"first": first, "count": count, "obstacles": obstacles or ["none"]}
+    (Path(root) / DEMO_SEEDS_FILE).write_text(json.dumps(record) + "\n")
 
 
 def demo_seeds(root: str | Path) -> tuple[int, int] | None:
