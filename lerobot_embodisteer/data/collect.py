@@ -121,7 +121,12 @@ def collect_demos(
         raise ValueError(f"obstacles must be a non-empty list of layout names, got {obstacles!r}")
     envs = [
         gym.make(
-            gym_id(task), robot=FLOATING, obstacles=o, control_mode="ee", image_size=image_size, wrist_fovy=wrist_fovy
+            gym_id(task),
+            robot=FLOATING,
+            obstacles=o,
+            control_mode="ee",
+            image_size=image_size,
+            wrist_fovy=wrist_fovy,
         )
         for o in obstacles
     ]
