@@ -6,7 +6,8 @@
 Every saved checkpoint (and, with --ema, its `pretrained_model_ema` twin: LeRobot's EMA of the weights) is rolled
 out on the floating gripper it was trained on, without obstacles, over --episodes seeds (the same seeds for every
 checkpoint); `curve.json` holds one row per (step, weights) with TSR and its binomial 95 % interval, and the wall
-time of training. Rerunning skips the training when its last checkpoint exists and evaluations already written.
+time of training. Rerunning resumes a stopped training from its latest checkpoint (LeRobot's --resume), skips a
+finished one, and skips evaluations already written.
 """
 
 from __future__ import annotations
@@ -21,10 +22,20 @@ from pathlib import Path
 from lerobot_embodisteer.sim.tasks import TASKS
 
 
+def _last_step(run: Path) -> int:
+    """The step of the run's latest checkpoint (0: none saved yet)."""
+    last = run / "checkpoints" / "last"
+    return int(last.resolve().name) if (last / "pretrained_model").is_dir() else 0
+
+
 def train(args: argparse.Namespace, out: Path) -> float:
-    """Run lerobot-train (skipped when its last checkpoint exists); returns the wall seconds it took."""
+    """Run lerobot-train, resuming from its latest checkpoint when an earlier run was stopped (skipped when the
+    final checkpoint exists); returns the training wall seconds, summed over the runs up to their last checkpoint."""
     run = out / "train"
-    if (run / "checkpoints" / "last" / "pretrained_model").is_dir():
+    progress = out / "train_segments.json"  # one row per lerobot-train run: start time, first step
+    segments = json.loads(progress.read_text()) if progress.is_file() else []
+    done = _last_step(run)
+    if done >= args.steps and (out / "train_time.json").is_file():
         return json.loads((out / "train_time.json").read_text())["seconds"]
     from lerobot_embodisteer.eval.reproduce import ReproduceConfig, train_command
 
@@ -44,13 +55,33 @@ def train(args: argparse.Namespace, out: Path) -> float:
         *train_command(cfg, args.task, args.data.resolve(), run.resolve(), args.save_freq),
         *args.train_arg,
     ]
-    t0 = time.time()
-    with open(out / "train.log", "w") as log:
+    if (
+        done
+    ):  # a stopped run: LeRobot's own resume (weights, optimizer, scheduler and step from the checkpoint)
+        config = run / "checkpoints" / "last" / "pretrained_model" / "train_config.json"
+        planned = json.loads(config.read_text())["steps"]
+        if planned != args.steps:  # the resumed schedule (cosine decay) is the stopped run's
+            raise SystemExit(
+                f"--steps {args.steps}: the stopped run in {run} was planned for {planned} steps"
+            )
+        launcher = cmd[
+            : next(i for i, a in enumerate(cmd) if a.startswith("--"))
+        ]  # python -m lerobot...train
+        cmd = [*launcher, f"--config_path={config.resolve()}", "--resume=true"]
+        # a stopped run trained until its last checkpoint was written; the minutes after it are redone now
+        segments[-1]["end"] = (run / "checkpoints" / "last" / "pretrained_model").stat().st_mtime
+    segments.append({"start": time.time(), "from_step": done, "command": cmd})
+    progress.write_text(json.dumps(segments, indent=1))
+    with open(out / "train.log", "a") as log:
         subprocess.run(
             cmd, stdout=log, stderr=subprocess.STDOUT, check=True, env={**os.environ, "HF_HUB_OFFLINE": "1"}
         )
-    seconds = time.time() - t0
-    (out / "train_time.json").write_text(json.dumps({"seconds": seconds, "command": cmd}))
+    segments[-1]["end"] = time.time()
+    progress.write_text(json.dumps(segments, indent=1))
+    seconds = sum(seg["end"] - seg["start"] for seg in segments)
+    (out / "train_time.json").write_text(
+        json.dumps({"seconds": seconds, "runs": len(segments), "command": cmd})
+    )
     return seconds
 
 
