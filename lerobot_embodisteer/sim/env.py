@@ -386,8 +386,9 @@ class EmbodiSteerEnv(gym.Env):
         if names and names not in self._warned_inside:
             self._warned_inside.add(names)
             logger.warning(
-                "%s starts inside the %.3f m margin of cuboid(s) %s (seed %d, start clearance %.3f m): the episode "
-                "runs as it is, guidance pushes out from the first step",
+                "%s starts inside the %.3f m margin of cuboid(s) %s (seed %d, start clearance %.3f m; the scene's "
+                "d_safe, a policy run with another --policy.steering.d_safe keeps its own): the episode runs as it "
+                "is, guidance pushes out from the first step",
                 self.robot,
                 self.scene.safety_margin,
                 list(names),

@@ -7,7 +7,7 @@ import json
 import pytest
 from cli_utils import run_cli
 
-from lerobot_embodisteer.eval.demo import DEFAULT_TASK, embedded_checkpoint, run_demo
+from lerobot_embodisteer.eval.demo import embedded_checkpoint
 
 
 def test_embedded_checkpoint_is_a_lerobot_checkpoint():
@@ -23,33 +23,22 @@ def test_embedded_checkpoint_is_a_lerobot_checkpoint():
         embedded_checkpoint("toast")
 
 
-@pytest.mark.slow
-def test_demo_runs_and_reports(sim_checkpoint, tmp_path):
-    res = run_demo(
-        tmp_path / "demo", ["ur5"], DEFAULT_TASK, "random", 1, checkpoint=sim_checkpoint, progress=False
+@pytest.mark.slow  # a full CLI pipeline: `pytest -m slow` (.ci/run runs both sets)
+def test_demo_cli_last_line_is_json(tmp_path):
+    proc = run_cli(
+        "lerobot_embodisteer.cli",
+        ["demo", "--robots=ur5", "--episodes=1", f"--out={tmp_path / 'd'}"],
+        cwd=tmp_path,
     )
-    assert (
-        res["robots"] == ["ur5"]
-        and set(res["ee"]) == {"tsr", "cor"}
-        and set(res["embodisteer"]) == {"tsr", "cor"}
-    )
-    assert len(res["videos"]) == 2 and res["rrd"].endswith(".rrd")
+    last = json.loads(proc.stdout.strip().splitlines()[-1])
+    assert set(last) == {"robots", "ee", "embodisteer"} and last["robots"] == ["ur5"]
+    assert set(last["ee"]) == {"tsr", "cor"} and set(last["embodisteer"]) == {"tsr", "cor"}
+    assert "| task | robot | method |" in proc.stdout
+    res = json.loads((tmp_path / "d" / "demo.json").read_text())
+    assert res["robots"] == ["ur5"] and len(res["videos"]) == 2 and res["rrd"].endswith(".rrd")
     # One EE | EmbodiSteer video per arm, two labelled 640 x 480 views side by side, with its GIF and still.
     from PIL import Image
 
     (pair,) = res["side_by_side"]
     assert set(pair) >= {"mp4", "png", "gif", "ee", "embodisteer"}
     assert Image.open(pair["png"]).size == (2 * 640 + 8, 480)
-    assert json.loads((tmp_path / "demo" / "demo.json").read_text())["robots"] == ["ur5"]
-
-
-@pytest.mark.slow  # a full CLI pipeline: `pytest -m slow` (.ci/run runs both sets)
-def test_demo_cli_last_line_is_json(tmp_path):
-    proc = run_cli(
-        "lerobot_embodisteer.cli",
-        ["demo", "--robots=ur5", "--episodes=1", "--rrd=false", f"--out={tmp_path / 'd'}"],
-        cwd=tmp_path,
-    )
-    last = json.loads(proc.stdout.strip().splitlines()[-1])
-    assert set(last) == {"robots", "ee", "embodisteer"} and last["robots"] == ["ur5"]
-    assert "| task | robot | method |" in proc.stdout

@@ -36,6 +36,7 @@ def _rows(res: dict) -> list[dict]:
 
 
 @pytest.mark.slow  # starts a local Ray instance with two worker actors (~1 min)
+@pytest.mark.ray
 def test_ray_rows_equal_local_rows_and_resume(tmp_path):
     pytest.importorskip("ray", reason="the Ray backend needs the `ray` extra: pip install '.[ray]'")
     local = reproduce(_cfg(tmp_path / "local", "local"))
@@ -77,6 +78,7 @@ def test_backend_is_checked():
 
 
 @pytest.mark.slow  # a local Ray instance behind `embodisteer eval --backend=ray`
+@pytest.mark.ray
 def test_eval_cli_on_ray_matches_local(tmp_path, capsys):
     pytest.importorskip("ray", reason="the Ray backend needs the `ray` extra: pip install '.[ray]'")
     from lerobot_embodisteer.cli import main

@@ -83,6 +83,7 @@ def test_relative_env_state_needs_the_task_pose_layout():
         cfg.validate_features()
 
 
+@pytest.mark.slow  # lerobot-train and an evaluation, ~30 s
 def test_relative_env_policy_trains_with_lerobot_train_and_evaluates(tmp_path):
     from lerobot_embodisteer.data.collect import collect_demos
     from lerobot_embodisteer.eval.runner import evaluate

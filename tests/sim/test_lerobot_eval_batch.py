@@ -48,11 +48,13 @@ def _lerobot_eval(tmp_path, batch: int, extra: list[str]) -> dict:
     return json.loads((tmp_path / "eval" / "eval_info.json").read_text())
 
 
-@pytest.mark.slow  # a lerobot-eval CLI run with two worker processes
-def test_lerobot_eval_batch_size_2_with_async_envs(tmp_path):
+@pytest.mark.slow  # eleven worker processes on two cores, ~2-3 min
+def test_lerobot_eval_at_the_batch_lerobot_picks_on_16_cores(tmp_path):
+    # LeRobot's automatic batch is floor(0.7 x cores): 11 on a 16-core machine (1 here). The async envs run the
+    # steered arm in joint mode among the protocol's boxes, the path a user's batched evaluation takes.
     info = _lerobot_eval(
         tmp_path,
-        2,
+        11,
         [
             "--policy.steering.method=embodisteer",
             "--policy.steering.robot=ur5",
@@ -61,11 +63,4 @@ def test_lerobot_eval_batch_size_2_with_async_envs(tmp_path):
             "--env.obstacles=protocol",
         ],
     )
-    assert info["overall"]["n_episodes"] == 2
-
-
-@pytest.mark.slow  # eleven worker processes on two cores, ~1-2 min
-def test_lerobot_eval_at_the_batch_lerobot_picks_on_16_cores(tmp_path):
-    # LeRobot's automatic batch is floor(0.7 x cores): 11 on a 16-core machine (1 here).
-    info = _lerobot_eval(tmp_path, 11, ["--env.obstacles=random"])
     assert info["overall"]["n_episodes"] == 11
