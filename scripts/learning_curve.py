@@ -92,7 +92,8 @@ def evaluate_checkpoints(args: argparse.Namespace, out: Path) -> list[dict]:
 
     rows = []
     ckpt_root = out / "train" / "checkpoints"
-    for step_dir in sorted(p for p in ckpt_root.iterdir() if p.name.isdigit()):
+    # newest first, so a curve stopped part-way has its final point; the rows are written in step order
+    for step_dir in sorted((p for p in ckpt_root.iterdir() if p.name.isdigit()), reverse=True):
         for weights in ("pretrained_model", "pretrained_model_ema"):
             ckpt = step_dir / weights
             if not ckpt.is_dir():
@@ -126,7 +127,7 @@ def evaluate_checkpoints(args: argparse.Namespace, out: Path) -> list[dict]:
                 }
             )
             print(json.dumps(rows[-1]), flush=True)
-    return rows
+    return sorted(rows, key=lambda r: (r["step"], r["weights"] == "ema"))
 
 
 def check_demos_held_out(args: argparse.Namespace) -> None:
