@@ -55,21 +55,20 @@ def train(args: argparse.Namespace, out: Path) -> float:
         *train_command(cfg, args.task, args.data.resolve(), run.resolve(), args.save_freq),
         *args.train_arg,
     ]
-    if (
-        done
-    ):  # a stopped run: LeRobot's own resume (weights, optimizer, scheduler and step from the checkpoint)
-        config = run / "checkpoints" / "last" / "pretrained_model" / "train_config.json"
+    last = run / "checkpoints" / "last" / "pretrained_model"
+    # a stopped run: LeRobot's own resume (weights, optimizer, scheduler and step from the checkpoint)
+    if done:
+        config = last / "train_config.json"
         planned = json.loads(config.read_text())["steps"]
         if planned != args.steps:  # the resumed schedule (cosine decay) is the stopped run's
             raise SystemExit(
                 f"--steps {args.steps}: the stopped run in {run} was planned for {planned} steps"
             )
-        launcher = cmd[
-            : next(i for i, a in enumerate(cmd) if a.startswith("--"))
-        ]  # python -m lerobot...train
+        # the launcher (python -m lerobot...train) without the fresh run's flags: the checkpoint's config holds them
+        launcher = cmd[: next(i for i, a in enumerate(cmd) if a.startswith("--"))]
         cmd = [*launcher, f"--config_path={config.resolve()}", "--resume=true"]
         # a stopped run trained until its last checkpoint was written; the minutes after it are redone now
-        segments[-1]["end"] = (run / "checkpoints" / "last" / "pretrained_model").stat().st_mtime
+        segments[-1]["end"] = last.stat().st_mtime
     segments.append({"start": time.time(), "from_step": done, "command": cmd})
     progress.write_text(json.dumps(segments, indent=1))
     with open(out / "train.log", "a") as log:
