@@ -15,17 +15,16 @@ from typing import Literal
 import draccus
 from draccus.utils import DecodingError
 
-# = lerobot_embodisteer.sim.seeds.EVAL_SEED (this module imports nothing of the package; a test keeps them equal):
-# evaluations start here, demos (`collect`) at 0, so no evaluated scene is a demo's layout.
-EVAL_SEED = 10_000
-# = lerobot_embodisteer.sim.protocol.DEFAULT_PROTOCOL / PROTOCOL_LAYOUT (kept equal by a test).
-PROTOCOL = "paper"
-PROTOCOL_LAYOUT = "protocol"
-# = lerobot_embodisteer.wrist_camera.WRIST_FOVY_DEG (kept equal by a test): the wrist camera's field of view (deg).
-WRIST_FOVY_DEG = 80.0
-# Choices as types, so draccus lists them in --help and refuses others (the policy config's own are kept equal by a
-# test: configuration_embodisteer.PRESETS / ENV_STATE_CONDITIONINGS).
-Protocol = Literal["paper", "legacy"]
+# Pure-data modules (no MuJoCo, torch or LeRobot), so `--help` stays fast.
+from lerobot_embodisteer.sim.protocol import DEFAULT_PROTOCOL as PROTOCOL
+from lerobot_embodisteer.sim.protocol import PROTOCOL_LAYOUT, PROTOCOLS
+from lerobot_embodisteer.sim.seeds import EVAL_SEED
+from lerobot_embodisteer.wrist_camera import WRIST_FOVY_DEG
+
+# Choices as types, so draccus lists them in --help and refuses others. The policy config's and the depth sensor's
+# own live in modules that import torch, so these are copies a test keeps equal (configuration_embodisteer.PRESETS /
+# ENV_STATE_CONDITIONINGS, sim.depth.OBSTACLE_SOURCES).
+Protocol = Literal[tuple(PROTOCOLS)]
 ObstacleSource = Literal["known", "depth"]
 Backend = Literal["local", "ray"]
 Preset = Literal["paper", "cpu", "tiny"]

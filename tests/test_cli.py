@@ -87,14 +87,13 @@ def test_reproduce_is_parsed_into_the_python_api_config(tmp_path):
     run = resolved(cfg)
     assert run.tasks == list(ALL_TASKS) and run.methods == list(ALL_METHODS) and len(run.robots) >= 9
     assert resolved(ReproduceConfig()).robots == run.robots
-    # the CLI's choices are the policy config's (cli_configs imports nothing of the package)
+    # the CLI's choices are the policy config's and the depth sensor's (cli_configs imports no torch)
     from lerobot_embodisteer import cli_configs
+    from lerobot_embodisteer.sim.depth import OBSTACLE_SOURCES
 
     assert set(get_args(cli_configs.Preset)) == set(PRESETS)
     assert set(get_args(cli_configs.EnvStateConditioning)) == set(ENV_STATE_CONDITIONINGS)
-    from lerobot_embodisteer.wrist_camera import WRIST_FOVY_DEG
-
-    assert cli_configs.WRIST_FOVY_DEG == WRIST_FOVY_DEG
+    assert set(get_args(cli_configs.ObstacleSource)) == set(OBSTACLE_SOURCES)
 
 
 def test_reproduce_flag_errors_exit_2(capsys, tmp_path):

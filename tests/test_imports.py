@@ -92,12 +92,13 @@ def test_subpackages_form_layers():
 # Lower layers first; a module may import its own subpackage and any subpackage of a lower layer.
 LAYERS = [
     # primitives, plain config schemas and batch keys: import nothing of the package
-    {"config_files", "cli_configs", "obs_keys", "wrist_camera"},
+    {"config_files", "obs_keys", "wrist_camera"},
     {"geometry"},
     {"embodiment"},
     {"scene"},
     {"steering"},
     {"sim"},
+    {"cli_configs"},  # the subcommands' option schemas: their defaults come from sim's pure-data modules
     {"data", "deploy"},
     {"policy"},
     {"viz"},
@@ -136,7 +137,9 @@ def test_public_api_is_small_lazy_and_resolves():
     assert len(lerobot_embodisteer.__all__) <= 12
     for name in lerobot_embodisteer.__all__:
         assert getattr(lerobot_embodisteer, name).__name__ == name
-    # Importing the package alone loads neither torch nor LeRobot nor MuJoCo.
-    code = "import sys, lerobot_embodisteer; print(sorted(m for m in ('torch', 'lerobot', 'mujoco') if m in sys.modules))"
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
-    assert out.strip() == "[]", out
+    # Importing the package alone, or the CLI's option dataclasses (`--help`), loads neither torch nor LeRobot nor
+    # MuJoCo.
+    for module in ("lerobot_embodisteer", "lerobot_embodisteer.cli_configs"):
+        code = f"import sys, {module}; print(sorted(m for m in ('torch', 'lerobot', 'mujoco') if m in sys.modules))"
+        out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+        assert out.strip() == "[]", (module, out)

@@ -5,7 +5,6 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from lerobot_embodisteer import cli_configs
 from lerobot_embodisteer.cli_configs import DemoCmd, EvalCmd, ExportSceneCmd, RecordCmd, ReproduceConfig
 from lerobot_embodisteer.sim.seeds import EVAL_SEED, check_held_out
 
@@ -25,7 +24,6 @@ def test_a_seed_fixes_the_task_layout_on_every_embodiment():
 
 def test_every_evaluating_command_defaults_to_held_out_seeds():
     demos = ReproduceConfig().demos
-    assert cli_configs.EVAL_SEED == EVAL_SEED  # the CLI's copy (its module imports nothing of the package)
     assert ReproduceConfig().seed == 0 and ReproduceConfig().eval_seed == EVAL_SEED
     for cmd in (EvalCmd(), DemoCmd(), RecordCmd(), ExportSceneCmd()):
         assert cmd.seed == EVAL_SEED >= 4 * demos, type(cmd).__name__
@@ -40,10 +38,10 @@ def test_check_held_out_names_the_overlap():
         check_held_out(0, 400, 390, 20, "f")
 
 
-def test_cli_protocol_constants_are_the_packages():
-    from lerobot_embodisteer.sim.protocol import DEFAULT_PROTOCOL, PROTOCOL_LAYOUT, PROTOCOLS
-
-    assert cli_configs.PROTOCOL == DEFAULT_PROTOCOL and cli_configs.PROTOCOL_LAYOUT == PROTOCOL_LAYOUT
+def test_cli_protocol_choices_are_the_packages():
     import typing
 
+    from lerobot_embodisteer.sim.protocol import DEFAULT_PROTOCOL, PROTOCOLS
+
     assert set(typing.get_args(typing.get_type_hints(EvalCmd)["protocol"])) == set(PROTOCOLS)
+    assert EvalCmd().protocol == ReproduceConfig().protocol == DEFAULT_PROTOCOL
