@@ -4,10 +4,11 @@
         --steps 20000 --save-freq 4000 --batch-size 64 --preset cpu --ema
 
 Every saved checkpoint (and, with --ema, its `pretrained_model_ema` twin: LeRobot's EMA of the weights) is rolled
-out on the floating gripper it was trained on, without obstacles, over --episodes seeds (the same seeds for every
-checkpoint); `curve.json` holds one row per (step, weights) with TSR and its binomial 95 % interval, and the wall
-time of training. Rerunning resumes a stopped training from its latest checkpoint (LeRobot's --resume), skips a
-finished one, and skips evaluations already written.
+out on the floating gripper it was trained on, without obstacles (`--obstacles=protocol`: among the benchmark's
+boxes, where a touch fails the episode), over --episodes seeds (the same seeds for every checkpoint); `curve.json`
+holds one row per (step, weights) with TSR, its binomial 95 % interval and COR, and the wall time of training.
+Rerunning resumes a stopped training from its latest checkpoint (LeRobot's --resume), skips a finished one, and
+skips evaluations already written.
 """
 
 from __future__ import annotations
@@ -19,6 +20,7 @@ import subprocess
 import time
 from pathlib import Path
 
+from lerobot_embodisteer.sim.protocol import PROTOCOL_LAYOUT
 from lerobot_embodisteer.sim.tasks import TASKS
 
 
@@ -84,6 +86,12 @@ def train(args: argparse.Namespace, out: Path) -> float:
     return seconds
 
 
+def _suffix(args: argparse.Namespace) -> str:
+    """What names an evaluation beyond its checkpoint: the seeds (1000: every earlier curve's) and the layout."""
+    seeds = "" if args.eval_seed == 1000 else f"_seed{args.eval_seed}"
+    return seeds + ("" if args.obstacles == "none" else f"_{args.obstacles}")
+
+
 def evaluate_checkpoints(args: argparse.Namespace, out: Path) -> list[dict]:
     """Floating-gripper TSR of every saved checkpoint (raw and EMA weights)."""
     from lerobot_embodisteer.eval.report import wilson_interval
@@ -97,8 +105,7 @@ def evaluate_checkpoints(args: argparse.Namespace, out: Path) -> list[dict]:
             ckpt = step_dir / weights
             if not ckpt.is_dir():
                 continue
-            seeds = "" if args.eval_seed == 1000 else f"_seed{args.eval_seed}"  # 1000: every earlier curve's
-            eval_dir = out / "eval" / f"{step_dir.name}_{weights}_nas{args.n_action_steps}{seeds}"
+            eval_dir = out / "eval" / f"{step_dir.name}_{weights}_nas{args.n_action_steps}{_suffix(args)}"
             summary = eval_dir / "summary.json"
             if not summary.is_file():
                 evaluate(
@@ -107,7 +114,7 @@ def evaluate_checkpoints(args: argparse.Namespace, out: Path) -> list[dict]:
                     [args.task],
                     ["floating"],
                     ["none"],
-                    ["none"],
+                    [args.obstacles],
                     args.episodes,
                     seed=args.eval_seed,
                     batch_size=10,
@@ -123,6 +130,7 @@ def evaluate_checkpoints(args: argparse.Namespace, out: Path) -> list[dict]:
                     "tsr": row["tsr"],
                     "ci95": [round(lo, 1), round(hi, 1)],
                     "n": row["n_episodes"],
+                    "cor": row["cor"],
                 }
             )
             print(json.dumps(rows[-1]), flush=True)
@@ -164,6 +172,12 @@ def main() -> None:
     p.add_argument(
         "--eval-seed", type=int, default=1000, help="first evaluation seed (held out from the demos)"
     )
+    p.add_argument(
+        "--obstacles",
+        default="none",
+        choices=["none", PROTOCOL_LAYOUT],
+        help="the evaluation's layout: none, or the benchmark's boxes (a touch fails the episode)",
+    )
     p.add_argument("--eval-only", action="store_true", help="evaluate the checkpoints already saved")
     p.add_argument(
         "--train-arg", action="append", default=[], help="extra lerobot-train argument (repeatable)"
@@ -182,8 +196,9 @@ def main() -> None:
         "train_seconds": seconds,
         "rows": rows,
     }
-    seeds = "" if args.eval_seed == 1000 else f"_seed{args.eval_seed}"  # one file per evaluation seed range
-    (args.out / f"curve_nas{args.n_action_steps}{seeds}.json").write_text(json.dumps(result, indent=1))
+    (args.out / f"curve_nas{args.n_action_steps}{_suffix(args)}.json").write_text(
+        json.dumps(result, indent=1)
+    )
 
 
 if __name__ == "__main__":
