@@ -120,18 +120,13 @@ def main() -> None:
 
 def _rollouts(args: FailureStagesArgs, method: str) -> list[dict]:
     """One row per episode (printed as it ends): stage reached, final object pose, IK and tracking errors."""
-    import gymnasium as gym
-
     from lerobot_embodisteer.eval.rollout import PolicyRunner
-    from lerobot_embodisteer.sim.control import control_mode_for
-    from lerobot_embodisteer.sim.registration import gym_id
+    from lerobot_embodisteer.sim.control import policy_env
 
     runner = PolicyRunner(args.checkpoint, overrides=[f"--n_action_steps={args.n_action_steps}"])
     runner.configure(method, args.robot)
-    mode = control_mode_for(method, args.robot)
     envs = [
-        gym.make(gym_id(args.task), robot=args.robot, obstacles="none", control_mode=mode)
-        for _ in range(args.batch)
+        policy_env(args.task, args.robot, method, "none", runner.policy.config) for _ in range(args.batch)
     ]
     labels = {"task": args.task, "robot": args.robot, "method": method, "obstacles": "none"}
     rows = []

@@ -20,13 +20,13 @@ from __future__ import annotations
 import argparse
 import json
 from pathlib import Path
+from types import SimpleNamespace
 
-import gymnasium as gym
 import numpy as np
 
+from lerobot_embodisteer.sim.control import policy_env
 from lerobot_embodisteer.sim.episode import EpisodeHook, ExpertActor, run_episodes
-from lerobot_embodisteer.sim.protocol import DEFAULT_PROTOCOL, get_protocol
-from lerobot_embodisteer.sim.registration import gym_id
+from lerobot_embodisteer.wrist_camera import WRIST_FOVY_DEG
 
 AT_OBJECT_M = 0.02  # the 8 cm open gripper closes on a 4 cm block within about this of its centre
 AT_TARGET_M = 0.05
@@ -55,14 +55,12 @@ class _FirstClose(EpisodeHook):
 def _actor(checkpoint: str):
     """The scripted expert or a loaded checkpoint (a PolicyRunner deployed on the floating gripper)."""
     if checkpoint == "expert":
-        return ExpertActor(), 80.0, 0
+        return ExpertActor(), SimpleNamespace(image_features={}, wrist_fovy=WRIST_FOVY_DEG)  # sees no camera
     from lerobot_embodisteer.eval.rollout import PolicyRunner
-    from lerobot_embodisteer.sim.control import wrist_image_size
 
     runner = PolicyRunner(checkpoint)
     runner.configure("none", "floating")
-    cfg = runner.policy.config
-    return runner, cfg.wrist_fovy, wrist_image_size(cfg.image_features)
+    return runner, runner.policy.config
 
 
 def classify(close_xy: np.ndarray | None, obj: np.ndarray, tgt: np.ndarray) -> str:
@@ -89,9 +87,8 @@ def tracking_slopes(episodes: list[dict]) -> dict[str, float | None]:
 
 def run(task: str, checkpoint: str, seeds: list[int]) -> dict:
     """Per-episode first-close records and the class counts of one checkpoint."""
-    actor, fovy, image_size = _actor(checkpoint)
-    env = gym.make(gym_id(task), robot="floating", obstacles="none", control_mode="ee", image_size=image_size,
-                   wrist_fovy=fovy, max_episode_steps=get_protocol(DEFAULT_PROTOCOL).horizon_steps(task))  # fmt: skip
+    actor, config = _actor(checkpoint)
+    env = policy_env(task, "floating", "none", "none", config)
     labels = {"task": task, "robot": "floating", "method": "none", "obstacles": "none"}
     episodes = []
     for s in seeds:
@@ -112,7 +109,7 @@ def run(task: str, checkpoint: str, seeds: list[int]) -> dict:
     d = [e["close_to_object_m"] for e in episodes if e["close_to_object_m"] is not None]
     return {
         "checkpoint": checkpoint,
-        "wrist_fovy": fovy,
+        "wrist_fovy": config.wrist_fovy,
         "counts": {c: sum(e["class"] == c for e in episodes) for c in CLASSES},
         "held": sum(e["held"] for e in episodes),
         "success": sum(e["success"] for e in episodes),

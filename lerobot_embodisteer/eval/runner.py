@@ -15,7 +15,7 @@ from lerobot_embodisteer.embodiment.registry import FLOATING, robot_name
 from lerobot_embodisteer.eval.atomic_files import write_json_atomic, write_text_atomic
 from lerobot_embodisteer.eval.metrics import summarize
 from lerobot_embodisteer.eval.rollout import PolicyRunner, rollout_batch
-from lerobot_embodisteer.sim.control import control_mode_for, wrist_image_size
+from lerobot_embodisteer.sim.control import policy_env
 from lerobot_embodisteer.sim.episode import EpisodeRecord
 from lerobot_embodisteer.sim.protocol import DEFAULT_PROTOCOL, PROTOCOL_LAYOUT, get_protocol
 from lerobot_embodisteer.steering.config import METHODS
@@ -70,15 +70,15 @@ def evaluate(
     records: list[EpisodeRecord] = []
     combos = _combos(tasks, robots, methods, obstacles)
     bar = _progress_bar(len(combos) * n_episodes, progress)
-    env_kw = dict(image_size=wrist_image_size(runner.policy.config.image_features),
-                  wrist_fovy=runner.policy.config.wrist_fovy, min_obstacles=min_obstacles,
-                  protective_stop=protective_stop, obstacle_source=obstacle_source, protocol=protocol)  # fmt: skip
+    config = runner.policy.config  # the envs render the wrist camera it was trained with
+    env_kw = dict(min_obstacles=min_obstacles, protective_stop=protective_stop, obstacle_source=obstacle_source,
+                  protocol=protocol)  # fmt: skip
     # Rewrite the kept episodes first: a line cut off by a kill is dropped, never parsed later.
     write_text_atomic(out / "episodes.jsonl", "".join(json.dumps(d) + "\n" for d in done.values()))
     with open(out / "episodes.jsonl", "a") as log:
         for task, robot, method, obst in combos:
             n_env = max(1, min(batch_size, n_episodes))
-            envs = _make_envs(n_env, task, robot, method, obst, proto.horizon_steps(task), env_kw)
+            envs = [policy_env(task, robot, method, obst, config, **env_kw) for _ in range(n_env)]  # lockstep
             runner.configure(method, robot, proto.task_guidance(task))
             label, obst_label = robot_name(robot), _file_label(obst)  # a YAML path is never a result label
             if obstacle_source != "known" and obst != "none":
@@ -137,19 +137,6 @@ def _combos(
 def _progress_bar(total: int, progress: bool) -> tqdm:
     return tqdm(total=total, desc="eval", unit="ep", disable=not progress, mininterval=0.5,
                 bar_format="{l_bar}{bar}| {n:.1f}/{total_fmt} ep [{elapsed}<{remaining}{postfix}]")  # fmt: skip
-
-
-def _make_envs(
-    n_env: int, task: str, robot: str, method: str, obstacles: str, horizon: int, env_kw: dict
-) -> list[gym.Env]:
-    """n_env environments of one combination, stepped in lockstep."""
-    from lerobot_embodisteer.sim.registration import gym_id
-
-    return [
-        gym.make(gym_id(task), robot=robot, obstacles=obstacles, control_mode=control_mode_for(method, robot),
-                 **env_kw, max_episode_steps=horizon)
-        for _ in range(n_env)
-    ]  # fmt: skip
 
 
 def _batch_progress(bar: tqdm, k: int) -> Callable[[int, int], None]:

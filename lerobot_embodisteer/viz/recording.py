@@ -164,26 +164,14 @@ def record_episode(
     """Roll out one episode with `runner` (a PolicyRunner) and log it to `path`; returns the episode record.
 
     The episode is the one `embodisteer eval --batch_size 1` runs for this seed (the same loop and noise)."""
-    import gymnasium as gym
     from tqdm import tqdm
 
-    from lerobot_embodisteer.sim.control import control_mode_for, wrist_image_size
-    from lerobot_embodisteer.sim.registration import gym_id
+    from lerobot_embodisteer.sim.control import policy_env
 
-    proto = get_protocol(protocol)
-    runner.configure(method, robot, proto.task_guidance(task))
+    runner.configure(method, robot, get_protocol(protocol).task_guidance(task))
     policy = runner.policy
-    env = gym.make(
-        gym_id(task),
-        robot=robot,
-        obstacles=obstacles,
-        control_mode=control_mode_for(method, robot),
-        image_size=wrist_image_size(policy.config.image_features),
-        render_size=render_size,
-        min_obstacles=1 if obstacles == "random" else 0,
-        protocol=protocol,
-        max_episode_steps=proto.horizon_steps(task),
-    )
+    env = policy_env(task, robot, method, obstacles, policy.config, protocol, render_size=render_size,
+                     min_obstacles=1 if obstacles == "random" else 0)  # fmt: skip
     path = Path(path)
     rec = _open_recording(path, f"{task}-{robot}-{method}-{obstacles}-{seed}")
     recorder = RerunRecorder(rec, runner, frames)

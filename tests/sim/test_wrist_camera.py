@@ -71,3 +71,29 @@ def test_dataset_record_reaches_the_training_command(tmp_path):
     assert not any(
         "wrist_fovy" in c for c in train_command(ReproduceConfig(), "place", tmp_path, tmp_path / "r")
     )
+
+
+def test_policy_env_renders_the_camera_the_checkpoint_was_trained_with():
+    # eval, record and the failure scripts build their env from the checkpoint's config: a 120 deg, 32 px policy
+    # must not be rolled out through the default 80 deg camera.
+    from lerobot.configs.types import FeatureType, PolicyFeature
+
+    from lerobot_embodisteer.sim.control import policy_env
+    from lerobot_embodisteer.sim.protocol import get_protocol
+
+    cfg = EmbodiSteerConfig(preset="tiny", wrist_fovy=120.0)
+    cfg.input_features = {
+        "observation.state": PolicyFeature(type=FeatureType.STATE, shape=(7,)),
+        "observation.images.wrist": PolicyFeature(type=FeatureType.VISUAL, shape=(3, 32, 32)),
+    }
+    env = policy_env("place", "panda", "embodisteer", "none", cfg, "legacy")
+    e = env.unwrapped
+    assert e.model.cam_fovy[e.model.camera(e.world.gripper_prefix + WRIST_CAM).id] == 120.0
+    assert env.reset(seed=0)[0]["pixels"]["wrist"].shape == (32, 32, 3)
+    assert e.control_mode == "joint" and e.protocol.name == "legacy"
+    assert env.spec.max_episode_steps == get_protocol("legacy").horizon_steps("place")
+    env.close()
+    cfg.input_features = {"observation.state": cfg.input_features["observation.state"]}  # a state policy
+    env = policy_env("place", "floating", "none", "none", cfg)
+    assert "pixels" not in env.reset(seed=0)[0] and env.unwrapped.control_mode == "ee"
+    env.close()
