@@ -1,11 +1,16 @@
-"""How the simulator is set up for a policy: the control mode a steering method needs, the camera it was trained on."""
+"""How the simulator is set up for a policy: the control mode a steering method needs, the camera it was trained on,
+and the benchmark env built from both."""
 
 from __future__ import annotations
 
 from collections.abc import Mapping
+from typing import TYPE_CHECKING
 
 from lerobot_embodisteer.embodiment.registry import FLOATING
 from lerobot_embodisteer.sim.protocol import DEFAULT_PROTOCOL, get_protocol
+
+if TYPE_CHECKING:
+    import gymnasium as gym
 
 __all__ = ["control_mode_for", "policy_env", "wrist_image_size"]
 
@@ -23,9 +28,10 @@ def wrist_image_size(image_features: Mapping) -> int:
 
 
 def policy_env(task: str, robot: str, method: str, obstacles: str, policy_config, protocol: str = DEFAULT_PROTOCOL,
-               **env_kw):  # fmt: skip
-    """The benchmark env of one combination for a checkpoint's config: the wrist camera it was trained with (image
-    size and field of view), the method's control mode and the protocol's horizon (`env_kw`: EmbodiSteerEnv's)."""
+               **env_kw) -> gym.Env:  # fmt: skip
+    """The benchmark env of one combination for a checkpoint's config (its `image_features` and `wrist_fovy`): the
+    wrist camera it was trained with, the method's control mode and the protocol's horizon (`env_kw`: further
+    EmbodiSteerEnv arguments)."""
     import gymnasium as gym
 
     from lerobot_embodisteer.sim.registration import gym_id
