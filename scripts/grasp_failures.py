@@ -63,11 +63,11 @@ def _actor(checkpoint: str):
     return runner, runner.policy.config
 
 
-def classify(close_xy: np.ndarray | None, obj: np.ndarray, tgt: np.ndarray) -> str:
-    """One of CLASSES for the tool's table-plane position at the first close (None: it never closed)."""
-    if close_xy is None:
+def classify(d_obj: float | None, d_tgt: float | None) -> str:
+    """One of CLASSES from the tool's table-plane distances to the object and the target at the first close (None:
+    it never closed)."""
+    if d_obj is None or d_tgt is None:
         return "never_closed"
-    d_obj, d_tgt = float(np.linalg.norm(close_xy - obj)), float(np.linalg.norm(close_xy - tgt))
     if d_obj <= AT_OBJECT_M:
         return "at_object"
     if d_tgt < d_obj and d_tgt <= AT_TARGET_M:
@@ -99,7 +99,7 @@ def run(task: str, checkpoint: str, seeds: list[int]) -> dict:
             d_obj = float(np.linalg.norm(hook.close_xy - hook.obj))
             d_tgt = float(np.linalg.norm(hook.close_xy - hook.tgt))
         episodes.append({
-            "seed": s, "class": classify(hook.close_xy, hook.obj, hook.tgt), "close_step": hook.close_t,
+            "seed": s, "class": classify(d_obj, d_tgt), "close_step": hook.close_t,
             "close_to_object_m": d_obj, "close_to_target_m": d_tgt, "held": rec.max_reward >= HELD_REWARD,
             "success": bool(rec.success), "max_reward": rec.max_reward, "steps": rec.steps,
             "object_xy": hook.obj.tolist(), "target_xy": hook.tgt.tolist(),

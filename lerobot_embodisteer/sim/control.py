@@ -27,8 +27,15 @@ def wrist_image_size(image_features: Mapping) -> int:
     return int(next(iter(image_features.values())).shape[-1]) if image_features else 0
 
 
-def policy_env(task: str, robot: str, method: str, obstacles: str, policy_config, protocol: str = DEFAULT_PROTOCOL,
-               **env_kw) -> gym.Env:  # fmt: skip
+def policy_env(
+    task: str,
+    robot: str,
+    method: str,
+    obstacles: str,
+    policy_config,
+    protocol: str = DEFAULT_PROTOCOL,
+    **env_kw,
+) -> gym.Env:
     """The benchmark env of one combination for a checkpoint's config (its `image_features` and `wrist_fovy`): the
     wrist camera it was trained with, the method's control mode and the protocol's horizon (`env_kw`: further
     EmbodiSteerEnv arguments)."""
