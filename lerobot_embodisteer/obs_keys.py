@@ -15,6 +15,7 @@ __all__ = [
     "OBS_OBSTACLES",
     "OBS_OBSTACLE_POINTS",
     "OBS_SCENE_IMAGE",
+    "OBS_WRIST_FOVY",
     "OBS_WRIST_IMAGE",
 ]
 
@@ -23,4 +24,6 @@ OBS_OBSTACLES = "observation.obstacles"  # (max_cuboids * 10,) the known cuboids
 OBS_OBSTACLE_POINTS = "observation.obstacle_points"  # (P, 4) a perceived cloud (scene.point_cloud layout)
 OBS_D_SAFE = "observation.d_safe"  # (1,) the scene's safety margin (m)
 OBS_WRIST_IMAGE = "observation.images.wrist"  # the gripper's camera
+# (1,) the wrist camera's vertical field of view (deg), next to its image: a policy trained through another one refuses
+OBS_WRIST_FOVY = "observation.wrist_fovy"
 OBS_SCENE_IMAGE = "observation.images.scene"  # the fixed scene camera (lerobot-eval's videos)

@@ -82,6 +82,10 @@ class EmbodiSteerConfig(DiffusionConfig):
     # softmax keypoints.
     image_encoder: ImageEncoder = "resnet"
     small_conv_width: int = 32  # channels of small_conv's first two layers (the last two have twice as many)
+    # Training only, image policies: weight of an auxiliary loss in which a linear head on the image features
+    # predicts the object's position in the EE frame, read from the dataset's observation.environment_state (the
+    # simulator's demos record it). The inputs stay as `input_keys` says; inference never reads it. 0 = off.
+    aux_object_weight: float = 0.0
     # The wrist camera's vertical field of view (deg) the training images were rendered with; the benchmark env
     # renders its wrist camera with it (`embodisteer collect --wrist_fovy` records it in the dataset).
     wrist_fovy: float = WRIST_FOVY_DEG
@@ -153,6 +157,8 @@ class EmbodiSteerConfig(DiffusionConfig):
             )
         if self.small_conv_width < 1:
             raise ValueError(f"policy.small_conv_width must be >= 1, got {self.small_conv_width}")
+        if not self.aux_object_weight >= 0:
+            raise ValueError(f"policy.aux_object_weight must be >= 0 (0 = off), got {self.aux_object_weight}")
         self.wrist_fovy = check_wrist_fovy(self.wrist_fovy, "policy.wrist_fovy")
         if self.action_source not in ACTION_SOURCES:
             raise ValueError(
@@ -286,6 +292,11 @@ class EmbodiSteerConfig(DiffusionConfig):
             raise ValueError(
                 f"{OBS_STATE} must be 7-D [x, y, z (m), axis-angle (3, rad), gripper width], got "
                 f"{None if state is None else tuple(state.shape)}"
+            )
+        if self.aux_object_weight > 0 and not self.image_features:
+            raise ValueError(
+                f"policy.aux_object_weight={self.aux_object_weight} trains the image encoder, but the policy has no "
+                "image input: list a camera in policy.input_keys or set policy.aux_object_weight=0"
             )
         env = self.env_state_feature
         if self.env_state_conditioning == "relative" and (env is None or env.shape != (ENV_STATE_DIM,)):

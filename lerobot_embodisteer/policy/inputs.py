@@ -11,13 +11,20 @@ from torch import Tensor
 
 from lerobot_embodisteer.embodiment.robot import Embodiment
 from lerobot_embodisteer.geometry.distance import Obstacles
-from lerobot_embodisteer.obs_keys import OBS_OBSTACLES
+from lerobot_embodisteer.obs_keys import OBS_OBSTACLES, OBS_WRIST_FOVY, OBS_WRIST_IMAGE
 from lerobot_embodisteer.policy.configuration_embodisteer import STATE_DIM, EmbodiSteerConfig
 from lerobot_embodisteer.scene.obstacles import CUBOID_DIM
 from lerobot_embodisteer.scene.point_cloud import add_points, check_points, robot_point_mask
 from lerobot_embodisteer.steering.config import SteeringConfig
 
-__all__ = ["check_obstacles", "check_same_arm", "joint_positions", "validate_observation", "with_points"]
+__all__ = [
+    "check_obstacles",
+    "check_same_arm",
+    "check_wrist_camera",
+    "joint_positions",
+    "validate_observation",
+    "with_points",
+]
 
 # Largest observed-TCP vs FK gap (m) accepted as the same arm (float32 observations agree to ~1e-5 m).
 _SAME_ARM_TOL_M = 0.01
@@ -39,6 +46,20 @@ def check_obstacles(flat: Tensor, batch_size: int, key: str = OBS_OBSTACLES) -> 
         raise ValueError(f"{key} contains NaN or inf")
 
 
+def check_wrist_camera(config: EmbodiSteerConfig, batch: dict[str, Tensor]) -> None:
+    """A wrist-image policy refuses frames of a wrist camera whose field of view is not the one it was trained with."""
+    if OBS_WRIST_IMAGE not in config.image_features or OBS_WRIST_FOVY not in batch:
+        return
+    fovy = batch[OBS_WRIST_FOVY].reshape(-1)
+    if not torch.allclose(fovy, torch.full_like(fovy, config.wrist_fovy), atol=1e-3):
+        seen = sorted({round(float(v), 3) for v in fovy})
+        raise ValueError(
+            f"{OBS_WRIST_FOVY} is {seen} deg, but this policy was trained through a {config.wrist_fovy:g} deg wrist "
+            f"camera (policy.wrist_fovy): render it with --env.wrist_fovy={config.wrist_fovy:g} (lerobot-eval) or "
+            f"--robot.wrist_camera_fovy={config.wrist_fovy:g} (the simulated robot)"
+        )
+
+
 def validate_observation(
     config: EmbodiSteerConfig, batch: dict[str, Tensor], embodiment: Callable[[], Embodiment]
 ) -> None:
@@ -52,6 +73,7 @@ def validate_observation(
             raise KeyError(f"observation is missing {key!r}; it has {sorted(batch)}")
         if not torch.isfinite(batch[key]).all():
             raise ValueError(f"observation {key!r} contains NaN or inf")
+    check_wrist_camera(config, batch)
     state = batch[OBS_STATE]
     if config.is_absolute:
         # A wrapped stock checkpoint: the state is conditioning only, of the stock policy's own size.

@@ -25,6 +25,7 @@ from torch import Tensor
 from lerobot_embodisteer.embodiment.robot import Embodiment, load_embodiment
 from lerobot_embodisteer.geometry.distance import Obstacles
 from lerobot_embodisteer.geometry.poses import matrix_to_axis_angle
+from lerobot_embodisteer.policy.aux_localization import AUX_LOSS_KEY, ObjectLocalizationHead
 from lerobot_embodisteer.policy.configuration_embodisteer import STATE_DIM, EmbodiSteerConfig
 from lerobot_embodisteer.policy.inputs import joint_positions, validate_observation, with_points
 from lerobot_embodisteer.policy.relative_stats import relative_ranges
@@ -95,6 +96,12 @@ class EmbodiSteerPolicy(DiffusionPolicy):
         self.diffusion = DiffusionModel(_inner_config(config))
         if config.image_features and config.image_encoder == "small_conv":
             use_small_encoder(self.diffusion, config)
+        # Only policies trained with the auxiliary loss carry aux_head.* weights (others load as they are).
+        self.aux_head = (
+            ObjectLocalizationHead(self._rgb_encoders()[0].feature_dim * len(config.image_features))
+            if config.aux_object_weight > 0
+            else None
+        )
         if dataset_meta is not None:
             self.fit_relative_stats(Path(dataset_meta.root))
         self._embodiment: Embodiment | None = None
@@ -196,6 +203,10 @@ class EmbodiSteerPolicy(DiffusionPolicy):
         (Path(save_directory) / "README.md").write_text(self.model_card())
 
     # ----- training -----------------------------------------------------------------------------------------
+    def _rgb_encoders(self) -> list[torch.nn.Module]:
+        enc = self.diffusion.rgb_encoder
+        return list(enc) if isinstance(enc, torch.nn.ModuleList) else [enc]
+
     def _check_ready(self) -> None:
         self.action_codec.check_ready()
         self.state_codec.check_ready()
@@ -228,8 +239,8 @@ class EmbodiSteerPolicy(DiffusionPolicy):
             inner[OBS_ENV_STATE] = batch[OBS_ENV_STATE][:, :n_obs]
         return inner
 
-    def forward(self, batch: dict[str, Tensor]) -> tuple[Tensor, None]:
-        """Diffusion loss on UMI-relative actions with respect to the latest observed pose."""
+    def forward(self, batch: dict[str, Tensor]) -> tuple[Tensor, dict[str, float] | None]:
+        """Diffusion loss on UMI-relative actions w.r.t. the latest observed pose (+ the auxiliary loss, if set)."""
         self._check_ready()
         n_obs, h = self.config.n_obs_steps, self.config.horizon
         states = batch[OBS_STATE]
@@ -247,7 +258,12 @@ class EmbodiSteerPolicy(DiffusionPolicy):
         inner = self._inner_obs(batch, n_obs)
         inner[ACTION] = self.action_codec.encode(p0, r0, pos, rot, grip)
         inner["action_is_pad"] = pad
-        return self.diffusion.compute_loss(inner), None
+        if self.aux_head is None:
+            return self.diffusion.compute_loss(inner), None
+        with self.aux_head.capture(self._rgb_encoders()):
+            loss = self.diffusion.compute_loss(inner)
+        aux = self.aux_head.loss(batch, n_obs)
+        return loss + self.config.aux_object_weight * aux, {AUX_LOSS_KEY: aux.item()}
 
     # ----- inference ----------------------------------------------------------------------------------------
     @torch.no_grad()

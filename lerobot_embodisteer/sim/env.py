@@ -441,6 +441,7 @@ class EmbodiSteerEnv(gym.Env):
                 self.data, SCENE_CAM, self.scene_image_size, self.scene_image_size
             )
         if self.image_size > 0:
+            obs["wrist_fovy"] = np.array([self.wrist_fovy], dtype=np.float32)
             pixels["wrist"] = self._cameras.image(
                 self.data, self.world.gripper_prefix + WRIST_CAM, self.image_size, self.image_size
             )

@@ -23,6 +23,7 @@ from lerobot_embodisteer.obs_keys import (
     OBS_OBSTACLE_POINTS,
     OBS_OBSTACLES,
     OBS_SCENE_IMAGE,
+    OBS_WRIST_FOVY,
     OBS_WRIST_IMAGE,
 )
 from lerobot_embodisteer.scene.obstacles import CUBOID_DIM
@@ -115,6 +116,7 @@ class EmbodiSteerEnvConfig(EnvConfig):
         if self.image_size > 0:
             size = (self.image_size, self.image_size, 3)
             feats[OBS_WRIST_IMAGE] = PolicyFeature(type=FeatureType.VISUAL, shape=size)
+            feats[OBS_WRIST_FOVY] = PolicyFeature(type=FeatureType.STATE, shape=(1,))
         self.features = {**feats, **{k: v for k, v in self.features.items() if k not in feats}}
 
     @property

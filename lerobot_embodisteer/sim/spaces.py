@@ -41,6 +41,7 @@ def observation_space(
     if scene_image_size > 0:
         pixels["scene"] = spaces.Box(0, 255, (scene_image_size, scene_image_size, 3), np.uint8)
     if wrist_image_size > 0:
+        obs["wrist_fovy"] = spaces.Box(0.0, 180.0, (1,), np.float32)
         pixels["wrist"] = spaces.Box(0, 255, (wrist_image_size, wrist_image_size, 3), np.uint8)
     if pixels:
         obs["pixels"] = spaces.Dict(pixels)

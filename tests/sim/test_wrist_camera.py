@@ -97,3 +97,39 @@ def test_policy_env_renders_the_camera_the_checkpoint_was_trained_with():
     env = policy_env("place", "floating", "none", "none", cfg)
     assert "pixels" not in env.reset(seed=0)[0] and env.unwrapped.control_mode == "ee"
     env.close()
+
+
+def test_a_wrist_image_policy_refuses_another_field_of_view():
+    # The env reports its camera's field of view next to the frame (LeRobot's preprocess_observation passes it as
+    # observation.wrist_fovy); lerobot-eval makes the env before it loads the policy, so a wrong --env.wrist_fovy
+    # can only be caught by the policy.
+    import torch
+    from lerobot.configs.types import FeatureType, PolicyFeature
+    from lerobot.envs.utils import preprocess_observation
+
+    from lerobot_embodisteer.obs_keys import OBS_WRIST_FOVY
+    from lerobot_embodisteer.policy.inputs import check_wrist_camera
+
+    env = EmbodiSteerEnv("place", image_size=16, wrist_fovy=120.0)
+    obs, _ = env.reset(seed=0)
+    env.close()
+    assert env.observation_space["wrist_fovy"].contains(obs["wrist_fovy"])
+    batch = preprocess_observation(
+        {k: v[None] if k != "pixels" else {"wrist": v["wrist"][None]} for k, v in obs.items()}
+    )
+    assert batch[OBS_WRIST_FOVY].tolist() == [[120.0]]
+    cfg = EmbodiSteerConfig(preset="tiny", wrist_fovy=120.0)
+    cfg.input_features = {
+        "observation.state": PolicyFeature(type=FeatureType.STATE, shape=(7,)),
+        "observation.images.wrist": PolicyFeature(type=FeatureType.VISUAL, shape=(3, 16, 16)),
+    }
+    check_wrist_camera(cfg, batch)  # the camera it was trained with
+    cfg.wrist_fovy = 80.0
+    with pytest.raises(
+        ValueError, match=r"observation.wrist_fovy is \[120.0\] deg.*--env.wrist_fovy=80 \(lerobot-eval\)"
+    ):
+        check_wrist_camera(cfg, batch)
+    check_wrist_camera(cfg, {OBS_WRIST_FOVY: torch.tensor([[80.0]])})
+    cfg.input_features = {"observation.state": cfg.input_features["observation.state"]}
+    check_wrist_camera(cfg, batch)  # a state policy does not read the camera
+    assert "wrist_fovy" not in EmbodiSteerEnv("place").reset(seed=0)[0]  # no camera, no field of view

@@ -1,0 +1,82 @@
+"""`policy.aux_object_weight`: the training-only head that predicts the object's EE-frame position from the image
+features, checked against hand-computed frames, wired into the real small_conv encoder, and its errors."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+import torch
+from lerobot.configs.types import FeatureType, PolicyFeature
+
+from lerobot_embodisteer.policy import EmbodiSteerPolicy
+from lerobot_embodisteer.policy.aux_localization import ObjectLocalizationHead
+from lerobot_embodisteer.policy.configuration_embodisteer import EmbodiSteerConfig
+
+WRIST = "observation.images.wrist"
+
+
+def _config(**kw) -> EmbodiSteerConfig:
+    cfg = EmbodiSteerConfig(
+        preset="tiny", image_encoder="small_conv", crop_shape=(28, 28), device="cpu", **kw
+    )
+    cfg.input_features = {
+        "observation.state": PolicyFeature(type=FeatureType.STATE, shape=(7,)),
+        WRIST: PolicyFeature(type=FeatureType.VISUAL, shape=(3, 32, 32)),
+    }
+    cfg.output_features = {"action": PolicyFeature(type=FeatureType.ACTION, shape=(7,))}
+    return cfg
+
+
+def test_the_target_is_the_object_in_the_ee_frame():
+    head = ObjectLocalizationHead(4)
+    # EE at (0.5, 0, 0.3) turned 90 deg about z; the object 0.1 m along world +y, 0.3 m below: in the EE frame
+    # (its x axis is world +y, its y axis world -x) that is (0.1, 0, -0.3).
+    state = torch.tensor([[0.5, 0.0, 0.3, 0.0, 0.0, math.pi / 2, 0.04]]).expand(2, 7).unsqueeze(0)
+    env = torch.zeros(1, 2, 14)
+    env[..., :3] = torch.tensor([0.5, 0.1, 0.0])
+    with torch.no_grad():
+        head.linear.weight.zero_()
+        head.linear.bias.copy_(torch.tensor([0.1, 0.0, -0.3]) / 0.05)
+    head._captured = [torch.rand(2, 4)]
+    loss = head.loss({"observation.state": state, "observation.environment_state": env}, n_obs=2)
+    assert loss.item() == pytest.approx(0.0, abs=1e-10)
+    head._captured = [torch.rand(2, 4)]
+    env[..., 0] += (
+        0.05  # 5 cm along world +x = 5 cm along the EE's -y: one scaled unit on one of three outputs
+    )
+    loss = head.loss({"observation.state": state, "observation.environment_state": env}, n_obs=2)
+    assert loss.item() == pytest.approx(1 / 3, rel=1e-5)
+
+
+def test_the_head_reads_the_real_encoder_and_trains_it():
+    policy = EmbodiSteerPolicy(_config(aux_object_weight=1.0))
+    enc = policy._rgb_encoders()
+    assert policy.aux_head.linear.in_features == enc[0].feature_dim  # one camera
+    b, n_obs = 3, policy.config.n_obs_steps
+    batch = {
+        "observation.state": torch.rand(b, n_obs, 7),
+        "observation.environment_state": torch.rand(b, n_obs, 14),
+    }
+    with policy.aux_head.capture(enc):
+        for e in enc:
+            e(torch.rand(b * n_obs, 3, 32, 32))
+    assert not enc[0]._forward_hooks  # the hooks are gone after the block
+    policy.aux_head.loss(batch, n_obs).backward()
+    assert enc[0].backbone[0].weight.grad.abs().sum() > 0
+    with pytest.raises(KeyError, match="aux_object_weight > 0 needs 'observation.environment_state'"):
+        policy.aux_head._captured = [torch.rand(b * n_obs, enc[0].feature_dim)]
+        policy.aux_head.loss({"observation.state": batch["observation.state"]}, n_obs)
+
+
+def test_off_by_default_and_bad_settings_name_the_field():
+    assert EmbodiSteerPolicy(_config()).aux_head is None  # older checkpoints keep their weights' names
+    with pytest.raises(ValueError, match="policy.aux_object_weight must be >= 0"):
+        EmbodiSteerConfig(aux_object_weight=-1.0)
+    cfg = _config(aux_object_weight=1.0)
+    cfg.input_features = {  # a state policy: object poses as input, no camera
+        "observation.state": PolicyFeature(type=FeatureType.STATE, shape=(7,)),
+        "observation.environment_state": PolicyFeature(type=FeatureType.ENV, shape=(14,)),
+    }
+    with pytest.raises(ValueError, match="policy has no image input"):
+        cfg.validate_features()
