@@ -11,6 +11,7 @@ from lerobot_embodisteer.scene.obstacles import Cuboid, Scene
 from lerobot_embodisteer.sim.arm import ARM_PREFIX, HOME_TCP
 from lerobot_embodisteer.sim.env import EmbodiSteerEnv
 from lerobot_embodisteer.sim.layouts import LAYOUTS
+from lerobot_embodisteer.wrist_camera import WRIST_FOVY_DEG
 
 TASKS = ["place", "lever", "mug"]
 
@@ -27,8 +28,9 @@ def test_check_env_floating(task):
     env = EmbodiSteerEnv(task, image_size=32, obstacles="random")
     check_env(env)
     obs, info = env.reset(seed=1)
-    assert set(obs) == {"agent_pos", "environment_state", "obstacles", "d_safe", "pixels"}
+    assert set(obs) == {"agent_pos", "environment_state", "obstacles", "d_safe", "pixels", "wrist_fovy"}
     assert obs["pixels"]["wrist"].shape == (32, 32, 3) and obs["pixels"]["wrist"].std() > 0
+    np.testing.assert_allclose(obs["wrist_fovy"], [WRIST_FOVY_DEG])
     frame = env.render()
     assert frame.shape == (240, 320, 3) and frame.dtype == np.uint8 and frame.std() > 0
     assert env.metadata["render_fps"] == 10 and env.task_description and env.task

@@ -7,13 +7,16 @@ import json
 
 import pytest
 from cli_utils import run_cli
+from safetensors import safe_open
 
 WRIST = "observation.images.wrist"
 
 
 @pytest.mark.slow  # a full CLI pipeline with an image encoder: `pytest -m slow`
-@pytest.mark.parametrize(("frames", "encoder"), [("video", "resnet"), ("image", "small_conv")])
-def test_wrist_image_policy_trains_without_object_poses_and_evaluates(tmp_path, frames, encoder):
+@pytest.mark.parametrize(
+    ("frames", "encoder", "aux"), [("video", "resnet", 0.0), ("image", "small_conv", 1.0)]
+)
+def test_wrist_image_policy_trains_without_object_poses_and_evaluates(tmp_path, frames, encoder, aux):
     from lerobot_embodisteer.data.collect import collect_demos
     from lerobot_embodisteer.eval.runner import evaluate
 
@@ -33,6 +36,8 @@ def test_wrist_image_policy_trains_without_object_poses_and_evaluates(tmp_path, 
             f"--policy.input_keys=[observation.state,{WRIST}]",
             "--policy.crop_shape=[28,28]",
             f"--policy.image_encoder={encoder}",
+            # The auxiliary loss reads the object poses the demos record, which are not a policy input.
+            f"--policy.aux_object_weight={aux}",
             "--dataset.repo_id=local/lever_img",
             f"--dataset.root={tmp_path / 'demos'}",
             "--steps=3",
@@ -49,6 +54,8 @@ def test_wrist_image_policy_trains_without_object_poses_and_evaluates(tmp_path, 
     feats = config["input_features"]
     assert sorted(feats) == [WRIST, "observation.state"] and feats[WRIST]["shape"] == [3, 32, 32]
     assert config["use_group_norm"] is True and config["image_encoder"] == encoder
+    with safe_open(ckpt / "model.safetensors", "pt") as f:
+        assert ("aux_head.linear.weight" in set(f.keys())) == (aux > 0)
     # The evaluation turns on the wrist camera the checkpoint needs; the env's object poses go unused. (The
     # observation queue holds the cameras stacked: inference once failed on it while training worked.)
     rows = evaluate(
