@@ -37,6 +37,8 @@ def machine_info(device: str, jobs: int = 1, backend: str = "local") -> dict:
         # Actions are bitwise identical per seed only at the same thread count (1 vs 2 differ by ~5e-7 rad);
         # evaluation worker processes (--jobs > 1, Ray actors) use 1 thread each, whatever this process has.
         "torch_threads": 1 if jobs > 1 or backend == "ray" else torch.get_num_threads(),
+        # ... and on the same vector kernels: one CPU model name runs AVX2 or AVX-512 ones, which round differently.
+        "torch_cpu_capability": torch.backends.cpu.get_cpu_capability(),
         "device": device,
     }
     if device.startswith("cuda") and torch.cuda.is_available():
@@ -53,8 +55,9 @@ def machine_info(device: str, jobs: int = 1, backend: str = "local") -> dict:
 
 def _machine_line(m: dict) -> str:
     gpu = f", {m['gpu']}" if "gpu" in m else ""
+    simd = f", {m['torch_cpu_capability']} kernels" if "torch_cpu_capability" in m else ""
     return (
-        f"{m['cpu_count']} CPU cores ({m['processor']}), {m['platform']}; device {m['device']}{gpu}; Python "
+        f"{m['cpu_count']} CPU cores ({m['processor']}{simd}), {m['platform']}; device {m['device']}{gpu}; Python "
         f"{m['python']}, torch {m['torch']} ({m.get('torch_threads', '?')} threads), LeRobot {m.get('lerobot', '?')}, MuJoCo {m.get('mujoco', '?')}"
     )
 

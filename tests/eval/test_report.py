@@ -263,11 +263,14 @@ def test_merged_results_keep_every_row_and_name_their_sources(rows, tmp_path):
         merge_results([a, a], ["a", "b"])
 
 
-def test_machine_info_records_the_threads_the_episodes_ran_with():
+def test_machine_info_records_the_threads_and_kernels_the_episodes_ran_with():
     import torch
 
-    from lerobot_embodisteer.eval.results_files import machine_info
+    from lerobot_embodisteer.eval.results_files import _machine_line, machine_info
 
+    info = machine_info("cpu")
+    assert info["torch_cpu_capability"] == torch.backends.cpu.get_cpu_capability() != ""
+    assert f"{info['torch_cpu_capability']} kernels" in _machine_line(info)
     before = torch.get_num_threads()
     torch.set_num_threads(2)
     try:
