@@ -21,6 +21,7 @@ from lerobot.datasets.lerobot_dataset import LeRobotDataset
 from lerobot.utils.constants import ACTION, OBS_ENV_STATE, OBS_STATE
 from tqdm import tqdm
 
+from lerobot_embodisteer.data.scheduling import kept_scheduling
 from lerobot_embodisteer.embodiment.registry import FLOATING
 from lerobot_embodisteer.obs_keys import OBS_WRIST_IMAGE
 from lerobot_embodisteer.sim.episode import EpisodeHook, EpisodeRecord, ExpertActor, Transition, run_episodes
@@ -94,7 +95,8 @@ class DemoWriter(EpisodeHook):
         if record.success or self.keep_failures:
             for f in self.frames:
                 self.ds.add_frame(f)
-            self.ds.save_episode()
+            with kept_scheduling():  # the video encoder would leave this process real-time
+                self.ds.save_episode()
             self.n_saved += 1
         self.frames = []
 
@@ -145,7 +147,8 @@ def collect_demos(
         labels = {"task": task, "robot": FLOATING, "method": "expert", "obstacles": obstacles[k]}
         run_episodes([envs[k]], ExpertActor(dtype=np.float32), [seed + i], labels, [writer])
         bar.set_postfix(success=f"{writer.n_ok}/{i + 1}")
-    ds.finalize()
+    with kept_scheduling():
+        ds.finalize()
     for e in envs:
         e.close()
     # LeRobot's image writer leaves its (now empty) temporary frame folders behind once frames are in videos.

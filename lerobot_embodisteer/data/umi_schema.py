@@ -16,6 +16,8 @@ from lerobot.datasets.lerobot_dataset import LeRobotDataset
 from lerobot.utils.constants import OBS_IMAGE, OBS_STATE
 from scipy.spatial.transform import Rotation
 
+from lerobot_embodisteer.data.scheduling import kept_scheduling
+
 __all__ = ["UMI_SCHEMA_FEATURES", "write_umi_schema_dataset"]
 
 _POSE6 = ["x", "y", "z", "rx", "ry", "rz"]
@@ -75,6 +77,8 @@ def write_umi_schema_dataset(
                     "task": "pick up the cup",
                 }
             )
-        ds.save_episode()
-    ds.finalize()
+        with kept_scheduling():  # the video encoder would leave this process real-time
+            ds.save_episode()
+    with kept_scheduling():
+        ds.finalize()
     return ds

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 
 import pytest
 import torch
@@ -16,9 +17,12 @@ from lerobot_embodisteer.wrist_camera import read_wrist_fovy
 
 def test_collect_with_images_writes_video_and_names(tmp_path):
     root = tmp_path / "ds"
+    before = (os.sched_getscheduler(0), os.sched_getparam(0))
     res = collect_demos(
         "place", 1, root, "local/place_img", image_size=32, seed=7, progress=False, wrist_fovy=120.0
     )
+    # As root, LeRobot's video encoder leaves the process on real-time FIFO 99 unless collect restores it.
+    assert (os.sched_getscheduler(0), os.sched_getparam(0)) == before
     assert res["saved"] == 1
     assert demo_seeds(root) == (7, 1)  # the layouts an evaluation must not reuse
     assert read_wrist_fovy(root) == 120.0  # the camera the frames came from
