@@ -19,9 +19,9 @@ _MARKER = re.compile(r"^<!-- config: (\S+)(?: (\S+))? -->$", re.MULTILINE)
 
 
 def on_files(files, config):
-    """Add results/**/*.md, its plots and its JSON records to the site."""
+    """Add results/**/*.md, its plots and its JSON (and JSON-lines) records to the site."""
     for path in sorted((ROOT / "results").rglob("*")):
-        if path.suffix in (".md", ".png", ".json") and path.is_file():
+        if path.suffix in (".md", ".png", ".json", ".jsonl") and path.is_file():
             files.append(
                 File(str(path.relative_to(ROOT)), str(ROOT), config["site_dir"], config["use_directory_urls"])
             )
