@@ -2,8 +2,8 @@
 
 LeRobot encodes dataset videos with SVT-AV1, which, in a process allowed to (root, as in most containers), leaves
 the calling thread on real-time FIFO scheduling at priority 99. Everything the process does afterwards, and every
-process it starts (an evaluation, a training), then preempts all normal work on those cores: measured here, a
-training beside such a test run slowed from 0.5 to 10 s per step. The policy is put back after each encode.
+process it starts (an evaluation, a training), would then preempt all normal work on its cores, so the policy is
+put back after each encode.
 """
 
 from __future__ import annotations
