@@ -27,8 +27,9 @@ from lerobot.utils.constants import OBS_ENV_STATE, OBS_STATE
 from PIL import Image
 
 from lerobot_embodisteer.policy import EmbodiSteerPolicy
+from lerobot_embodisteer.policy.aux_localization import object_in_ee_frame
 from lerobot_embodisteer.policy.configuration_embodisteer import EmbodiSteerConfig
-from lerobot_embodisteer.policy.representation import state_pose
+from lerobot_embodisteer.policy.small_encoder import rgb_encoders
 
 WRIST = "observation.images.wrist"
 BATCH = 64
@@ -46,9 +47,7 @@ def load_frames(root: Path, every: int) -> tuple[torch.Tensor, torch.Tensor, np.
     df = df[df.frame_index % every == 0]
     imgs = np.stack([np.array(Image.open(io.BytesIO(b["bytes"]))) for b in df[WRIST]])
     state = torch.tensor(np.stack(df[OBS_STATE]), dtype=torch.float32)
-    obj = torch.tensor(np.stack(df[OBS_ENV_STATE])[:, :3], dtype=torch.float32)
-    pos, rot, _ = state_pose(state)
-    rel = (rot.transpose(-1, -2) @ (obj - pos).unsqueeze(-1)).squeeze(-1)
+    rel = object_in_ee_frame(state, torch.tensor(np.stack(df[OBS_ENV_STATE]), dtype=torch.float32))
     return torch.tensor(imgs).permute(0, 3, 1, 2).float() / 255, rel, df.episode_index.to_numpy()
 
 
@@ -56,8 +55,7 @@ def encoder(args: argparse.Namespace, size: int) -> torch.nn.Module:
     """The policy's first RGB encoder: a checkpoint's (frozen) or a fresh one."""
     if args.checkpoint:
         policy = EmbodiSteerPolicy.from_pretrained(args.checkpoint)
-        enc = policy.diffusion.rgb_encoder
-        enc = enc[0] if isinstance(enc, torch.nn.ModuleList) else enc
+        enc = rgb_encoders(policy.diffusion)[0]
         for p in enc.parameters():
             p.requires_grad_(False)
         return enc
@@ -73,8 +71,7 @@ def encoder(args: argparse.Namespace, size: int) -> torch.nn.Module:
         WRIST: PolicyFeature(type=FeatureType.VISUAL, shape=(3, size, size)),
     }
     cfg.output_features = {"action": PolicyFeature(type=FeatureType.ACTION, shape=(7,))}
-    enc = EmbodiSteerPolicy(cfg).diffusion.rgb_encoder
-    return enc[0] if isinstance(enc, torch.nn.ModuleList) else enc
+    return rgb_encoders(EmbodiSteerPolicy(cfg).diffusion)[0]
 
 
 def main() -> None:

@@ -19,11 +19,17 @@ from torch import Tensor, nn
 
 from lerobot_embodisteer.policy.representation import state_pose
 
-__all__ = ["AUX_LOSS_KEY", "ObjectLocalizationHead"]
+__all__ = ["AUX_LOSS_KEY", "ObjectLocalizationHead", "object_in_ee_frame"]
 
 AUX_LOSS_KEY = "aux_object_loss"  # the training log's name of the unweighted auxiliary loss
 # Targets are divided by this (m) so that they are of order one, as the normalised diffusion targets are.
 _POSITION_SCALE_M = 0.05
+
+
+def object_in_ee_frame(states: Tensor, env_state: Tensor) -> Tensor:
+    """(..., 7) UMI states + (..., >= 3) env states (object xyz first) -> the object's position R_ee^T (p - p_ee), m."""
+    pos, rot, _ = state_pose(states)
+    return (rot.transpose(-1, -2) @ (env_state[..., :3] - pos).unsqueeze(-1)).squeeze(-1)
 
 
 class ObjectLocalizationHead(nn.Module):
@@ -60,8 +66,7 @@ class ObjectLocalizationHead(nn.Module):
         b = batch[OBS_STATE].shape[0]
         # Each encoder saw (B * n_obs) frames of its camera, in (b s) order.
         feats = torch.cat([f.reshape(b, n_obs, -1) for f in self._captured], dim=-1)
-        pos, rot, _ = state_pose(batch[OBS_STATE][:, :n_obs])
-        obj = batch[OBS_ENV_STATE][:, :n_obs, :3]
-        target = (rot.transpose(-1, -2) @ (obj - pos).unsqueeze(-1)).squeeze(-1) / _POSITION_SCALE_M
+        target = object_in_ee_frame(batch[OBS_STATE][:, :n_obs], batch[OBS_ENV_STATE][:, :n_obs])
+        target = target / _POSITION_SCALE_M
         self._captured = []
         return nn.functional.mse_loss(self.linear(feats), target)

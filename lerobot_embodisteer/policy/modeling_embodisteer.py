@@ -36,7 +36,7 @@ from lerobot_embodisteer.policy.representation import (
     cond_state_dim,
     state_pose,
 )
-from lerobot_embodisteer.policy.small_encoder import use_small_encoder
+from lerobot_embodisteer.policy.small_encoder import rgb_encoders, use_small_encoder
 from lerobot_embodisteer.scene.obstacles import (
     DEFAULT_D_SAFE,
     Scene,
@@ -98,7 +98,7 @@ class EmbodiSteerPolicy(DiffusionPolicy):
             use_small_encoder(self.diffusion, config)
         # Only policies trained with the auxiliary loss carry aux_head.* weights (others load as they are).
         self.aux_head = (
-            ObjectLocalizationHead(self._rgb_encoders()[0].feature_dim * len(config.image_features))
+            ObjectLocalizationHead(rgb_encoders(self.diffusion)[0].feature_dim * len(config.image_features))
             if config.aux_object_weight > 0
             else None
         )
@@ -203,10 +203,6 @@ class EmbodiSteerPolicy(DiffusionPolicy):
         (Path(save_directory) / "README.md").write_text(self.model_card())
 
     # ----- training -----------------------------------------------------------------------------------------
-    def _rgb_encoders(self) -> list[torch.nn.Module]:
-        enc = self.diffusion.rgb_encoder
-        return list(enc) if isinstance(enc, torch.nn.ModuleList) else [enc]
-
     def _check_ready(self) -> None:
         self.action_codec.check_ready()
         self.state_codec.check_ready()
@@ -260,7 +256,7 @@ class EmbodiSteerPolicy(DiffusionPolicy):
         inner["action_is_pad"] = pad
         if self.aux_head is None:
             return self.diffusion.compute_loss(inner), None
-        with self.aux_head.capture(self._rgb_encoders()):
+        with self.aux_head.capture(rgb_encoders(self.diffusion)):
             loss = self.diffusion.compute_loss(inner)
         aux = self.aux_head.loss(batch, n_obs)
         return loss + self.config.aux_object_weight * aux, {AUX_LOSS_KEY: aux.item()}

@@ -12,6 +12,7 @@ from lerobot.configs.types import FeatureType, PolicyFeature
 from lerobot_embodisteer.policy import EmbodiSteerPolicy
 from lerobot_embodisteer.policy.aux_localization import ObjectLocalizationHead
 from lerobot_embodisteer.policy.configuration_embodisteer import EmbodiSteerConfig
+from lerobot_embodisteer.policy.small_encoder import rgb_encoders
 
 WRIST = "observation.images.wrist"
 
@@ -51,7 +52,7 @@ def test_the_target_is_the_object_in_the_ee_frame():
 
 def test_the_head_reads_the_real_encoder_and_trains_it():
     policy = EmbodiSteerPolicy(_config(aux_object_weight=1.0))
-    enc = policy._rgb_encoders()
+    enc = rgb_encoders(policy.diffusion)
     assert policy.aux_head.linear.in_features == enc[0].feature_dim  # one camera
     b, n_obs = 3, policy.config.n_obs_steps
     batch = {
