@@ -56,7 +56,7 @@ def cmd_collect(args) -> int:
     )
     res = collect_demos(
         one(args.tasks, "tasks"), args.episodes, args.out, args.repo_id, 96 if args.images else 0, args.seed,
-        frames=args.frames, wrist_fovy=args.wrist_fovy, obstacles=list(args.obstacles),
+        frames=args.frames, wrist_fovy=args.wrist_fovy, obstacles=list(args.obstacles), noise=args.noise,
     )  # fmt: skip
     print(json.dumps(res))
     return 0 if res["saved"] else 1

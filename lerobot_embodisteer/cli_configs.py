@@ -16,6 +16,7 @@ import draccus
 from draccus.utils import DecodingError
 
 # Pure-data modules (no MuJoCo, torch or LeRobot), so `--help` stays fast.
+from lerobot_embodisteer.sim.expert_noise import ExpertNoise
 from lerobot_embodisteer.sim.protocol import DEFAULT_PROTOCOL as PROTOCOL
 from lerobot_embodisteer.sim.protocol import PROTOCOL_LAYOUT, PROTOCOLS
 from lerobot_embodisteer.sim.seeds import EVAL_SEED
@@ -175,6 +176,9 @@ class CollectCmd:
     # obstacle layouts the demos are recorded in, cycled per episode (none,protocol: every other demo among the
     # benchmark's boxes, so a wrist-camera policy has seen them); none | protocol | a layout name | a scene YAML
     obstacles: CommaList = field(default_factory=lambda: CommaList(["none"]))
+    # the executed plans' perturbation (DART): a smooth random TCP offset in free-space travel while the recorded
+    # action stays the plan's, so the demos hold the way back to the expert's path; off while noise.sigma_m and noise.sigma_yaw are 0
+    noise: ExpertNoise = field(default_factory=ExpertNoise)
 
 
 @dataclass

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import shutil
 from collections.abc import Sequence
+from dataclasses import asdict
 from pathlib import Path
 
 import gymnasium as gym
@@ -25,6 +26,7 @@ from lerobot_embodisteer.data.scheduling import kept_scheduling
 from lerobot_embodisteer.embodiment.registry import FLOATING
 from lerobot_embodisteer.obs_keys import OBS_WRIST_IMAGE
 from lerobot_embodisteer.sim.episode import EpisodeHook, EpisodeRecord, ExpertActor, Transition, run_episodes
+from lerobot_embodisteer.sim.expert_noise import ExpertNoise
 from lerobot_embodisteer.sim.seeds import write_demo_seeds
 from lerobot_embodisteer.sim.tasks import ENV_STATE_NAMES
 from lerobot_embodisteer.wrist_camera import WRIST_FOVY_DEG, write_wrist_fovy
@@ -64,10 +66,13 @@ def demo_features(env_state_dim: int, image_size: int, frames: str = "video") ->
 
 class DemoWriter(EpisodeHook):
     """Episode hook: buffers each step's (observation, action) frame and saves the episode to the dataset when
-    it succeeded (or always, with keep_failures)."""
+    it succeeded (or always, with keep_failures). With an `expert`, the recorded action is its unperturbed plan
+    step (`ExpertActor.targets`), not the perturbed one it executed."""
 
-    def __init__(self, ds: LeRobotDataset, images: bool, keep_failures: bool = False) -> None:
-        self.ds, self.images, self.keep_failures = ds, images, keep_failures
+    def __init__(
+        self, ds: LeRobotDataset, images: bool, keep_failures: bool = False, expert: ExpertActor | None = None
+    ) -> None:
+        self.ds, self.images, self.keep_failures, self.expert = ds, images, keep_failures, expert
         self.task = ""
         self.frames: list[dict] = []
         self.n_ok = self.n_saved = 0
@@ -82,7 +87,9 @@ class DemoWriter(EpisodeHook):
         frame = {
             OBS_STATE: tr.obs["agent_pos"],
             OBS_ENV_STATE: tr.obs["environment_state"],
-            ACTION: np.asarray(tr.action, dtype=np.float32),
+            ACTION: np.asarray(
+                tr.action if self.expert is None else self.expert.targets[i], dtype=np.float32
+            ),
             "task": self.task,
         }
         if self.images:
@@ -113,10 +120,12 @@ def collect_demos(
     frames: str = "video",
     wrist_fovy: float = WRIST_FOVY_DEG,
     obstacles: Sequence[str] = ("none",),
+    noise: ExpertNoise | None = None,
 ) -> dict:
     """Roll the scripted expert out on the floating gripper and save successful episodes; returns counts.
     `frames`: how wrist frames are stored (FRAME_STORAGE); `wrist_fovy`: the wrist camera's field of view (deg);
-    `obstacles`: the layouts the episodes are recorded in, episode i in obstacles[i % len(obstacles)]."""
+    `obstacles`: the layouts the episodes are recorded in, episode i in obstacles[i % len(obstacles)]; `noise`:
+    the executed plans' perturbation (sim.expert_noise), the recorded actions staying the plan's."""
     from lerobot_embodisteer.sim.registration import gym_id
 
     if isinstance(obstacles, str) or not obstacles:
@@ -140,12 +149,13 @@ def collect_demos(
         repo_id, 10, feats, root=Path(root), robot_type="floating_gripper",
         use_videos=bool(image_size) and frames == "video",
     )  # fmt: skip
-    writer = DemoWriter(ds, bool(image_size), keep_failures)
+    expert = ExpertActor(dtype=np.float32, noise=noise if noise is not None and noise.active else None)
+    writer = DemoWriter(ds, bool(image_size), keep_failures, expert)
     bar = tqdm(range(n_episodes), desc=f"collect {task}", disable=not progress)
     for i in bar:
         k = i % len(envs)
         labels = {"task": task, "robot": FLOATING, "method": "expert", "obstacles": obstacles[k]}
-        run_episodes([envs[k]], ExpertActor(dtype=np.float32), [seed + i], labels, [writer])
+        run_episodes([envs[k]], expert, [seed + i], labels, [writer])
         bar.set_postfix(success=f"{writer.n_ok}/{i + 1}")
     with kept_scheduling():
         ds.finalize()
@@ -156,7 +166,7 @@ def collect_demos(
     if images.is_dir() and not any(p.is_file() for p in images.rglob("*")):
         shutil.rmtree(images)
     # The layouts the demos came from, so an evaluation can check that its seeds are held out (sim.seeds).
-    write_demo_seeds(root, seed, n_episodes, list(obstacles))
+    write_demo_seeds(root, seed, n_episodes, list(obstacles), asdict(expert.noise) if expert.noise else None)
     if image_size:  # the camera the frames came from, so training and evaluation use the same one
         write_wrist_fovy(root, env.unwrapped.wrist_fovy)  # the env's checked value
     return {
@@ -165,6 +175,7 @@ def collect_demos(
         "successes": writer.n_ok,
         "saved": writer.n_saved,
         "obstacles": list(obstacles),
+        "noise": asdict(expert.noise) if expert.noise else None,
         "root": str(root),
         "repo_id": repo_id,
     }

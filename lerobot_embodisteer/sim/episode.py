@@ -11,9 +11,12 @@ from __future__ import annotations
 import time
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass, field
-from typing import Protocol
+from typing import TYPE_CHECKING, Protocol
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from lerobot_embodisteer.sim.expert_noise import ExpertNoise
 
 __all__ = [
     "Actor",
@@ -192,13 +195,24 @@ def _step_limit(env) -> int:
 class ExpertActor:
     """The task's scripted EE plan, planned at reset and executed open loop; `tail` extra steps hold the last
     action so a release at the very end of the plan can settle. `plans` replays given (T, 7) actions instead;
-    `dtype` is that of the actions sent to the env (a dataset stores float32, and replays what it stores)."""
+    `dtype` is that of the actions sent to the env (a dataset stores float32, and replays what it stores).
+    `noise` executes each plan perturbed (sim.expert_noise); `targets` holds the last step's unperturbed actions,
+    the labels a demo records."""
 
-    def __init__(self, tail: int = 0, plans: Sequence[np.ndarray] | None = None, dtype=np.float64) -> None:
+    def __init__(
+        self,
+        tail: int = 0,
+        plans: Sequence[np.ndarray] | None = None,
+        dtype=np.float64,
+        noise: ExpertNoise | None = None,
+    ) -> None:
         self.tail = int(tail)
         self.dtype = dtype
         self.given = None if plans is None else list(plans)
+        self.noise = noise
         self.plans: list[np.ndarray] = []
+        self.executed: list[np.ndarray] = []
+        self.targets = np.zeros((0, 7), dtype=dtype)
         self._t = 0
 
     def start(self, envs: Sequence, seeds: Sequence[int], observations: Sequence[dict]) -> list[int | None]:
@@ -207,10 +221,16 @@ class ExpertActor:
         self.plans = [np.asarray(p, dtype=self.dtype) for p in plans]
         if len(self.plans) != len(envs):
             raise ValueError(f"{len(self.plans)} plans for {len(envs)} envs")
+        self.executed = (
+            [self.noise.perturb(p, s) for p, s in zip(self.plans, seeds, strict=True)]
+            if self.noise is not None
+            else self.plans
+        )
         self._t = 0
         return [len(p) + self.tail for p in self.plans]
 
     def act(self, observations: Sequence[dict]) -> np.ndarray:
-        """Step t of every plan (its last action once it is exhausted)."""
+        """Step t of every (perturbed) plan (its last action once it is exhausted)."""
         t, self._t = self._t, self._t + 1
-        return np.stack([p[min(t, len(p) - 1)] for p in self.plans])
+        self.targets = np.stack([p[min(t, len(p) - 1)] for p in self.plans])
+        return np.stack([p[min(t, len(p) - 1)] for p in self.executed])

@@ -32,10 +32,14 @@ def check_held_out(demo_seed: int, demos: int, eval_seed: int, episodes: int, fi
         )
 
 
-def write_demo_seeds(root: str | Path, first: int, count: int, obstacles: list[str] | None = None) -> None:
-    """Record the seeds a dataset's demos were rolled out from (failed ones included: they are not evaluated) and
-    the obstacle layouts they were recorded in."""
+def write_demo_seeds(
+    root: str | Path, first: int, count: int, obstacles: list[str] | None = None, noise: dict | None = None
+) -> None:
+    """Record the seeds a dataset's demos were rolled out from (failed ones included: they are not evaluated),
+    the obstacle layouts they were recorded in and the expert's perturbation (sim.expert_noise), if any."""
     record = {"first": first, "count": count, "obstacles": obstacles or ["none"]}
+    if noise is not None:
+        record["expert_noise"] = noise
     (Path(root) / DEMO_SEEDS_FILE).write_text(json.dumps(record) + "\n")
 
 
