@@ -12,7 +12,7 @@ import sys
 from collections.abc import Sequence
 
 import draccus
-from draccus.utils import DecodingError
+from draccus.utils import DecodingError, ParsingError
 
 from lerobot_embodisteer import cli_configs as C
 from lerobot_embodisteer.cli_args import (
@@ -304,6 +304,8 @@ def parse(argv: Sequence[str]) -> tuple[str, object]:
         )
     except DecodingError as err:
         raise UsageError(str(err)) from None
+    except ParsingError as err:  # a config's own check refused a value: its ValueError names the field
+        raise UsageError(str(err.__cause__ if isinstance(err.__cause__, ValueError) else err)) from None
     if overrides and not hasattr(cfg, "policy"):
         raise UsageError(f"embodisteer {command} has no policy to steer; drop {overrides}")
     # the checkpoint's steering overrides, as lerobot-eval takes them (after any the config itself lists)

@@ -103,3 +103,5 @@ def test_reproduce_flag_errors_exit_2(capsys, tmp_path):
     assert "tasks ['toast'] unknown" in capsys.readouterr().err
     assert main(["eval", "--episodes=many"]) == 2  # a value draccus cannot decode: one line, no traceback
     assert "episodes" in capsys.readouterr().err
+    assert main(["collect", "--noise.corr=1.5"]) == 2  # refused by the config's own check: its message
+    assert "noise.corr=1.5 must be in [0, 1)" in capsys.readouterr().err
