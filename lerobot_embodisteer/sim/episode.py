@@ -233,4 +233,6 @@ class ExpertActor:
         """Step t of every (perturbed) plan (its last action once it is exhausted)."""
         t, self._t = self._t, self._t + 1
         self.targets = np.stack([p[min(t, len(p) - 1)] for p in self.plans])
+        if self.executed is self.plans:  # unperturbed: the labels are the actions
+            return self.targets
         return np.stack([p[min(t, len(p) - 1)] for p in self.executed])
