@@ -8,7 +8,8 @@ target's centres (the task's `environment_state`) are projected into the wrist c
 camera looks along its -z, square image, so the horizontal and vertical fields of view are equal). A point counts
 as in view when it lies in front of the camera inside the frustum (occlusion by the fingers or the held object is
 not modelled, so these are upper bounds). The steps are split at the expert's first gripper command change: before
-it the policy goes to the object (its centre is what must be seen), after it to the target.
+it the policy goes to the object (its centre is what must be seen), after it to the target. `start_target` is the
+share of episodes whose first frame shows the target (what `policy.episode_start_memory` can remember).
 """
 
 from __future__ import annotations
@@ -56,7 +57,7 @@ def in_view(cam_pos: np.ndarray, cam_rot: np.ndarray, points: np.ndarray, fovy_d
 def visibility(task: str, seeds: list[int], fovys: list[float]) -> dict:
     """Per field of view: the share of steps with the current goal (object before the grasp, target after) in view."""
     env = EmbodiSteerEnv(task, robot="floating", obstacles="none", control_mode="ee")
-    phases = {f: {"reach": [], "transport": []} for f in fovys}
+    phases = {f: {"reach": [], "transport": [], "start_target": []} for f in fovys}
     for s in seeds:
         hook = _CameraHook()
         run_episodes(
@@ -73,6 +74,8 @@ def visibility(task: str, seeds: list[int], fovys: list[float]) -> dict:
             for t, (pos, rot, obj, tgt, _) in enumerate(hook.rows):
                 phase, point = ("reach", obj) if t < split else ("transport", tgt)
                 phases[f][phase].append(bool(in_view(pos, rot, point[None], f)[0]))
+            pos, rot, _, tgt, _ = hook.rows[0]
+            phases[f]["start_target"].append(bool(in_view(pos, rot, tgt[None], f)[0]))
     env.close()
     return {
         str(f): {p: (100.0 * float(np.mean(v)) if v else None, len(v)) for p, v in ph.items()}
@@ -92,13 +95,16 @@ def main() -> None:
     fovys = [float(x) for x in a.fovy.split(",")]
     seeds = list(range(a.seed0, a.seed0 + a.seeds))
     table = {t: visibility(t, seeds, fovys) for t in a.tasks.split(",")}
-    print("| task | fovy | reach: object in view % (steps) | transport: target in view % (steps) |")
-    print("|---|---|---|---|")
+    print(
+        "| task | fovy | reach: object in view % (steps) | transport: target in view % (steps) | "
+        "first frame: target in view % (episodes) |"
+    )
+    print("|---|---|---|---|---|")
     for t, rows in table.items():
         for f, ph in rows.items():
-            r, tr = ph["reach"], ph["transport"]
             fmt = lambda x: "--" if x[0] is None else f"{x[0]:.1f} ({x[1]})"  # noqa: E731
-            print(f"| {t} | {float(f):.0f} | {fmt(r)} | {fmt(tr)} |")
+            cells = " | ".join(fmt(ph[k]) for k in ("reach", "transport", "start_target"))
+            print(f"| {t} | {float(f):.0f} | {cells} |")
     if a.out:
         a.out.parent.mkdir(parents=True, exist_ok=True)
         a.out.write_text(json.dumps({"seeds": [seeds[0], seeds[-1]], "table": table}, indent=2))

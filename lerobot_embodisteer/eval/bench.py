@@ -73,8 +73,8 @@ def build_policy(device: str, robot: str, scene: str, preset: str) -> tuple:
     )
     sc = load_scene(scene)
     batch = {
-        OBS_STATE: state[:, None].repeat(1, cfg.n_obs_steps, 1),
-        OBS_ENV_STATE: torch.zeros(1, cfg.n_obs_steps, 10, device=device),
+        OBS_STATE: state[:, None].repeat(1, cfg.cond_obs_steps, 1),
+        OBS_ENV_STATE: torch.zeros(1, cfg.cond_obs_steps, 10, device=device),
         OBS_JOINT_POS: q0,
         OBS_OBSTACLES: torch.tensor(sc.flat_cuboids(max(4, len(sc.cuboids))), device=device)[None],
     }

@@ -1,6 +1,7 @@
 """Training-only auxiliary loss of a wrist-image policy (`policy.aux_object_weight`): a linear head on the image
 encoders' features predicts where the object is from the gripper, the object's position in the EE frame of the
-same observation step, read from the simulator's `observation.environment_state` that the demos record.
+same observation step, read from the simulator's `observation.environment_state` that the demos record. With
+`policy.aux_target_weight` the head also predicts the task's target (environment_state[7:10]) the same way.
 
 Why: the encoder can localize the object (a probe regressing that position from one frame reaches 0.3 cm), but
 the diffusion loss alone does not teach it within a CPU budget, and the policy closes the gripper where the object
@@ -19,25 +20,32 @@ from torch import Tensor, nn
 
 from lerobot_embodisteer.policy.representation import state_pose
 
-__all__ = ["AUX_LOSS_KEY", "ObjectLocalizationHead", "object_in_ee_frame"]
+__all__ = ["AUX_LOSS_KEY", "AUX_TARGET_LOSS_KEY", "ObjectLocalizationHead", "object_in_ee_frame"]
 
 AUX_LOSS_KEY = "aux_object_loss"  # the training log's name of the unweighted auxiliary loss
+AUX_TARGET_LOSS_KEY = "aux_target_loss"  # the same for the target's position (policy.aux_target_weight)
+# Where the target's xyz starts in the simulator's 14-D environment_state (object pose, then target pose).
+_TARGET_COLUMN = 7
 # Targets are divided by this (m) so that they are of order one, as the normalised diffusion targets are.
 _POSITION_SCALE_M = 0.05
 
 
-def object_in_ee_frame(states: Tensor, env_state: Tensor) -> Tensor:
-    """(..., 7) UMI states + (..., >= 3) env states (object xyz first) -> the object's position R_ee^T (p - p_ee), m."""
+def object_in_ee_frame(states: Tensor, env_state: Tensor, column: int = 0) -> Tensor:
+    """(..., 7) UMI states + env states (xyz at `column`: 0 the object, 7 the target) -> that point's position
+    R_ee^T (p - p_ee), m."""
     pos, rot, _ = state_pose(states)
-    return (rot.transpose(-1, -2) @ (env_state[..., :3] - pos).unsqueeze(-1)).squeeze(-1)
+    point = env_state[..., column : column + 3]
+    return (rot.transpose(-1, -2) @ (point - pos).unsqueeze(-1)).squeeze(-1)
 
 
 class ObjectLocalizationHead(nn.Module):
-    """Linear map from one observation step's image features (all cameras) to the object's EE-frame position."""
+    """Linear map from one observation step's image features (all cameras) to the object's EE-frame position
+    (with_target: then the target's)."""
 
-    def __init__(self, feature_dim: int) -> None:
+    def __init__(self, feature_dim: int, with_target: bool = False) -> None:
         super().__init__()
-        self.linear = nn.Linear(feature_dim, 3)
+        self.with_target = with_target
+        self.linear = nn.Linear(feature_dim, 6 if with_target else 3)
         self._captured: list[Tensor] = []
 
     @contextmanager
@@ -53,20 +61,29 @@ class ObjectLocalizationHead(nn.Module):
             for h in hooks:
                 h.remove()
 
-    def loss(self, batch: dict[str, Tensor], n_obs: int) -> Tensor:
-        """Mean squared error (scaled) of the captured features' prediction against the demos' object positions."""
+    def loss(self, batch: dict[str, Tensor], n_obs: int) -> tuple[Tensor, Tensor | None]:
+        """Mean squared errors (scaled) of the captured features' prediction against the demos' object positions and
+        (with_target) target positions; the second is None without the target."""
         if OBS_ENV_STATE not in batch:
             raise KeyError(
-                f"policy.aux_object_weight > 0 needs {OBS_ENV_STATE!r} (the object pose the simulator's demos "
-                f"record) in the training batch; it has {sorted(batch)}. Set policy.aux_object_weight=0 for data "
-                "without it"
+                f"policy.aux_object_weight / aux_target_weight > 0 need {OBS_ENV_STATE!r} (the poses the simulator's "
+                f"demos record) in the training batch; it has {sorted(batch)}. Set both to 0 for data without it"
             )
         if not self._captured:
             raise RuntimeError("no image features were captured: run the policy's loss inside capture()")
         b = batch[OBS_STATE].shape[0]
         # Each encoder saw (B * n_obs) frames of its camera, in (b s) order.
         feats = torch.cat([f.reshape(b, n_obs, -1) for f in self._captured], dim=-1)
-        target = object_in_ee_frame(batch[OBS_STATE][:, :n_obs], batch[OBS_ENV_STATE][:, :n_obs])
-        target = target / _POSITION_SCALE_M
+        states, env = batch[OBS_STATE][:, :n_obs], batch[OBS_ENV_STATE][:, :n_obs]
+        if self.with_target and env.shape[-1] < _TARGET_COLUMN + 3:
+            raise ValueError(
+                f"policy.aux_target_weight > 0 needs the target's xyz at {OBS_ENV_STATE}[{_TARGET_COLUMN}:"
+                f"{_TARGET_COLUMN + 3}] (the simulator's 14-D object + target poses); it is {env.shape[-1]}-D"
+            )
+        pred = self.linear(feats)  # in units of _POSITION_SCALE_M
         self._captured = []
-        return nn.functional.mse_loss(self.linear(feats), target)
+        obj = nn.functional.mse_loss(pred[..., :3], object_in_ee_frame(states, env) / _POSITION_SCALE_M)
+        if not self.with_target:
+            return obj, None
+        tgt = object_in_ee_frame(states, env, _TARGET_COLUMN) / _POSITION_SCALE_M
+        return obj, nn.functional.mse_loss(pred[..., 3:], tgt)

@@ -28,6 +28,7 @@ __all__ = [
     "ENV_STATE_DIM",
     "ACTION_LAYOUTS",
     "IMAGE_ENCODERS",
+    "EPISODE_START_OFFSET",
 ]
 
 # observation.state and absolute actions: [position xyz (m), axis-angle (rad), gripper width] (UMI layout).
@@ -54,6 +55,9 @@ NormMode = Literal[NORM_MODES]
 ImageEncoder = Literal[IMAGE_ENCODERS]
 # observation.environment_state of the simulator's tasks: object pose then target pose, [xyz, quaternion wxyz] each.
 ENV_STATE_DIM = 14
+# Frame offset that stands for "the episode's first frame": LeRobot clamps every window to its own episode, so an
+# offset longer than any episode reads frame 0 (and marks it padded, which the policy ignores).
+EPISODE_START_OFFSET = -1_000_000
 
 
 @PreTrainedConfig.register_subclass("embodisteer")
@@ -86,6 +90,14 @@ class EmbodiSteerConfig(DiffusionConfig):
     # predicts the object's position in the EE frame, read from the dataset's observation.environment_state (the
     # simulator's demos record it). The inputs stay as `input_keys` says; inference never reads it. 0 = off.
     aux_object_weight: float = 0.0
+    # Training only, image policies: weight of the same loss for the task's target (the place slot, the mug's
+    # coaster: environment_state[7:10]) in the EE frame, which teaches the encoder to read where the target is in
+    # the frames that show it (with episode_start_memory, the first one). 0 = off.
+    aux_target_weight: float = 0.0
+    # Also condition on the episode's first observation (cameras and EE state), kept by the policy from reset():
+    # a target seen in the first wrist frame stays known after the grasp takes it out of view. Training reads each
+    # sample's episode start the same way (frame 0 joins the observation window).
+    episode_start_memory: bool = False
     # The wrist camera's vertical field of view (deg) the training images were rendered with; the benchmark env
     # renders its wrist camera with it (`embodisteer collect --wrist_fovy` records it in the dataset).
     wrist_fovy: float = WRIST_FOVY_DEG
@@ -157,8 +169,14 @@ class EmbodiSteerConfig(DiffusionConfig):
             )
         if self.small_conv_width < 1:
             raise ValueError(f"policy.small_conv_width must be >= 1, got {self.small_conv_width}")
-        if not self.aux_object_weight >= 0:
-            raise ValueError(f"policy.aux_object_weight must be >= 0 (0 = off), got {self.aux_object_weight}")
+        for name in ("aux_object_weight", "aux_target_weight"):
+            if not getattr(self, name) >= 0:
+                raise ValueError(f"policy.{name} must be >= 0 (0 = off), got {getattr(self, name)}")
+        if self.episode_start_memory and self.is_absolute:
+            raise ValueError(
+                "policy.episode_start_memory=true needs a policy trained with it; a wrapped stock checkpoint "
+                f"(policy.action_layout={self.action_layout!r}) conditions on its own observation window only"
+            )
         self.wrist_fovy = check_wrist_fovy(self.wrist_fovy, "policy.wrist_fovy")
         if self.action_source not in ACTION_SOURCES:
             raise ValueError(
@@ -263,9 +281,25 @@ class EmbodiSteerConfig(DiffusionConfig):
         return "relative" if self.action_source == "future_state" else "relative_absolute"
 
     @property
+    def memory_steps(self) -> int:
+        """Observation steps held from the episode's start (1 with episode_start_memory, else 0)."""
+        return int(self.episode_start_memory)
+
+    @property
+    def cond_obs_steps(self) -> int:
+        """Observation steps the U-Net conditions on: the episode start (if remembered), then the n_obs_steps latest."""
+        return self.memory_steps + self.n_obs_steps
+
+    @property
+    def observation_offsets(self) -> list[int]:
+        """Frame offsets of the conditioning steps (EPISODE_START_OFFSET reads the episode's first frame)."""
+        return [EPISODE_START_OFFSET] * self.memory_steps + list(range(1 - self.n_obs_steps, 1))
+
+    @property
     def observation_delta_indices(self) -> list:
-        """The observation history (cameras, environment state, ...): the n_obs_steps latest frames."""
-        return list(range(1 - self.n_obs_steps, 1))
+        """The observation history (cameras, environment state, ...): the episode start if remembered, then the
+        n_obs_steps latest frames."""
+        return self.observation_offsets
 
     @property
     def state_observation_delta_indices(self) -> list:
@@ -273,7 +307,7 @@ class EmbodiSteerConfig(DiffusionConfig):
 
         Only the state gets the future frames: a camera would otherwise decode horizon frames it never uses."""
         extra = self.horizon if self.action_source == "future_state" else 0
-        return list(range(1 - self.n_obs_steps, 1 + extra))
+        return self.observation_offsets + list(range(1, 1 + extra))
 
     @property
     def action_delta_indices(self) -> list | None:
@@ -293,11 +327,12 @@ class EmbodiSteerConfig(DiffusionConfig):
                 f"{OBS_STATE} must be 7-D [x, y, z (m), axis-angle (3, rad), gripper width], got "
                 f"{None if state is None else tuple(state.shape)}"
             )
-        if self.aux_object_weight > 0 and not self.image_features:
-            raise ValueError(
-                f"policy.aux_object_weight={self.aux_object_weight} trains the image encoder, but the policy has no "
-                "image input: list a camera in policy.input_keys or set policy.aux_object_weight=0"
-            )
+        for name in ("aux_object_weight", "aux_target_weight"):
+            if getattr(self, name) > 0 and not self.image_features:
+                raise ValueError(
+                    f"policy.{name}={getattr(self, name)} trains the image encoder, but the policy has no image "
+                    f"input: list a camera in policy.input_keys or set policy.{name}=0"
+                )
         env = self.env_state_feature
         if self.env_state_conditioning == "relative" and (env is None or env.shape != (ENV_STATE_DIM,)):
             raise ValueError(

@@ -25,7 +25,11 @@ from torch import Tensor
 from lerobot_embodisteer.embodiment.robot import Embodiment, load_embodiment
 from lerobot_embodisteer.geometry.distance import Obstacles
 from lerobot_embodisteer.geometry.poses import matrix_to_axis_angle
-from lerobot_embodisteer.policy.aux_localization import AUX_LOSS_KEY, ObjectLocalizationHead
+from lerobot_embodisteer.policy.aux_localization import (
+    AUX_LOSS_KEY,
+    AUX_TARGET_LOSS_KEY,
+    ObjectLocalizationHead,
+)
 from lerobot_embodisteer.policy.configuration_embodisteer import STATE_DIM, EmbodiSteerConfig
 from lerobot_embodisteer.policy.inputs import joint_positions, validate_observation, with_points
 from lerobot_embodisteer.policy.relative_stats import relative_ranges
@@ -58,6 +62,8 @@ def _inner_config(config: EmbodiSteerConfig) -> EmbodiSteerConfig:
     # stock checkpoint's U-Net sees the stock features as they are).
     inner = copy.deepcopy(config)
     inner.input_features = dict(config.input_features)
+    # The U-Net's conditioning also holds the remembered episode start (episode_start_memory).
+    inner.n_obs_steps = config.cond_obs_steps
     if config.is_absolute:
         inner.output_features = {ACTION: PolicyFeature(type=FeatureType.ACTION, shape=(config.action_dim,))}
         return inner
@@ -90,7 +96,7 @@ class EmbodiSteerPolicy(DiffusionPolicy):
             self.state_codec = StockNormalizer(config.robot_state_feature.shape[0], config.stock_state_norm)
         else:
             self.action_codec = RelativeActionCodec()
-            self.state_codec = StateCodec()
+            self.state_codec = StateCodec(config.memory_steps)
         # Only policies that condition on relative object poses carry env_codec.* buffers (older checkpoints load).
         self.env_codec = EnvStateCodec() if config.env_state_conditioning == "relative" else None
         self.diffusion = DiffusionModel(_inner_config(config))
@@ -98,8 +104,11 @@ class EmbodiSteerPolicy(DiffusionPolicy):
             use_small_encoder(self.diffusion, config)
         # Only policies trained with the auxiliary loss carry aux_head.* weights (others load as they are).
         self.aux_head = (
-            ObjectLocalizationHead(rgb_encoders(self.diffusion)[0].feature_dim * len(config.image_features))
-            if config.aux_object_weight > 0
+            ObjectLocalizationHead(
+                rgb_encoders(self.diffusion)[0].feature_dim * len(config.image_features),
+                with_target=config.aux_target_weight > 0,
+            )
+            if config.aux_object_weight > 0 or config.aux_target_weight > 0
             else None
         )
         if dataset_meta is not None:
@@ -131,7 +140,12 @@ class EmbodiSteerPolicy(DiffusionPolicy):
         """Compute the relative-action and observation ranges from a LeRobotDataset folder."""
         c = self.config
         ranges = relative_ranges(
-            dataset_root, c.horizon, c.n_obs_steps, c.action_source, env_state=self.env_codec is not None
+            dataset_root,
+            c.horizon,
+            c.n_obs_steps,
+            c.action_source,
+            env_state=self.env_codec is not None,
+            memory_steps=c.memory_steps,
         )
         self.action_codec.set_stats(
             ranges["action_pos_min"], ranges["action_pos_max"], ranges["grip_min"], ranges["grip_max"]
@@ -175,9 +189,11 @@ class EmbodiSteerPolicy(DiffusionPolicy):
         return self._embodiment
 
     def reset(self) -> None:
-        """Clear observation and action queues (call on env.reset())."""
+        """Clear observation and action queues and the remembered episode start (call on env.reset())."""
         super().reset()
         self._queues[ACTION] = deque(maxlen=self.config.n_action_steps)
+        # episode_start_memory: the first observation after reset, per queued key ((B, ...) each)
+        self._episode_start: dict[str, Tensor] | None = None
 
     def _clear_actions(self) -> None:
         if getattr(self, "_queues", None) and ACTION in self._queues:
@@ -211,7 +227,14 @@ class EmbodiSteerPolicy(DiffusionPolicy):
 
     def global_conditioning(self, batch: dict[str, Tensor]) -> Tensor:
         """The U-Net's global conditioning (the observation encoder's output) of a stacked observation batch."""
-        return self.diffusion._prepare_global_conditioning(self._inner_obs(batch, self.config.n_obs_steps))
+        steps = self.config.cond_obs_steps
+        if batch[OBS_STATE].ndim != 3 or batch[OBS_STATE].shape[1] < steps:
+            memory = " (the episode start, then the latest ones)" if self.config.memory_steps else ""
+            raise ValueError(
+                f"{OBS_STATE} must stack {steps} observation steps{memory} as (B, {steps}, D), got shape "
+                f"{tuple(batch[OBS_STATE].shape)}"
+            )
+        return self.diffusion._prepare_global_conditioning(self._inner_obs(batch, steps))
 
     def _inner_obs(self, batch: dict[str, Tensor], n_obs: int) -> dict[str, Tensor]:
         if self.config.is_absolute:  # as the stock pipeline normalised it
@@ -238,7 +261,7 @@ class EmbodiSteerPolicy(DiffusionPolicy):
     def forward(self, batch: dict[str, Tensor]) -> tuple[Tensor, dict[str, float] | None]:
         """Diffusion loss on UMI-relative actions w.r.t. the latest observed pose (+ the auxiliary loss, if set)."""
         self._check_ready()
-        n_obs, h = self.config.n_obs_steps, self.config.horizon
+        n_obs, h = self.config.cond_obs_steps, self.config.horizon
         states = batch[OBS_STATE]
         if self.config.is_absolute:
             raise RuntimeError("a wrapped stock checkpoint (absolute action layout) is inference-only")
@@ -258,8 +281,12 @@ class EmbodiSteerPolicy(DiffusionPolicy):
             return self.diffusion.compute_loss(inner), None
         with self.aux_head.capture(rgb_encoders(self.diffusion)):
             loss = self.diffusion.compute_loss(inner)
-        aux = self.aux_head.loss(batch, n_obs)
-        return loss + self.config.aux_object_weight * aux, {AUX_LOSS_KEY: aux.item()}
+        aux, aux_target = self.aux_head.loss(batch, n_obs)
+        loss = loss + self.config.aux_object_weight * aux
+        if aux_target is None:
+            return loss, {AUX_LOSS_KEY: aux.item()}
+        loss = loss + self.config.aux_target_weight * aux_target
+        return loss, {AUX_LOSS_KEY: aux.item(), AUX_TARGET_LOSS_KEY: aux_target.item()}
 
     # ----- inference ----------------------------------------------------------------------------------------
     @torch.no_grad()
@@ -271,6 +298,8 @@ class EmbodiSteerPolicy(DiffusionPolicy):
         if self.config.image_features:
             batch[OBS_IMAGES] = torch.stack([batch[k] for k in self.config.image_features], dim=-4)
         self._queues = populate_queues(self._queues, batch)
+        if self.config.memory_steps and self._episode_start is None:
+            self._episode_start = {k: batch[k] for k in self._queues if k != ACTION and k in batch}
         if len(self._queues[ACTION]) == 0:
             actions = self.predict_action_chunk(batch, noise=noise)
             self._queues[ACTION].extend(actions.transpose(0, 1))
@@ -397,6 +426,16 @@ class EmbodiSteerPolicy(DiffusionPolicy):
                 for k in batch
                 if k in self._queues and k != ACTION
             }
+            if self.config.memory_steps:
+                if self._episode_start is None:
+                    raise RuntimeError(
+                        "policy.episode_start_memory=true: no episode start is remembered; call select_action "
+                        "(after reset()) rather than predict_action_chunk on queued observations"
+                    )
+                start = self._episode_start
+                batch = {
+                    k: torch.cat([start[k].unsqueeze(1), v], 1) if k in start else v for k, v in batch.items()
+                }
             batch.update(extra)
         res = self.sample_chunk(batch, noise=noise)
         self.last_result = res

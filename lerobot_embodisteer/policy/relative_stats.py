@@ -42,10 +42,16 @@ def _window(episode: np.ndarray, offsets: np.ndarray) -> np.ndarray:
 
 
 def relative_ranges(
-    root: Path, horizon: int, n_obs_steps: int, action_source: str, env_state: bool = False
+    root: Path,
+    horizon: int,
+    n_obs_steps: int,
+    action_source: str,
+    env_state: bool = False,
+    memory_steps: int = 0,
 ) -> dict[str, np.ndarray]:
     """Min/max of relative action positions, relative observation positions, gripper and absolute positions
-    (with env_state: also of the object and target positions relative to the latest EE pose)."""
+    (with env_state: also of the object and target positions relative to the latest EE pose; with memory_steps:
+    also of the episode's first pose relative to the latest, `mem_pos`)."""
     cols = [
         OBS_STATE,
         *([ACTION] if action_source == "action" else []),
@@ -62,6 +68,9 @@ def relative_ranges(
     first = 1 if action_source == "future_state" else 0
     act_idx = _window(ep, np.arange(first, first + horizon))
     obs_idx = _window(ep, np.arange(1 - n_obs_steps, 1))
+    start_idx = np.searchsorted(ep, ep, side="left")[:, None]  # each frame's episode start
+    if memory_steps:
+        obs_idx = np.concatenate([start_idx, obs_idx], axis=1)  # the policy's conditioning window
     rot = axis_angle_to_matrix(torch.from_numpy(state[:, 3:6])).numpy()  # (N, 3, 3)
     rot_t = rot.transpose(0, 2, 1)
 
@@ -69,8 +78,12 @@ def relative_ranges(
         return np.einsum("nij,nkj->nki", rot_t, points - state[:, None, :3])
 
     act_rel = rel(target[act_idx, :3])
-    obs_rel = rel(state[obs_idx, :3])
+    # The recent history keeps its own (small) range: the episode start lies tens of centimetres away.
+    obs_rel = rel(state[obs_idx[:, memory_steps:], :3])
     ranges = {}
+    if memory_steps:
+        mem_rel = rel(state[start_idx, :3]).reshape(-1, 3)
+        ranges["mem_pos_min"], ranges["mem_pos_max"] = mem_rel.min(0), mem_rel.max(0)
     if env_state:
         env = data[OBS_ENV_STATE]
         if env.shape[1] != 14:

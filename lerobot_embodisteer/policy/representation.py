@@ -50,17 +50,20 @@ def state_pose(state: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.T
 
 
 class StateCodec(MinMaxCodec):
-    """Normalising encoder of the observation history."""
+    """Normalising encoder of the observation history (with memory_steps > 0: led by the remembered episode start,
+    whose offset from the latest pose has its own range `mem_pos`)."""
 
-    def __init__(self) -> None:
+    def __init__(self, memory_steps: int = 0) -> None:
         super().__init__(
-            {"obs_pos": 3, "abs_pos": 3, "grip": 1},
+            {"obs_pos": 3, "abs_pos": 3, "grip": 1, **({"mem_pos": 3} if memory_steps else {})},
             "observation statistics are missing (state_codec.* buffers): train or load a checkpoint",
         )
+        self.memory_steps = memory_steps
+        self._names = ("obs_pos", "abs_pos", "grip", *(("mem_pos",) if memory_steps else ()))
 
     def set_stats(self, ranges: dict, margin: float = 0.05) -> None:
         """Fit from `relative_ranges` output."""
-        for name in ("obs_pos", "abs_pos", "grip"):
+        for name in self._names:
             self.fit_range(name, ranges[f"{name}_min"], ranges[f"{name}_max"], margin)
 
     def encode(self, states: torch.Tensor, absolute: bool = True) -> torch.Tensor:
@@ -68,7 +71,12 @@ class StateCodec(MinMaxCodec):
         absolute pose)."""
         pos, rot, grip = state_pose(states)
         dp, r6 = relative_encode(pos[:, -1:], rot[:, -1:], pos, rot)
-        rel = [self.to_unit("obs_pos", dp), r6, self.to_unit("grip", grip)]
+        m = self.memory_steps
+        if m:
+            dp = torch.cat([self.to_unit("mem_pos", dp[:, :m]), self.to_unit("obs_pos", dp[:, m:])], 1)
+        else:
+            dp = self.to_unit("obs_pos", dp)
+        rel = [dp, r6, self.to_unit("grip", grip)]
         if not absolute:
             return torch.cat(rel, -1)
         return torch.cat([*rel, self.to_unit("abs_pos", pos), matrix_to_rot6d(rot)], -1)

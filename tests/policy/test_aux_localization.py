@@ -40,14 +40,36 @@ def test_the_target_is_the_object_in_the_ee_frame():
         head.linear.weight.zero_()
         head.linear.bias.copy_(torch.tensor([0.1, 0.0, -0.3]) / 0.05)
     head._captured = [torch.rand(2, 4)]
-    loss = head.loss({"observation.state": state, "observation.environment_state": env}, n_obs=2)
-    assert loss.item() == pytest.approx(0.0, abs=1e-10)
+    loss, no_target = head.loss({"observation.state": state, "observation.environment_state": env}, n_obs=2)
+    assert loss.item() == pytest.approx(0.0, abs=1e-10) and no_target is None
     head._captured = [torch.rand(2, 4)]
     env[..., 0] += (
         0.05  # 5 cm along world +x = 5 cm along the EE's -y: one scaled unit on one of three outputs
     )
-    loss = head.loss({"observation.state": state, "observation.environment_state": env}, n_obs=2)
+    loss, _ = head.loss({"observation.state": state, "observation.environment_state": env}, n_obs=2)
     assert loss.item() == pytest.approx(1 / 3, rel=1e-5)
+
+
+def test_the_target_head_reads_the_target_pose_columns():
+    head = ObjectLocalizationHead(4, with_target=True)
+    # The same turned EE; the target 0.2 m along world -x at table height: in the EE frame (0, 0.2, -0.3).
+    state = torch.tensor([[0.5, 0.0, 0.3, 0.0, 0.0, math.pi / 2, 0.04]]).expand(2, 7).unsqueeze(0)
+    env = torch.zeros(1, 2, 14)
+    env[..., :3] = torch.tensor([0.5, 0.1, 0.0])
+    env[..., 7:10] = torch.tensor([0.3, 0.0, 0.0])
+    with torch.no_grad():
+        head.linear.weight.zero_()
+        head.linear.bias.copy_(torch.tensor([0.1, 0.0, -0.3, 0.0, 0.2, -0.3]) / 0.05)
+    head._captured = [torch.rand(2, 4)]
+    obj, tgt = head.loss({"observation.state": state, "observation.environment_state": env}, n_obs=2)
+    assert obj.item() == pytest.approx(0.0, abs=1e-10) and tgt.item() == pytest.approx(0.0, abs=1e-10)
+    env[..., 8] += 0.1  # 10 cm along world +y = the EE's +x: two scaled units on one of three outputs
+    head._captured = [torch.rand(2, 4)]
+    obj, tgt = head.loss({"observation.state": state, "observation.environment_state": env}, n_obs=2)
+    assert obj.item() == pytest.approx(0.0, abs=1e-10) and tgt.item() == pytest.approx(4 / 3, rel=1e-5)
+    head._captured = [torch.rand(2, 4)]
+    with pytest.raises(ValueError, match=r"aux_target_weight > 0 needs the target's xyz .* it is 3-D"):
+        head.loss({"observation.state": state, "observation.environment_state": env[..., :3]}, n_obs=2)
 
 
 def test_the_head_reads_the_real_encoder_and_trains_it():
@@ -63,9 +85,9 @@ def test_the_head_reads_the_real_encoder_and_trains_it():
         for e in enc:
             e(torch.rand(b * n_obs, 3, 32, 32))
     assert not enc[0]._forward_hooks  # the hooks are gone after the block
-    policy.aux_head.loss(batch, n_obs).backward()
+    policy.aux_head.loss(batch, n_obs)[0].backward()
     assert enc[0].backbone[0].weight.grad.abs().sum() > 0
-    with pytest.raises(KeyError, match="aux_object_weight > 0 needs 'observation.environment_state'"):
+    with pytest.raises(KeyError, match="aux_target_weight > 0 need 'observation.environment_state'"):
         policy.aux_head._captured = [torch.rand(b * n_obs, enc[0].feature_dim)]
         policy.aux_head.loss({"observation.state": batch["observation.state"]}, n_obs)
 
@@ -74,6 +96,9 @@ def test_off_by_default_and_bad_settings_name_the_field():
     assert EmbodiSteerPolicy(_config()).aux_head is None  # older checkpoints keep their weights' names
     with pytest.raises(ValueError, match="policy.aux_object_weight must be >= 0"):
         EmbodiSteerConfig(aux_object_weight=-1.0)
+    with pytest.raises(ValueError, match="policy.aux_target_weight must be >= 0"):
+        EmbodiSteerConfig(aux_target_weight=-1.0)
+    assert EmbodiSteerPolicy(_config(aux_target_weight=1.0)).aux_head.linear.out_features == 6
     cfg = _config(aux_object_weight=1.0)
     cfg.input_features = {  # a state policy: object poses as input, no camera
         "observation.state": PolicyFeature(type=FeatureType.STATE, shape=(7,)),
