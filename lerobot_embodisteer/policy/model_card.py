@@ -149,6 +149,14 @@ def _deployment_section(config: EmbodiSteerConfig) -> list[str]:
         f"- **Deployment:** {deploy}",
         f"- **Steering method:** `{st.method}`; **arm:** `{st.robot or 'none'}`; **scene:** `{st.scene or 'from observation'}`",
         f"- **Horizon / executed steps / inference steps:** {c.horizon} / {c.n_action_steps} / {c.num_inference_steps}",
+        *(
+            [
+                f"- **Observation window:** the episode's first observation, then the {c.n_obs_steps} latest "
+                "(`episode_start_memory`: call `policy.reset()` at every episode start)"
+            ]
+            if c.episode_start_memory
+            else []
+        ),
         "",
         "```bash",
         install_line(),

@@ -299,7 +299,7 @@ class EmbodiSteerPolicy(DiffusionPolicy):
             batch[OBS_IMAGES] = torch.stack([batch[k] for k in self.config.image_features], dim=-4)
         self._queues = populate_queues(self._queues, batch)
         if self.config.memory_steps and self._episode_start is None:
-            self._episode_start = {k: batch[k] for k in self._queues if k != ACTION and k in batch}
+            self._episode_start = {k: batch[k].clone() for k in self._queues if k != ACTION and k in batch}
         if len(self._queues[ACTION]) == 0:
             actions = self.predict_action_chunk(batch, noise=noise)
             self._queues[ACTION].extend(actions.transpose(0, 1))

@@ -141,6 +141,7 @@ def test_lerobot_train_writes_a_checkpoint_that_remembers(reach_dataset, tmp_pat
     )
     ckpt = out / "checkpoints" / "last" / "pretrained_model"
     assert json.loads((ckpt / "config.json").read_text())["episode_start_memory"] is True
+    assert "the episode's first observation, then the 2 latest" in (ckpt / "README.md").read_text()
     weights = load_file(ckpt / "model.safetensors")
     assert torch.isfinite(weights["state_codec.mem_pos_min"]).all()
     policy = EmbodiSteerPolicy.from_pretrained(ckpt).eval()
