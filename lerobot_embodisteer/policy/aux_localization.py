@@ -1,7 +1,9 @@
 """Training-only auxiliary loss of a wrist-image policy (`policy.aux_object_weight`): a linear head on the image
 encoders' features predicts where the object is from the gripper, the object's position in the EE frame of the
 same observation step, read from the simulator's `observation.environment_state` that the demos record. With
-`policy.aux_target_weight` the head also predicts the task's target (environment_state[7:10]) the same way.
+`policy.aux_target_weight` the head also predicts the task's target (environment_state[7:10]) the same way: on
+every step, or with `policy.episode_start_memory` on the remembered first frame only (it always shows the target;
+later frames often do not, and asking the features for what the frame does not show degrades the object's).
 
 Why: the encoder can localize the object (a probe regressing that position from one frame reaches 0.3 cm), but
 the diffusion loss alone does not teach it within a CPU budget, and the policy closes the gripper where the object
@@ -42,9 +44,12 @@ class ObjectLocalizationHead(nn.Module):
     """Linear map from one observation step's image features (all cameras) to the object's EE-frame position
     (with_target: then the target's)."""
 
-    def __init__(self, feature_dim: int, with_target: bool = False) -> None:
+    def __init__(self, feature_dim: int, with_target: bool = False, target_steps: int | None = None) -> None:
         super().__init__()
         self.with_target = with_target
+        self.target_steps = (
+            target_steps  # the leading observation steps the target is predicted on (None: all)
+        )
         self.linear = nn.Linear(feature_dim, 6 if with_target else 3)
         self._captured: list[Tensor] = []
 
@@ -85,5 +90,6 @@ class ObjectLocalizationHead(nn.Module):
         obj = nn.functional.mse_loss(pred[..., :3], object_in_ee_frame(states, env) / _POSITION_SCALE_M)
         if not self.with_target:
             return obj, None
-        tgt = object_in_ee_frame(states, env, _TARGET_COLUMN) / _POSITION_SCALE_M
-        return obj, nn.functional.mse_loss(pred[..., 3:], tgt)
+        steps = slice(None, self.target_steps)
+        tgt = object_in_ee_frame(states[:, steps], env[:, steps], _TARGET_COLUMN) / _POSITION_SCALE_M
+        return obj, nn.functional.mse_loss(pred[:, steps, 3:], tgt)

@@ -91,8 +91,9 @@ class EmbodiSteerConfig(DiffusionConfig):
     # simulator's demos record it). The inputs stay as `input_keys` says; inference never reads it. 0 = off.
     aux_object_weight: float = 0.0
     # Training only, image policies: weight of the same loss for the task's target (the place slot, the mug's
-    # coaster: environment_state[7:10]) in the EE frame, which teaches the encoder to read where the target is in
-    # the frames that show it (with episode_start_memory, the first one). 0 = off.
+    # dispenser: environment_state[7:10]) in the EE frame, which teaches the encoder to read where the target is:
+    # on every step, or with episode_start_memory on the remembered first frame only (it always shows the target).
+    # 0 = off.
     aux_target_weight: float = 0.0
     # Also condition on the episode's first observation (cameras and EE state), kept by the policy from reset():
     # a target seen in the first wrist frame stays known after the grasp takes it out of view. Training reads each

@@ -67,6 +67,20 @@ def test_the_target_head_reads_the_target_pose_columns():
     head._captured = [torch.rand(2, 4)]
     obj, tgt = head.loss({"observation.state": state, "observation.environment_state": env}, n_obs=2)
     assert obj.item() == pytest.approx(0.0, abs=1e-10) and tgt.item() == pytest.approx(4 / 3, rel=1e-5)
+    # With a remembered episode start the target is asked of that first step only: a wrong target on the later
+    # step costs nothing, a wrong one on the first step does.
+    first_only = ObjectLocalizationHead(4, with_target=True, target_steps=1)
+    first_only.load_state_dict(head.state_dict())
+    env[..., 8] -= 0.1
+    later = env.clone()
+    later[:, 1, 8] += 0.1
+    first_only._captured = [torch.rand(2, 4)]
+    _, tgt = first_only.loss({"observation.state": state, "observation.environment_state": later}, n_obs=2)
+    assert tgt.item() == pytest.approx(0.0, abs=1e-10)
+    later[:, 0, 8] += 0.1
+    first_only._captured = [torch.rand(2, 4)]
+    _, tgt = first_only.loss({"observation.state": state, "observation.environment_state": later}, n_obs=2)
+    assert tgt.item() == pytest.approx(4 / 3, rel=1e-5)
     head._captured = [torch.rand(2, 4)]
     with pytest.raises(ValueError, match=r"aux_target_weight > 0 needs the target's xyz .* it is 3-D"):
         head.loss({"observation.state": state, "observation.environment_state": env[..., :3]}, n_obs=2)
@@ -99,6 +113,9 @@ def test_off_by_default_and_bad_settings_name_the_field():
     with pytest.raises(ValueError, match="policy.aux_target_weight must be >= 0"):
         EmbodiSteerConfig(aux_target_weight=-1.0)
     assert EmbodiSteerPolicy(_config(aux_target_weight=1.0)).aux_head.linear.out_features == 6
+    assert EmbodiSteerPolicy(_config(aux_target_weight=1.0)).aux_head.target_steps is None
+    remembering = EmbodiSteerPolicy(_config(aux_target_weight=1.0, episode_start_memory=True))
+    assert remembering.aux_head.target_steps == 1
     cfg = _config(aux_object_weight=1.0)
     cfg.input_features = {  # a state policy: object poses as input, no camera
         "observation.state": PolicyFeature(type=FeatureType.STATE, shape=(7,)),
