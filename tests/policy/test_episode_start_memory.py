@@ -148,3 +148,28 @@ def test_lerobot_train_writes_a_checkpoint_that_remembers(reach_dataset, tmp_pat
     assert policy.config.cond_obs_steps == 3
     action = policy.select_action(_obs(0.0))
     assert action.shape == (2, 7) and torch.isfinite(action).all()
+
+
+def test_inference_sees_what_training_saw_for_the_same_frame(reach_dataset):
+    # The conditioning of frame t as the data loader builds it (LeRobot's windows) equals the one select_action
+    # builds after playing the episode's frames 0..t from reset().
+    policy = _policy(reach_dataset)
+    meta = LeRobotDatasetMetadata("local/synthetic_reach", root=reach_dataset)
+    windows = LeRobotDataset(
+        "local/synthetic_reach",
+        root=reach_dataset,
+        delta_timestamps=resolve_delta_timestamps(policy.config, meta),
+    )
+    frames = LeRobotDataset("local/synthetic_reach", root=reach_dataset)
+    seen = []
+    sample = policy.sample_chunk
+    policy.sample_chunk = lambda batch, **kw: seen.append(batch) or sample(batch, **kw)
+    t = 40 + 23  # frame 23 of the second episode
+    policy.reset()
+    for i in range(40, t + 1):
+        policy.select_action({k: frames[i][k][None] for k in (STATE, ENV)})
+    item = windows[t]
+    with torch.no_grad():
+        trained = policy.global_conditioning({k: item[k][None] for k in (STATE, ENV)})
+        deployed = policy.global_conditioning(seen[-1])
+    torch.testing.assert_close(deployed, trained, rtol=0, atol=0)
