@@ -14,9 +14,14 @@ WRIST = "observation.images.wrist"
 
 @pytest.mark.slow  # a full CLI pipeline with an image encoder: `pytest -m slow`
 @pytest.mark.parametrize(
-    ("frames", "encoder", "aux"), [("video", "resnet", 0.0), ("image", "small_conv", 1.0)]
+    ("frames", "encoder", "aux", "memory"),
+    [
+        ("video", "resnet", 0.0, False),
+        ("image", "small_conv", 1.0, False),
+        ("image", "small_conv", 1.0, True),
+    ],
 )
-def test_wrist_image_policy_trains_without_object_poses_and_evaluates(tmp_path, frames, encoder, aux):
+def test_wrist_image_policy_trains_without_object_poses_and_evaluates(tmp_path, frames, encoder, aux, memory):
     from lerobot_embodisteer.data.collect import collect_demos
     from lerobot_embodisteer.eval.runner import evaluate
 
@@ -38,6 +43,9 @@ def test_wrist_image_policy_trains_without_object_poses_and_evaluates(tmp_path, 
             f"--policy.image_encoder={encoder}",
             # The auxiliary loss reads the object poses the demos record, which are not a policy input.
             f"--policy.aux_object_weight={aux}",
+            # The remembered first frame is also where the target's position is asked for.
+            f"--policy.episode_start_memory={str(memory).lower()}",
+            f"--policy.aux_target_weight={aux if memory else 0.0}",
             "--dataset.repo_id=local/lever_img",
             f"--dataset.root={tmp_path / 'demos'}",
             "--steps=3",
@@ -54,6 +62,7 @@ def test_wrist_image_policy_trains_without_object_poses_and_evaluates(tmp_path, 
     feats = config["input_features"]
     assert sorted(feats) == [WRIST, "observation.state"] and feats[WRIST]["shape"] == [3, 32, 32]
     assert config["use_group_norm"] is True and config["image_encoder"] == encoder
+    assert config["episode_start_memory"] is memory
     with safe_open(ckpt / "model.safetensors", "pt") as f:
         assert ("aux_head.linear.weight" in set(f.keys())) == (aux > 0)
     # The evaluation turns on the wrist camera the checkpoint needs; the env's object poses go unused. (The
