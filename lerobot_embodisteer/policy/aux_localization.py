@@ -47,9 +47,8 @@ class ObjectLocalizationHead(nn.Module):
     def __init__(self, feature_dim: int, with_target: bool = False, target_steps: int | None = None) -> None:
         super().__init__()
         self.with_target = with_target
-        self.target_steps = (
-            target_steps  # the leading observation steps the target is predicted on (None: all)
-        )
+        # The leading observation steps the target is predicted on (None: all).
+        self.target_steps = target_steps
         self.linear = nn.Linear(feature_dim, 6 if with_target else 3)
         self._captured: list[Tensor] = []
 

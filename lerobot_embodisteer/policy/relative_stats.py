@@ -68,9 +68,9 @@ def relative_ranges(
     first = 1 if action_source == "future_state" else 0
     act_idx = _window(ep, np.arange(first, first + horizon))
     obs_idx = _window(ep, np.arange(1 - n_obs_steps, 1))
-    start_idx = np.searchsorted(ep, ep, side="left")[:, None]  # each frame's episode start
-    if memory_steps:
-        obs_idx = np.concatenate([start_idx, obs_idx], axis=1)  # the policy's conditioning window
+    if memory_steps:  # the policy's conditioning window leads with each frame's episode start
+        start_idx = np.searchsorted(ep, ep, side="left")[:, None]
+        obs_idx = np.concatenate([start_idx, obs_idx], axis=1)
     rot = axis_angle_to_matrix(torch.from_numpy(state[:, 3:6])).numpy()  # (N, 3, 3)
     rot_t = rot.transpose(0, 2, 1)
 
@@ -82,7 +82,7 @@ def relative_ranges(
     obs_rel = rel(state[obs_idx[:, memory_steps:], :3])
     ranges = {}
     if memory_steps:
-        mem_rel = rel(state[start_idx, :3]).reshape(-1, 3)
+        mem_rel = rel(state[obs_idx[:, :memory_steps], :3]).reshape(-1, 3)
         ranges["mem_pos_min"], ranges["mem_pos_max"] = mem_rel.min(0), mem_rel.max(0)
     if env_state:
         env = data[OBS_ENV_STATE]
