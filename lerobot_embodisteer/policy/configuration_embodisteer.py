@@ -292,15 +292,10 @@ class EmbodiSteerConfig(DiffusionConfig):
         return self.memory_steps + self.n_obs_steps
 
     @property
-    def observation_offsets(self) -> list[int]:
-        """Frame offsets of the conditioning steps (EPISODE_START_OFFSET reads the episode's first frame)."""
-        return [EPISODE_START_OFFSET] * self.memory_steps + list(range(1 - self.n_obs_steps, 1))
-
-    @property
     def observation_delta_indices(self) -> list:
-        """The observation history (cameras, environment state, ...): the episode start if remembered, then the
-        n_obs_steps latest frames."""
-        return self.observation_offsets
+        """The observation history (cameras, environment state, ...): the episode start if remembered
+        (EPISODE_START_OFFSET), then the n_obs_steps latest frames."""
+        return [EPISODE_START_OFFSET] * self.memory_steps + list(range(1 - self.n_obs_steps, 1))
 
     @property
     def state_observation_delta_indices(self) -> list:
@@ -308,7 +303,7 @@ class EmbodiSteerConfig(DiffusionConfig):
 
         Only the state gets the future frames: a camera would otherwise decode horizon frames it never uses."""
         extra = self.horizon if self.action_source == "future_state" else 0
-        return self.observation_offsets + list(range(1, 1 + extra))
+        return self.observation_delta_indices + list(range(1, 1 + extra))
 
     @property
     def action_delta_indices(self) -> list | None:

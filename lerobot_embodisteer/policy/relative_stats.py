@@ -14,6 +14,7 @@ import torch
 from lerobot.utils.constants import ACTION, OBS_ENV_STATE, OBS_STATE
 
 from lerobot_embodisteer.geometry.poses import axis_angle_to_matrix
+from lerobot_embodisteer.policy.configuration_embodisteer import EPISODE_START_OFFSET
 
 __all__ = ["read_episode_columns", "relative_ranges"]
 
@@ -67,10 +68,9 @@ def relative_ranges(
     ep = data["episode_index"]
     first = 1 if action_source == "future_state" else 0
     act_idx = _window(ep, np.arange(first, first + horizon))
-    obs_idx = _window(ep, np.arange(1 - n_obs_steps, 1))
-    if memory_steps:  # the policy's conditioning window leads with each frame's episode start
-        start_idx = np.searchsorted(ep, ep, side="left")[:, None]
-        obs_idx = np.concatenate([start_idx, obs_idx], axis=1)
+    # The policy's conditioning window: the remembered episode start (clamped to frame 0, as LeRobot clamps it), then
+    # the history.
+    obs_idx = _window(ep, np.array([EPISODE_START_OFFSET] * memory_steps + list(range(1 - n_obs_steps, 1))))
     rot = axis_angle_to_matrix(torch.from_numpy(state[:, 3:6])).numpy()  # (N, 3, 3)
     rot_t = rot.transpose(0, 2, 1)
 
