@@ -5,7 +5,8 @@ For every episode it prints the outcome, the stage reached (from the staged rewa
 and carried 0.4-0.8, placed >= 0.8), and at the end of the episode the object's xy distance to its target, its
 height and its uprightness (z of its z axis), the mean / max TCP error of the arm's IK solutions (m, `ee` mode), the
 mean distance between the TCP reached and the one commanded, and how abruptly the commanded TCP moves (95th
-percentile of its second difference per step, m). The last line is a JSON summary.
+percentile of its second difference per step, m); for a policy with `policy.target_memory`, how far the target it
+read from the first frame lies from the true one. The last line is a JSON summary.
 
     python scripts/failure_stages.py --task mug --checkpoint CKPT --episodes 50 --seed 1000
     python scripts/failure_stages.py --task mug --checkpoint CKPT --robot panda --method joint --episodes 20 --seed 0
@@ -35,13 +36,14 @@ class FinalState(EpisodeHook):
     """Episode hook keeping each env's last environment_state, the IK errors and the commanded TCP positions."""
 
     def __init__(self) -> None:
+        self.first: dict[int, np.ndarray] = {}  # environment_state at reset (where the target is)
         self.last: dict[int, np.ndarray] = {}
         self.ik_errors: dict[int, list[float]] = {}
         self.commanded: dict[int, list[np.ndarray]] = {}  # TCP position each step's action asks for
         self.lag: dict[int, list[float]] = {}  # |reached TCP - commanded TCP| after the step (m)
 
     def on_reset(self, i, env, obs, info) -> None:
-        self.last[i] = obs["environment_state"]
+        self.first[i] = self.last[i] = obs["environment_state"]
         self.ik_errors[i], self.commanded[i], self.lag[i] = [], [], []
 
     def on_step(self, i, env, tr) -> None:
@@ -60,6 +62,23 @@ class FinalState(EpisodeHook):
         """95th percentile of the commanded TCP's second difference per step (m): how abruptly targets change."""
         c = np.asarray(self.commanded[i])
         return float(np.percentile(np.linalg.norm(np.diff(c, 2, axis=0), axis=1), 95)) if len(c) > 2 else 0.0
+
+
+def _reading_errors(policy, i: int, env_state: np.ndarray) -> dict:
+    """policy.target_memory: how far env i's remembered target lies from the true one (position, cm; yaw modulo
+    the target's symmetry, deg); {} for a policy that remembers none."""
+    world = getattr(policy, "_target_world", None)
+    if world is None:
+        return {}
+    w = world[i].double().cpu().numpy()
+    row = {"target_read_error_cm": round(100 * float(np.linalg.norm(w[:3] - env_state[7:10])), 2)}
+    k = policy.config.target_yaw_symmetry
+    if k:
+        qw, qz = env_state[10], env_state[13]
+        true = k * 2 * np.arctan2(qz, qw)  # the target turns about z only
+        diff = (np.arctan2(w[4], w[3]) - true + np.pi) % (2 * np.pi) - np.pi
+        row["target_read_yaw_error_deg"] = round(float(np.degrees(abs(diff) / k)), 2)
+    return row
 
 
 def _stage(rec) -> str:
@@ -108,6 +127,11 @@ def main() -> None:
                 "failed_upright_fraction": float(np.mean([r["object_up"] > 0.95 for r in fails]))
                 if fails
                 else None,
+                **{
+                    f"{key}_median": float(np.median([r[key] for r in rows]))
+                    for key in ("target_read_error_cm", "target_read_yaw_error_deg")
+                    if rows and key in rows[0]
+                },
                 "command_jerk_p95_m_median": {
                     k: float(np.median([r["command_jerk_p95_m"] for r in group]))
                     for k, group in groups.items()
@@ -148,6 +172,7 @@ def _rollouts(args: FailureStagesArgs, method: str) -> list[dict]:
                 "ik_error_max_m": round(float(np.max(hook.ik_errors[i])), 5),
                 "tcp_lag_mean_m": round(float(np.mean(hook.lag[i])), 4),
                 "command_jerk_p95_m": round(hook.jerkiness(i), 4),
+                **_reading_errors(runner.policy, i, hook.first[i]),
             }
             rows.append(row)
             print(json.dumps(row), flush=True)

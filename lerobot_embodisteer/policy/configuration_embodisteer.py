@@ -99,6 +99,20 @@ class EmbodiSteerConfig(DiffusionConfig):
     # a target seen in the first wrist frame stays known after the grasp takes it out of view. Training reads each
     # sample's episode start the same way (frame 0 joins the observation window).
     episode_start_memory: bool = False
+    # Image policies: condition on the task's target as a separate localizer reads it from the episode's first wrist
+    # frame (its position, and its yaw modulo target_yaw_symmetry), kept from reset() and moved into the frame of
+    # the latest EE pose at every chunk, instead of the first frame's image features (which the U-Net keyed whole
+    # episodes on, `results/training.md`). Training supervises the localizer with, and conditions the U-Net on, the
+    # demos' target pose (observation.environment_state[7:14]) plus target_memory_noise_*; inference reads only the
+    # cameras and the EE state.
+    target_memory: bool = False
+    # target_memory: the target's rotational symmetry about the vertical (its yaw is remembered as cos/sin of
+    # k * yaw): 4 for a square slot, 1 for a target with one heading, 0 = position only.
+    target_yaw_symmetry: int = 0
+    # target_memory, training only: std of the Gaussian noise added to the demos' target before it conditions the
+    # U-Net's position (m), so that the policy tolerates the localizer's error at inference.
+    target_memory_noise_m: float = 0.005
+    target_memory_noise_rad: float = 0.05  # target_memory, training only: the same for the target's yaw (rad)
     # The wrist camera's vertical field of view (deg) the training images were rendered with; the benchmark env
     # renders its wrist camera with it (`embodisteer collect --wrist_fovy` records it in the dataset).
     wrist_fovy: float = WRIST_FOVY_DEG
@@ -178,6 +192,23 @@ class EmbodiSteerConfig(DiffusionConfig):
                 "policy.episode_start_memory=true needs a policy trained with it; a wrapped stock checkpoint "
                 f"(policy.action_layout={self.action_layout!r}) conditions on its own observation window only"
             )
+        if self.target_memory and self.episode_start_memory:
+            raise ValueError(
+                "policy.target_memory and policy.episode_start_memory both remember the episode start; set one: "
+                "target_memory keeps the target the first frame shows, episode_start_memory the whole observation"
+            )
+        if self.target_memory and self.is_absolute:
+            raise ValueError(
+                "policy.target_memory=true needs a policy trained with it; a wrapped stock checkpoint "
+                f"(policy.action_layout={self.action_layout!r}) conditions on its own observation window only"
+            )
+        if self.target_yaw_symmetry < 0:
+            raise ValueError(
+                f"policy.target_yaw_symmetry must be >= 0 (0 = position only), got {self.target_yaw_symmetry}"
+            )
+        for name in ("target_memory_noise_m", "target_memory_noise_rad"):
+            if not getattr(self, name) >= 0:
+                raise ValueError(f"policy.{name} must be >= 0, got {getattr(self, name)}")
         self.wrist_fovy = check_wrist_fovy(self.wrist_fovy, "policy.wrist_fovy")
         if self.action_source not in ACTION_SOURCES:
             raise ValueError(
@@ -283,8 +314,13 @@ class EmbodiSteerConfig(DiffusionConfig):
 
     @property
     def memory_steps(self) -> int:
-        """Observation steps held from the episode's start (1 with episode_start_memory, else 0)."""
+        """Observation steps from the episode's start that the U-Net conditions on (1 with episode_start_memory)."""
         return int(self.episode_start_memory)
+
+    @property
+    def start_steps(self) -> int:
+        """Frames the observation window holds from the episode's start (episode_start_memory or target_memory)."""
+        return int(self.episode_start_memory or self.target_memory)
 
     @property
     def cond_obs_steps(self) -> int:
@@ -295,7 +331,7 @@ class EmbodiSteerConfig(DiffusionConfig):
     def observation_delta_indices(self) -> list:
         """The observation history (cameras, environment state, ...): the episode start if remembered
         (EPISODE_START_OFFSET), then the n_obs_steps latest frames."""
-        return [EPISODE_START_OFFSET] * self.memory_steps + list(range(1 - self.n_obs_steps, 1))
+        return [EPISODE_START_OFFSET] * self.start_steps + list(range(1 - self.n_obs_steps, 1))
 
     @property
     def state_observation_delta_indices(self) -> list:
@@ -329,6 +365,11 @@ class EmbodiSteerConfig(DiffusionConfig):
                     f"policy.{name}={getattr(self, name)} trains the image encoder, but the policy has no image "
                     f"input: list a camera in policy.input_keys or set policy.{name}=0"
                 )
+        if self.target_memory and not self.image_features:
+            raise ValueError(
+                "policy.target_memory=true reads the target from the first camera frame, but the policy has no "
+                "image input: list a camera in policy.input_keys or set policy.target_memory=false"
+            )
         env = self.env_state_feature
         if self.env_state_conditioning == "relative" and (env is None or env.shape != (ENV_STATE_DIM,)):
             raise ValueError(

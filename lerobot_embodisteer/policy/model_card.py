@@ -157,6 +157,15 @@ def _deployment_section(config: EmbodiSteerConfig) -> list[str]:
             if c.episode_start_memory
             else []
         ),
+        *(
+            [
+                "- **Remembered target:** read from the episode's first camera frame by the checkpoint's localizer "
+                f"(position{f', yaw modulo {360 // c.target_yaw_symmetry} deg' if c.target_yaw_symmetry else ''}; "
+                "`target_memory`: call `policy.reset()` at every episode start)"
+            ]
+            if c.target_memory
+            else []
+        ),
         "",
         "```bash",
         install_line(),

@@ -9,18 +9,20 @@ The guidance is closed form, so it runs under lerobot-eval's `torch.inference_mo
 from __future__ import annotations
 
 import copy
+import itertools
 import json
 import logging
 from collections import deque
+from collections.abc import Iterator
 from pathlib import Path
 
 import torch
 from lerobot.configs.types import FeatureType, PolicyFeature
-from lerobot.policies.diffusion.modeling_diffusion import DiffusionModel, DiffusionPolicy
+from lerobot.policies.diffusion.modeling_diffusion import DiffusionPolicy
 from lerobot.policies.pretrained import PreTrainedPolicy
 from lerobot.policies.utils import populate_queues
 from lerobot.utils.constants import ACTION, OBS_ENV_STATE, OBS_IMAGES, OBS_STATE
-from torch import Tensor
+from torch import Tensor, nn
 
 from lerobot_embodisteer.embodiment.robot import Embodiment, load_embodiment
 from lerobot_embodisteer.geometry.distance import Obstacles
@@ -41,6 +43,14 @@ from lerobot_embodisteer.policy.representation import (
     state_pose,
 )
 from lerobot_embodisteer.policy.small_encoder import rgb_encoders, use_small_encoder
+from lerobot_embodisteer.policy.target_memory import (
+    TARGET_COND_KEY,
+    TARGET_MEMORY_LOSS_KEY,
+    TargetConditionedDiffusion,
+    TargetLocalizer,
+    split_episode_start,
+    target_cond_dim,
+)
 from lerobot_embodisteer.scene.obstacles import (
     DEFAULT_D_SAFE,
     Scene,
@@ -99,7 +109,8 @@ class EmbodiSteerPolicy(DiffusionPolicy):
             self.state_codec = StateCodec(config.memory_steps)
         # Only policies that condition on relative object poses carry env_codec.* buffers (older checkpoints load).
         self.env_codec = EnvStateCodec() if config.env_state_conditioning == "relative" else None
-        self.diffusion = DiffusionModel(_inner_config(config))
+        extra_cond = target_cond_dim(config.target_yaw_symmetry) if config.target_memory else 0
+        self.diffusion = TargetConditionedDiffusion(_inner_config(config), extra_cond)
         if config.image_features and config.image_encoder == "small_conv":
             use_small_encoder(self.diffusion, config)
         # Only policies trained with the auxiliary loss carry aux_head.* weights (others load as they are).
@@ -112,6 +123,8 @@ class EmbodiSteerPolicy(DiffusionPolicy):
             if config.aux_object_weight > 0 or config.aux_target_weight > 0
             else None
         )
+        # Only policies that remember the target carry target_localizer.* weights (others load as they are).
+        self.target_localizer = TargetLocalizer(config) if config.target_memory else None
         if dataset_meta is not None:
             self.fit_relative_stats(Path(dataset_meta.root))
         self._embodiment: Embodiment | None = None
@@ -195,6 +208,8 @@ class EmbodiSteerPolicy(DiffusionPolicy):
         self._queues[ACTION] = deque(maxlen=self.config.n_action_steps)
         # episode_start_memory: the first observation after reset, per queued key ((B, ...) each)
         self._episode_start: dict[str, Tensor] | None = None
+        # target_memory: the world-frame target read from the first observation after reset, (B, 3 [+ 2])
+        self._target_world: Tensor | None = None
 
     def _clear_actions(self) -> None:
         if getattr(self, "_queues", None) and ACTION in self._queues:
@@ -220,6 +235,12 @@ class EmbodiSteerPolicy(DiffusionPolicy):
         (Path(save_directory) / "README.md").write_text(self.model_card())
 
     # ----- training -----------------------------------------------------------------------------------------
+    def get_optim_params(self) -> Iterator[nn.Parameter]:
+        """What LeRobot's optimizer preset trains: the diffusion model, and the auxiliary head and the target
+        localizer where the policy has them (DiffusionPolicy's own preset would leave both at their random init)."""
+        extra = [m for m in (self.aux_head, self.target_localizer) if m is not None]
+        return itertools.chain(self.diffusion.parameters(), *(m.parameters() for m in extra))
+
     def _check_ready(self) -> None:
         self.action_codec.check_ready()
         self.state_codec.check_ready()
@@ -257,15 +278,22 @@ class EmbodiSteerPolicy(DiffusionPolicy):
             )
         elif self.config.env_state_feature:
             inner[OBS_ENV_STATE] = batch[OBS_ENV_STATE][:, :n_obs]
+        if TARGET_COND_KEY in batch:
+            inner[TARGET_COND_KEY] = batch[TARGET_COND_KEY]
         return inner
 
     def forward(self, batch: dict[str, Tensor]) -> tuple[Tensor, dict[str, float] | None]:
         """Diffusion loss on UMI-relative actions w.r.t. the latest observed pose (+ the auxiliary loss, if set)."""
         self._check_ready()
         n_obs, h = self.config.cond_obs_steps, self.config.horizon
-        states = batch[OBS_STATE]
         if self.config.is_absolute:
             raise RuntimeError("a wrapped stock checkpoint (absolute action layout) is inference-only")
+        start = None
+        if (
+            self.target_localizer is not None
+        ):  # the window's first frame is the episode start, for the target only
+            batch, start = split_episode_start(batch, (OBS_STATE, OBS_ENV_STATE, *self.config.image_features))
+        states = batch[OBS_STATE]
         if self.config.action_source == "future_state":
             target = states[:, n_obs : n_obs + h]
             pad = batch[f"{OBS_STATE}_is_pad"][:, n_obs : n_obs + h]
@@ -278,16 +306,28 @@ class EmbodiSteerPolicy(DiffusionPolicy):
         inner = self._inner_obs(batch, n_obs)
         inner[ACTION] = self.action_codec.encode(p0, r0, pos, rot, grip)
         inner["action_is_pad"] = pad
+        info: dict[str, float] = {}
+        if start is not None:
+            inner[TARGET_COND_KEY] = self.target_localizer.training_conditioning(
+                start[OBS_ENV_STATE], states[:, n_obs - 1]
+            )
         if self.aux_head is None:
-            return self.diffusion.compute_loss(inner), None
-        with self.aux_head.capture(rgb_encoders(self.diffusion)):
             loss = self.diffusion.compute_loss(inner)
-        aux, aux_target = self.aux_head.loss(batch, n_obs)
-        loss = loss + self.config.aux_object_weight * aux
-        if aux_target is None:
-            return loss, {AUX_LOSS_KEY: aux.item()}
-        loss = loss + self.config.aux_target_weight * aux_target
-        return loss, {AUX_LOSS_KEY: aux.item(), AUX_TARGET_LOSS_KEY: aux_target.item()}
+        else:
+            with self.aux_head.capture(rgb_encoders(self.diffusion)):
+                loss = self.diffusion.compute_loss(inner)
+            aux, aux_target = self.aux_head.loss(batch, n_obs)
+            loss = loss + self.config.aux_object_weight * aux
+            info[AUX_LOSS_KEY] = aux.item()
+            if aux_target is not None:
+                loss = loss + self.config.aux_target_weight * aux_target
+                info[AUX_TARGET_LOSS_KEY] = aux_target.item()
+        if start is not None:
+            images = torch.stack([start[k] for k in self.config.image_features], 1)
+            located = self.target_localizer.loss(images, start[OBS_STATE], start[OBS_ENV_STATE])
+            loss = loss + located
+            info[TARGET_MEMORY_LOSS_KEY] = located.item()
+        return loss, info or None
 
     # ----- inference ----------------------------------------------------------------------------------------
     @torch.no_grad()
@@ -301,6 +341,8 @@ class EmbodiSteerPolicy(DiffusionPolicy):
         self._queues = populate_queues(self._queues, batch)
         if self.config.memory_steps and self._episode_start is None:
             self._episode_start = {k: batch[k].clone() for k in self._queues if k != ACTION and k in batch}
+        if self.target_localizer is not None and self._target_world is None:
+            self._target_world = self.target_localizer.locate(batch[OBS_IMAGES], batch[OBS_STATE])
         if len(self._queues[ACTION]) == 0:
             actions = self.predict_action_chunk(batch, noise=noise)
             self._queues[ACTION].extend(actions.transpose(0, 1))
@@ -438,6 +480,15 @@ class EmbodiSteerPolicy(DiffusionPolicy):
                     k: torch.cat([start[k].unsqueeze(1), v], 1) if k in start else v for k, v in batch.items()
                 }
             batch.update(extra)
+        if self.target_localizer is not None:
+            if self._target_world is None:
+                raise RuntimeError(
+                    "policy.target_memory=true: no target is remembered; call select_action (after reset()) so "
+                    "that the policy reads it from the episode's first frame"
+                )
+            batch[TARGET_COND_KEY] = self.target_localizer.conditioning(
+                self._target_world, batch[OBS_STATE][:, -1]
+            )
         res = self.sample_chunk(batch, noise=noise)
         self.last_result = res
         self.last_info = res.info

@@ -12,7 +12,7 @@ from torch import nn
 
 from lerobot_embodisteer.policy.configuration_embodisteer import EmbodiSteerConfig
 
-__all__ = ["rgb_encoders", "small_conv_backbone", "use_small_encoder"]
+__all__ = ["rgb_encoders", "small_conv_backbone", "swap_to_small_conv", "use_small_encoder"]
 
 
 def small_conv_backbone(in_channels: int, width: int) -> nn.Sequential:
@@ -37,12 +37,17 @@ def rgb_encoders(diffusion: nn.Module) -> list[nn.Module]:
 
 def use_small_encoder(diffusion: nn.Module, config: EmbodiSteerConfig) -> None:
     """Swap the backbone of every RGB encoder of a LeRobot `DiffusionModel` for `small_conv_backbone`."""
+    for enc in rgb_encoders(diffusion):
+        swap_to_small_conv(enc, config)
+
+
+def swap_to_small_conv(enc: nn.Module, config: EmbodiSteerConfig) -> None:
+    """Give one LeRobot `DiffusionRgbEncoder` the `small_conv_backbone` and a spatial softmax sized for its map."""
     from lerobot.policies.diffusion.modeling_diffusion import SpatialSoftmax
     from lerobot.policies.utils import get_output_shape
 
     shape = next(iter(config.image_features.values())).shape
     h_w = config.crop_shape or config.resize_shape or shape[1:]
-    for enc in rgb_encoders(diffusion):
-        enc.backbone = small_conv_backbone(shape[0], config.small_conv_width)
-        feature_map = get_output_shape(enc.backbone, (1, shape[0], *h_w))[1:]
-        enc.pool = SpatialSoftmax(feature_map, num_kp=config.spatial_softmax_num_keypoints)
+    enc.backbone = small_conv_backbone(shape[0], config.small_conv_width)
+    feature_map = get_output_shape(enc.backbone, (1, shape[0], *h_w))[1:]
+    enc.pool = SpatialSoftmax(feature_map, num_kp=config.spatial_softmax_num_keypoints)
