@@ -16,6 +16,7 @@ tolerates the localizer's error; inference reads only the cameras and the EE sta
 from __future__ import annotations
 
 import torch
+from lerobot.policies.diffusion.configuration_diffusion import DiffusionConfig
 from lerobot.policies.diffusion.modeling_diffusion import (
     DiffusionConditionalUnet1d,
     DiffusionModel,
@@ -185,7 +186,7 @@ class TargetConditionedDiffusion(DiffusionModel):
     """LeRobot's DiffusionModel whose U-Net also receives `extra_cond_dim` numbers (batch[TARGET_COND_KEY]) after
     the observation features; with extra_cond_dim = 0 it is LeRobot's model unchanged."""
 
-    def __init__(self, config, extra_cond_dim: int = 0) -> None:
+    def __init__(self, config: DiffusionConfig, extra_cond_dim: int = 0) -> None:
         super().__init__(config)
         self.extra_cond_dim = extra_cond_dim
         if extra_cond_dim:

@@ -14,15 +14,18 @@ WRIST = "observation.images.wrist"
 
 @pytest.mark.slow  # a full CLI pipeline with an image encoder: `pytest -m slow`
 @pytest.mark.parametrize(
-    ("frames", "encoder", "aux", "memory"),
+    ("frames", "encoder", "aux", "target_memory"),
     [
         ("video", "resnet", 0.0, False),
         ("image", "small_conv", 1.0, False),
+        # episode_start_memory's lerobot-train checkpoint is tested in the default set
+        # (tests/policy/test_episode_start_memory.py); here the target memory, end to end.
         ("image", "small_conv", 1.0, True),
-        ("image", "small_conv", 1.0, "target"),
     ],
 )
-def test_wrist_image_policy_trains_without_object_poses_and_evaluates(tmp_path, frames, encoder, aux, memory):
+def test_wrist_image_policy_trains_without_object_poses_and_evaluates(
+    tmp_path, frames, encoder, aux, target_memory
+):
     from lerobot_embodisteer.data.collect import collect_demos
     from lerobot_embodisteer.eval.runner import evaluate
 
@@ -44,11 +47,8 @@ def test_wrist_image_policy_trains_without_object_poses_and_evaluates(tmp_path, 
             f"--policy.image_encoder={encoder}",
             # The auxiliary loss reads the object poses the demos record, which are not a policy input.
             f"--policy.aux_object_weight={aux}",
-            # The remembered first frame is also where the target's position is asked for.
-            f"--policy.episode_start_memory={str(memory is True).lower()}",
-            f"--policy.aux_target_weight={aux if memory is True else 0.0}",
-            # Or only the target's pose read from that frame (the lever's handle, one heading).
-            f"--policy.target_memory={str(memory == 'target').lower()}",
+            # The target's pose read from the episode's first frame (the lever's handle, one heading).
+            f"--policy.target_memory={str(target_memory).lower()}",
             "--policy.target_yaw_symmetry=1",
             "--dataset.repo_id=local/lever_img",
             f"--dataset.root={tmp_path / 'demos'}",
@@ -66,12 +66,11 @@ def test_wrist_image_policy_trains_without_object_poses_and_evaluates(tmp_path, 
     feats = config["input_features"]
     assert sorted(feats) == [WRIST, "observation.state"] and feats[WRIST]["shape"] == [3, 32, 32]
     assert config["use_group_norm"] is True and config["image_encoder"] == encoder
-    assert config["episode_start_memory"] is (memory is True)
-    assert config["target_memory"] is (memory == "target")
+    assert config["target_memory"] is target_memory
     with safe_open(ckpt / "model.safetensors", "pt") as f:
         names = set(f.keys())
     assert ("aux_head.linear.weight" in names) == (aux > 0)
-    assert any(k.startswith("target_localizer.") for k in names) == (memory == "target")
+    assert any(k.startswith("target_localizer.") for k in names) == target_memory
     # The evaluation turns on the wrist camera the checkpoint needs; the env's object poses go unused. (The
     # observation queue holds the cameras stacked: inference once failed on it while training worked.)
     rows = evaluate(
