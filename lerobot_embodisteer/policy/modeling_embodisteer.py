@@ -283,15 +283,15 @@ class EmbodiSteerPolicy(DiffusionPolicy):
         return inner
 
     def forward(self, batch: dict[str, Tensor]) -> tuple[Tensor, dict[str, float] | None]:
-        """Diffusion loss on UMI-relative actions w.r.t. the latest observed pose (+ the auxiliary loss, if set)."""
+        """Diffusion loss on UMI-relative actions w.r.t. the latest observed pose (+ the auxiliary losses and the
+        target localizer's, if set)."""
         self._check_ready()
         n_obs, h = self.config.cond_obs_steps, self.config.horizon
         if self.config.is_absolute:
             raise RuntimeError("a wrapped stock checkpoint (absolute action layout) is inference-only")
         start = None
-        if (
-            self.target_localizer is not None
-        ):  # the window's first frame is the episode start, for the target only
+        # target_memory: the window's first frame is the episode start; only the localizer reads it.
+        if self.target_localizer is not None:
             batch, start = split_episode_start(batch, (OBS_STATE, OBS_ENV_STATE, *self.config.image_features))
         states = batch[OBS_STATE]
         if self.config.action_source == "future_state":
@@ -486,9 +486,8 @@ class EmbodiSteerPolicy(DiffusionPolicy):
                     "policy.target_memory=true: no target is remembered; call select_action (after reset()) so "
                     "that the policy reads it from the episode's first frame"
                 )
-            batch[TARGET_COND_KEY] = self.target_localizer.conditioning(
-                self._target_world, batch[OBS_STATE][:, -1]
-            )
+            remembered = self.target_localizer.conditioning(self._target_world, batch[OBS_STATE][:, -1])
+            batch = {**batch, TARGET_COND_KEY: remembered}  # the caller's dict stays as given
         res = self.sample_chunk(batch, noise=noise)
         self.last_result = res
         self.last_info = res.info
