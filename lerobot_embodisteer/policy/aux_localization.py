@@ -20,14 +20,13 @@ import torch
 from lerobot.utils.constants import OBS_ENV_STATE, OBS_STATE
 from torch import Tensor, nn
 
+from lerobot_embodisteer.policy.configuration_embodisteer import TARGET_POSE_COLUMN
 from lerobot_embodisteer.policy.representation import state_pose
 
 __all__ = ["AUX_LOSS_KEY", "AUX_TARGET_LOSS_KEY", "ObjectLocalizationHead", "object_in_ee_frame"]
 
 AUX_LOSS_KEY = "aux_object_loss"  # the training log's name of the unweighted auxiliary loss
 AUX_TARGET_LOSS_KEY = "aux_target_loss"  # the same for the target's position (policy.aux_target_weight)
-# Where the target's xyz starts in the simulator's 14-D environment_state (object pose, then target pose).
-_TARGET_COLUMN = 7
 # Targets are divided by this (m) so that they are of order one, as the normalised diffusion targets are.
 _POSITION_SCALE_M = 0.05
 
@@ -79,10 +78,10 @@ class ObjectLocalizationHead(nn.Module):
         # Each encoder saw (B * n_obs) frames of its camera, in (b s) order.
         feats = torch.cat([f.reshape(b, n_obs, -1) for f in self._captured], dim=-1)
         states, env = batch[OBS_STATE][:, :n_obs], batch[OBS_ENV_STATE][:, :n_obs]
-        if self.with_target and env.shape[-1] < _TARGET_COLUMN + 3:
+        if self.with_target and env.shape[-1] < TARGET_POSE_COLUMN + 3:
             raise ValueError(
-                f"policy.aux_target_weight > 0 needs the target's xyz at {OBS_ENV_STATE}[{_TARGET_COLUMN}:"
-                f"{_TARGET_COLUMN + 3}] (the simulator's 14-D object + target poses); it is {env.shape[-1]}-D"
+                f"policy.aux_target_weight > 0 needs the target's xyz at {OBS_ENV_STATE}[{TARGET_POSE_COLUMN}:"
+                f"{TARGET_POSE_COLUMN + 3}] (the simulator's 14-D object + target poses); it is {env.shape[-1]}-D"
             )
         pred = self.linear(feats)  # in units of _POSITION_SCALE_M
         self._captured = []
@@ -90,5 +89,5 @@ class ObjectLocalizationHead(nn.Module):
         if not self.with_target:
             return obj, None
         steps = slice(None, self.target_steps)
-        tgt = object_in_ee_frame(states[:, steps], env[:, steps], _TARGET_COLUMN) / _POSITION_SCALE_M
+        tgt = object_in_ee_frame(states[:, steps], env[:, steps], TARGET_POSE_COLUMN) / _POSITION_SCALE_M
         return obj, nn.functional.mse_loss(pred[:, steps, 3:], tgt)

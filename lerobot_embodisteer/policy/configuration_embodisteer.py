@@ -26,6 +26,7 @@ __all__ = [
     "STATE_CONDITIONINGS",
     "ENV_STATE_CONDITIONINGS",
     "ENV_STATE_DIM",
+    "TARGET_POSE_COLUMN",
     "ACTION_LAYOUTS",
     "IMAGE_ENCODERS",
     "EPISODE_START_OFFSET",
@@ -55,6 +56,7 @@ NormMode = Literal[NORM_MODES]
 ImageEncoder = Literal[IMAGE_ENCODERS]
 # observation.environment_state of the simulator's tasks: object pose then target pose, [xyz, quaternion wxyz] each.
 ENV_STATE_DIM = 14
+TARGET_POSE_COLUMN = 7  # where the target's pose starts in that layout
 # Frame offset that stands for "the episode's first frame": LeRobot clamps every window to its own episode, so an
 # offset longer than any episode reads frame 0 (and marks it padded, which the policy ignores).
 EPISODE_START_OFFSET = -1_000_000

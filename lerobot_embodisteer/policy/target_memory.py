@@ -26,7 +26,7 @@ from lerobot.utils.constants import OBS_ENV_STATE
 from torch import Tensor, nn
 
 from lerobot_embodisteer.geometry.poses import quat_wxyz_to_matrix
-from lerobot_embodisteer.policy.configuration_embodisteer import EmbodiSteerConfig
+from lerobot_embodisteer.policy.configuration_embodisteer import TARGET_POSE_COLUMN, EmbodiSteerConfig
 from lerobot_embodisteer.policy.representation import state_pose
 from lerobot_embodisteer.policy.small_encoder import swap_to_small_conv
 
@@ -44,8 +44,6 @@ __all__ = [
 # The inner batch key of the remembered target in the latest EE frame, (B, target_cond_dim).
 TARGET_COND_KEY = "observation.target_memory"
 TARGET_MEMORY_LOSS_KEY = "target_memory_loss"  # the training log's name of the localizer's loss
-# Where the target's pose [xyz, quaternion wxyz] sits in the simulator's 14-D environment_state.
-_TARGET_COLUMN = 7
 # The localizer predicts positions in units of this (m), of order one within the wrist view.
 _READ_SCALE_M = 0.05
 # The U-Net receives positions in units of this (m): the table's targets lie within about 2 units of the gripper.
@@ -150,16 +148,16 @@ class TargetLocalizer(nn.Module):
 
     def demo_target(self, env: Tensor) -> tuple[Tensor, Tensor | None]:
         """(B, 14) environment states -> the demos' world target position (B, 3) and [cos, sin] of k*yaw (or None)."""
-        if env.shape[-1] < _TARGET_COLUMN + 7:
+        if env.shape[-1] < TARGET_POSE_COLUMN + 7:
             raise ValueError(
                 "policy.target_memory=true trains on the target's pose at observation.environment_state"
-                f"[{_TARGET_COLUMN}:{_TARGET_COLUMN + 7}] (the simulator's 14-D object + target poses); it is "
+                f"[{TARGET_POSE_COLUMN}:{TARGET_POSE_COLUMN + 7}] (the simulator's 14-D object + target poses); it is "
                 f"{env.shape[-1]}-D"
             )
-        pos = env[..., _TARGET_COLUMN : _TARGET_COLUMN + 3]
+        pos = env[..., TARGET_POSE_COLUMN : TARGET_POSE_COLUMN + 3]
         if not self.k:
             return pos, None
-        yaw = yaw_of(quat_wxyz_to_matrix(env[..., _TARGET_COLUMN + 3 : _TARGET_COLUMN + 7]))
+        yaw = yaw_of(quat_wxyz_to_matrix(env[..., TARGET_POSE_COLUMN + 3 : TARGET_POSE_COLUMN + 7]))
         return pos, torch.stack([torch.cos(self.k * yaw), torch.sin(self.k * yaw)], -1)
 
     def loss(self, images: Tensor, state: Tensor, env: Tensor) -> Tensor:
