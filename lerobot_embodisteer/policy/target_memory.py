@@ -26,6 +26,7 @@ from lerobot.utils.constants import OBS_ENV_STATE
 from torch import Tensor, nn
 
 from lerobot_embodisteer.geometry.poses import quat_wxyz_to_matrix
+from lerobot_embodisteer.policy.aux_localization import object_in_ee_frame
 from lerobot_embodisteer.policy.configuration_embodisteer import TARGET_POSE_COLUMN, EmbodiSteerConfig
 from lerobot_embodisteer.policy.representation import state_pose
 from lerobot_embodisteer.policy.small_encoder import swap_to_small_conv
@@ -163,11 +164,10 @@ class TargetLocalizer(nn.Module):
     def loss(self, images: Tensor, state: Tensor, env: Tensor) -> Tensor:
         """Mean squared error of the reading of the first frames (B, N, C, H, W), taken at the EE states (B, 7),
         against the demos' target (B, 14 environment states) in the same units."""
-        pos, cs = self.demo_target(env)
-        p_ee, r_ee, _ = state_pose(state)
-        want = (r_ee.transpose(-1, -2) @ (pos - p_ee).unsqueeze(-1)).squeeze(-1) / _READ_SCALE_M
+        _, cs = self.demo_target(env)
+        want = object_in_ee_frame(state, env, TARGET_POSE_COLUMN) / _READ_SCALE_M
         if cs is not None:
-            want = torch.cat([want, _rotate(cs, -self.k * yaw_of(r_ee))], -1)
+            want = torch.cat([want, _rotate(cs, -self.k * yaw_of(state_pose(state)[1]))], -1)
         return nn.functional.mse_loss(self(images), want)
 
     def training_conditioning(self, env: Tensor, states: Tensor) -> Tensor:
