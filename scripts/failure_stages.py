@@ -66,7 +66,8 @@ class FinalState(EpisodeHook):
 
 def _reading_errors(policy, i: int, env_state: np.ndarray) -> dict:
     """policy.target_memory: how far env i's remembered target lies from the true one (position, cm; yaw modulo
-    the target's symmetry, deg); {} for a policy that remembers none."""
+    the target's symmetry, deg; the object's start with target_memory_object, cm); {} for a policy that remembers
+    none."""
     world = getattr(policy, "_target_world", None)
     if world is None:
         return {}
@@ -78,6 +79,8 @@ def _reading_errors(policy, i: int, env_state: np.ndarray) -> dict:
         true = k * 2 * np.arctan2(qz, qw)  # the target turns about z only
         diff = (np.arctan2(w[4], w[3]) - true + np.pi) % (2 * np.pi) - np.pi
         row["target_read_yaw_error_deg"] = round(float(np.degrees(abs(diff) / k)), 2)
+    if policy.config.target_memory_object:  # the object's start, read from the same first frame
+        row["object_read_error_cm"] = round(100 * float(np.linalg.norm(w[-3:] - env_state[0:3])), 2)
     return row
 
 

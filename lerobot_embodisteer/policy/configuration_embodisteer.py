@@ -111,6 +111,9 @@ class EmbodiSteerConfig(DiffusionConfig):
     # target_memory: the target's rotational symmetry about the vertical (its yaw is remembered as cos/sin of
     # k * yaw): 4 for a square slot, 1 for a target with one heading, 0 = position only.
     target_yaw_symmetry: int = 0
+    # target_memory: also remember the object's position at the episode start (observation.environment_state[0:3]),
+    # read by the same localizer from the same frame and given to the U-Net the same way: where to grasp.
+    target_memory_object: bool = False
     # target_memory, training only: std of the Gaussian noise added to the demos' target before it conditions the
     # U-Net's position (m), so that the policy tolerates the localizer's error at inference.
     target_memory_noise_m: float = 0.005
@@ -203,6 +206,11 @@ class EmbodiSteerConfig(DiffusionConfig):
             raise ValueError(
                 "policy.target_memory=true needs a policy trained with it; a wrapped stock checkpoint "
                 f"(policy.action_layout={self.action_layout!r}) conditions on its own observation window only"
+            )
+        if self.target_memory_object and not self.target_memory:
+            raise ValueError(
+                "policy.target_memory_object=true remembers the object next to the target: it needs "
+                "policy.target_memory=true"
             )
         if self.target_yaw_symmetry < 0:
             raise ValueError(

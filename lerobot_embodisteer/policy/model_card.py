@@ -160,7 +160,8 @@ def _deployment_section(config: EmbodiSteerConfig) -> list[str]:
         *(
             [
                 "- **Remembered target:** read from the episode's first camera frame by the checkpoint's localizer "
-                f"(position{f', yaw modulo {360 // c.target_yaw_symmetry} deg' if c.target_yaw_symmetry else ''}; "
+                f"(position{f', yaw modulo {360 // c.target_yaw_symmetry} deg' if c.target_yaw_symmetry else ''}"
+                f"{'; and the object where it starts' if c.target_memory_object else ''}; "
                 "`target_memory`: call `policy.reset()` at every episode start)"
             ]
             if c.target_memory

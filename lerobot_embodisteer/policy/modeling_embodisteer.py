@@ -109,7 +109,11 @@ class EmbodiSteerPolicy(DiffusionPolicy):
             self.state_codec = StateCodec(config.memory_steps)
         # Only policies that condition on relative object poses carry env_codec.* buffers (older checkpoints load).
         self.env_codec = EnvStateCodec() if config.env_state_conditioning == "relative" else None
-        extra_cond = target_cond_dim(config.target_yaw_symmetry) if config.target_memory else 0
+        extra_cond = (
+            target_cond_dim(config.target_yaw_symmetry, config.target_memory_object)
+            if config.target_memory
+            else 0
+        )
         self.diffusion = TargetConditionedDiffusion(_inner_config(config), extra_cond)
         if config.image_features and config.image_encoder == "small_conv":
             use_small_encoder(self.diffusion, config)

@@ -10,7 +10,9 @@ first frame's features followed a path keyed on it (`results/training.md`).
 
 Training supervises the localizer on the demos' target pose (observation.environment_state[7:14]) and conditions
 the U-Net on that pose plus Gaussian noise, so the U-Net learns from a correct target from the first step and
-tolerates the localizer's error; inference reads only the cameras and the EE state.
+tolerates the localizer's error; inference reads only the cameras and the EE state. With
+`policy.target_memory_object` the localizer also reads where the object stands at the start (environment_state
+[0:3]) and the U-Net receives that point the same way: where to grasp, as a number, next to where to place.
 """
 
 from __future__ import annotations
@@ -51,9 +53,10 @@ _READ_SCALE_M = 0.05
 _COND_SCALE_M = 0.25
 
 
-def target_cond_dim(yaw_symmetry: int) -> int:
-    """Size of the U-Net's extra conditioning: the position, then [cos, sin] of the k-fold yaw (k > 0)."""
-    return 3 + (2 if yaw_symmetry else 0)
+def target_cond_dim(yaw_symmetry: int, with_object: bool = False) -> int:
+    """Size of the U-Net's extra conditioning: the target's position, then [cos, sin] of its k-fold yaw (k > 0),
+    then the object's start position (with_object)."""
+    return 3 + (2 if yaw_symmetry else 0) + (3 if with_object else 0)
 
 
 def split_episode_start(
@@ -102,11 +105,13 @@ def target_in_frame(pos: Tensor, yaw_cs: Tensor | None, states: Tensor, k: int) 
 
 class TargetLocalizer(nn.Module):
     """The first frame's cameras -> the target's position in that frame's gripper frame (units of _READ_SCALE_M),
-    then [cos k*yaw, sin k*yaw] of its yaw relative to the gripper's heading (k = target_yaw_symmetry > 0)."""
+    then [cos k*yaw, sin k*yaw] of its yaw relative to the gripper's heading (k = target_yaw_symmetry > 0), then
+    (target_memory_object) the object's position in the same frame."""
 
     def __init__(self, config: EmbodiSteerConfig) -> None:
         super().__init__()
         self.k = config.target_yaw_symmetry
+        self.with_object = config.target_memory_object
         self.noise_m = config.target_memory_noise_m
         self.noise_rad = config.target_memory_noise_rad
         self.encoder = DiffusionRgbEncoder(config)
@@ -116,36 +121,42 @@ class TargetLocalizer(nn.Module):
         self.head = nn.Sequential(
             nn.Linear(self.encoder.feature_dim * n_cameras, 256),
             nn.Mish(),
-            nn.Linear(256, target_cond_dim(self.k)),
+            nn.Linear(256, target_cond_dim(self.k, self.with_object)),
         )
 
     @property
     def cond_dim(self) -> int:
-        """Size of the U-Net's extra conditioning: position, then the k-fold yaw if any."""
-        return target_cond_dim(self.k)
+        """Size of the U-Net's extra conditioning: position, the k-fold yaw if any, the object if remembered."""
+        return target_cond_dim(self.k, self.with_object)
 
     def forward(self, images: Tensor) -> Tensor:
-        """(B, N cameras, C, H, W) -> (B, 3 [+ 2]) readings in the frame of the gripper that took them."""
+        """(B, N cameras, C, H, W) -> (B, cond_dim) readings in the frame of the gripper that took them."""
         b = images.shape[0]
         return self.head(self.encoder(images.flatten(0, 1)).reshape(b, -1))
 
-    def _split(self, reading: Tensor, state: Tensor) -> tuple[Tensor, Tensor | None]:
-        # A reading in the gripper frame of `state` -> world position and [cos, sin] of the world k-fold yaw.
-        p_ee, r_ee, _ = state_pose(state)
-        pos = p_ee + (r_ee @ (reading[..., :3] * _READ_SCALE_M).unsqueeze(-1)).squeeze(-1)
-        if not self.k:
-            return pos, None
-        cs = nn.functional.normalize(reading[..., 3:5], dim=-1, eps=1e-6)
-        return pos, _rotate(cs, self.k * yaw_of(r_ee))
-
     def locate(self, images: Tensor, state: Tensor) -> Tensor:
-        """The first frame's cameras (B, N, C, H, W) and EE state (B, 7) -> the world-frame target (B, 3 [+ 2])."""
-        pos, cs = self._split(self(images), state)
-        return pos if cs is None else torch.cat([pos, cs], -1)
+        """The first frame's cameras (B, N, C, H, W) and EE state (B, 7) -> the world-frame target (B, 3), its
+        k-fold yaw [cos, sin] (k > 0) and the object's start (with_object): (B, cond_dim)."""
+        reading = self(images)
+        p_ee, r_ee, _ = state_pose(state)
+
+        def world(local: Tensor) -> Tensor:  # a gripper-frame reading (units of _READ_SCALE_M) -> world (m)
+            return p_ee + (r_ee @ (local * _READ_SCALE_M).unsqueeze(-1)).squeeze(-1)
+
+        out = [world(reading[..., :3])]
+        if self.k:
+            cs = nn.functional.normalize(reading[..., 3:5], dim=-1, eps=1e-6)
+            out.append(_rotate(cs, self.k * yaw_of(r_ee)))
+        if self.with_object:
+            out.append(world(reading[..., -3:]))
+        return torch.cat(out, -1)
 
     def conditioning(self, world: Tensor, states: Tensor) -> Tensor:
-        """A `locate` result (B, 3 [+ 2]) -> the U-Net's conditioning in the frame of the latest states (B, 7)."""
-        return target_in_frame(world[..., :3], world[..., 3:5] if self.k else None, states, self.k)
+        """A `locate` result (B, cond_dim) -> the U-Net's conditioning in the frame of the latest states (B, 7)."""
+        cond = target_in_frame(world[..., :3], world[..., 3:5] if self.k else None, states, self.k)
+        if not self.with_object:
+            return cond
+        return torch.cat([cond, target_in_frame(world[..., -3:], None, states, 0)], -1)
 
     def demo_target(self, env: Tensor) -> tuple[Tensor, Tensor | None]:
         """(B, 14) environment states -> the demos' world target position (B, 3) and [cos, sin] of k*yaw (or None)."""
@@ -163,21 +174,27 @@ class TargetLocalizer(nn.Module):
 
     def loss(self, images: Tensor, state: Tensor, env: Tensor) -> Tensor:
         """Mean squared error of the reading of the first frames (B, N, C, H, W), taken at the EE states (B, 7),
-        against the demos' target (B, 14 environment states) in the same units."""
+        against the demos' target (and object) of the same frames (B, 14 environment states), in the same units."""
         _, cs = self.demo_target(env)
-        want = object_in_ee_frame(state, env, TARGET_POSE_COLUMN) / _READ_SCALE_M
+        want = [object_in_ee_frame(state, env, TARGET_POSE_COLUMN) / _READ_SCALE_M]
         if cs is not None:
-            want = torch.cat([want, _rotate(cs, -self.k * yaw_of(state_pose(state)[1]))], -1)
-        return nn.functional.mse_loss(self(images), want)
+            want.append(_rotate(cs, -self.k * yaw_of(state_pose(state)[1])))
+        if self.with_object:
+            want.append(object_in_ee_frame(state, env) / _READ_SCALE_M)
+        return nn.functional.mse_loss(self(images), torch.cat(want, -1))
 
     def training_conditioning(self, env: Tensor, states: Tensor) -> Tensor:
-        """The demos' target (B, 14 environment states) plus the configured noise, in the frame of the latest
-        states (B, 7): what the U-Net trains on in place of the localizer's reading."""
+        """The demos' target (and object) at the episode start (B, 14 environment states) plus the configured
+        noise, in the frame of the latest states (B, 7): what the U-Net trains on in place of the reading."""
         pos, cs = self.demo_target(env)
         pos = pos + self.noise_m * torch.randn_like(pos)
         if cs is not None:
             cs = _rotate(cs, self.k * self.noise_rad * torch.randn_like(cs[..., 0]))
-        return target_in_frame(pos, cs, states, self.k)
+        cond = target_in_frame(pos, cs, states, self.k)
+        if not self.with_object:
+            return cond
+        obj = env[..., 0:3] + self.noise_m * torch.randn_like(pos)
+        return torch.cat([cond, target_in_frame(obj, None, states, 0)], -1)
 
 
 class TargetConditionedDiffusion(DiffusionModel):

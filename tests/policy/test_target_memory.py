@@ -56,6 +56,7 @@ def _down_state(rng: np.random.Generator) -> np.ndarray:
 
 def _env(rng: np.random.Generator, yaw: float) -> np.ndarray:
     env = np.zeros(14)
+    env[0:3] = [rng.uniform(0.3, 0.6), rng.uniform(-0.3, 0.3), 0.02]  # the object
     env[3] = 1.0
     env[7:10] = [rng.uniform(0.3, 0.6), rng.uniform(-0.3, 0.3), 0.0]
     env[10:14] = [math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2)]  # about world z, wxyz
@@ -85,16 +86,23 @@ class _Exact(TargetLocalizer):
         return self.reading
 
 
-@pytest.mark.parametrize("k", [0, 4])
-def test_a_perfect_reading_gives_the_training_conditioning(k):
-    loc = _Exact(_config(target_yaw_symmetry=k, target_memory_noise_m=0.0, target_memory_noise_rad=0.0))
+@pytest.mark.parametrize(("k", "with_object"), [(0, False), (4, False), (4, True)])
+def test_a_perfect_reading_gives_the_training_conditioning(k, with_object):
+    loc = _Exact(
+        _config(
+            target_yaw_symmetry=k,
+            target_memory_object=with_object,
+            target_memory_noise_m=0.0,
+            target_memory_noise_rad=0.0,
+        )
+    )
     rng = np.random.default_rng(1)
     start = torch.tensor(np.stack([_down_state(rng) for _ in range(5)]), dtype=torch.float32)
     later = torch.tensor(np.stack([_down_state(rng) for _ in range(5)]), dtype=torch.float32)
     env = torch.tensor(np.stack([_env(rng, rng.uniform(-0.7, 0.7)) for _ in range(5)]), dtype=torch.float32)
     images = torch.rand(5, 1, 3, 32, 32)
     # The reading that makes the localizer's loss zero is the perfect one.
-    loc.reading = torch.zeros(5, 3 + (2 if k else 0), requires_grad=True)
+    loc.reading = torch.zeros(5, 3 + (2 if k else 0) + (3 if with_object else 0), requires_grad=True)
     opt = torch.optim.LBFGS([loc.reading], max_iter=200, tolerance_grad=1e-12, tolerance_change=1e-15)
 
     def closure():
@@ -108,9 +116,24 @@ def test_a_perfect_reading_gives_the_training_conditioning(k):
     with torch.no_grad():
         world = loc.locate(images, start)
         torch.testing.assert_close(world[:, :3], env[:, 7:10], atol=1e-5, rtol=0)
+        if with_object:
+            torch.testing.assert_close(world[:, -3:], env[:, 0:3], atol=1e-5, rtol=0)
         torch.testing.assert_close(
             loc.conditioning(world, later), loc.training_conditioning(env, later), atol=1e-5, rtol=0
         )
+
+
+def test_the_remembered_object_is_its_start_in_the_latest_gripper_frame():
+    rng = np.random.default_rng(7)
+    loc = TargetLocalizer(
+        _config(target_yaw_symmetry=0, target_memory_object=True, target_memory_noise_m=0.0)
+    )
+    for _ in range(10):
+        s, env = _down_state(rng), _env(rng, 0.0)
+        r = _rodrigues(s[3:6])
+        want = np.concatenate([r.T @ (env[7:10] - s[:3]), r.T @ (env[0:3] - s[:3])]) / 0.25
+        got = loc.training_conditioning(torch.tensor(env[None]), torch.tensor(s[None]))
+        np.testing.assert_allclose(got[0].numpy(), want, atol=1e-9)
 
 
 def test_a_square_slot_turned_a_quarter_gives_the_same_conditioning():
@@ -222,6 +245,7 @@ def test_inference_reads_the_target_once_per_episode():
         ({"episode_start_memory": True}, "set one"),
         ({"target_yaw_symmetry": -1}, "target_yaw_symmetry must be >= 0"),
         ({"target_memory_noise_m": -0.1}, "target_memory_noise_m must be >= 0"),
+        ({"target_memory": False, "target_memory_object": True}, "needs policy.target_memory=true"),
     ],
 )
 def test_bad_settings_are_refused_by_name(kw, match):
@@ -273,3 +297,19 @@ def test_lerobots_optimizer_preset_trains_the_localizer_and_the_aux_head():
 def test_a_policy_without_heads_trains_the_diffusion_model_only():
     policy = _policy(target_memory=False)
     assert [id(p) for p in policy.get_optim_params()] == [id(p) for p in policy.diffusion.parameters()]
+
+
+def test_the_remembered_object_conditions_the_unet():
+    policy = _policy(target_memory_object=True).train()
+    assert policy.target_localizer.cond_dim == 8
+    batch = _train_batch(np.random.default_rng(8))
+    torch.manual_seed(0)
+    loss, info = policy(batch)
+    moved = dict(batch)
+    moved[ENV] = batch[ENV].clone()
+    moved[ENV][:, 0, 0] += 0.1  # the object's start only
+    torch.manual_seed(0)
+    loss2, info2 = policy(moved)
+    assert loss2.item() - info2[TARGET_MEMORY_LOSS_KEY] != pytest.approx(
+        loss.item() - info[TARGET_MEMORY_LOSS_KEY], rel=1e-6
+    )
