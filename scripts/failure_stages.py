@@ -97,12 +97,15 @@ class FailureStagesArgs:
 
     task: str  # place | lever | mug
     checkpoint: Path  # the policy's checkpoint folder
-    episodes: int = 50  # episodes (seeds from --seed), no obstacles
+    episodes: int = 50  # episodes (seeds from --seed)
     seed: int = 1000  # first seed
     batch: int = 10  # episodes run in lockstep
     n_action_steps: int = 4  # actions executed per chunk
     robot: str = "floating"  # floating or a registered arm
     method: str | None = None  # deployment method on an arm (default: none on the floating gripper, else ee)
+    obstacles: str = (
+        "none"  # none, or an obstacle setting of the benchmark (protocol: the task's paper layout)
+    )
 
 
 def main() -> None:
@@ -120,6 +123,7 @@ def main() -> None:
                 "task": args.task,
                 "robot": args.robot,
                 "method": method,
+                "obstacles": args.obstacles,
                 "checkpoint": str(args.checkpoint),
                 "episodes": len(rows),
                 "stages": stages,
@@ -132,7 +136,7 @@ def main() -> None:
                 else None,
                 **{
                     f"{key}_median": float(np.median([r[key] for r in rows]))
-                    for key in ("target_read_error_cm", "target_read_yaw_error_deg")
+                    for key in ("target_read_error_cm", "target_read_yaw_error_deg", "object_read_error_cm")
                     if rows and key in rows[0]
                 },
                 "command_jerk_p95_m_median": {
@@ -153,9 +157,10 @@ def _rollouts(args: FailureStagesArgs, method: str) -> list[dict]:
     runner = PolicyRunner(args.checkpoint, overrides=[f"--n_action_steps={args.n_action_steps}"])
     runner.configure(method, args.robot)
     envs = [
-        policy_env(args.task, args.robot, method, "none", runner.policy.config) for _ in range(args.batch)
+        policy_env(args.task, args.robot, method, args.obstacles, runner.policy.config)
+        for _ in range(args.batch)
     ]
-    labels = {"task": args.task, "robot": args.robot, "method": method, "obstacles": "none"}
+    labels = {"task": args.task, "robot": args.robot, "method": method, "obstacles": args.obstacles}
     rows = []
     for start in range(0, args.episodes, args.batch):
         seeds = list(range(args.seed + start, args.seed + min(start + args.batch, args.episodes)))
@@ -168,6 +173,7 @@ def _rollouts(args: FailureStagesArgs, method: str) -> list[dict]:
                 "stage": _stage(rec),
                 "max_reward": round(rec.max_reward, 3),
                 "steps": rec.steps,
+                "collision": bool(rec.collision),
                 "object_target_xy_m": round(float(np.linalg.norm(s[:2] - s[7:9])), 4),
                 "object_z_m": round(float(s[2]), 4),
                 "object_up": round(_up(s[3:7]), 3),
