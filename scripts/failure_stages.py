@@ -1,4 +1,4 @@
-"""Where a task policy fails, measured: per seed (no obstacles), with the final object pose, on the floating gripper
+"""Where a task policy fails, measured: per seed (no obstacles unless asked), with the final object pose, on the floating gripper
 or on an arm with a deployment method (`--robot panda --method ee`).
 
 For every episode it prints the outcome, the stage reached (from the staged reward: never grasped < 0.4, grasped
@@ -84,6 +84,27 @@ def _reading_errors(policy, i: int, env_state: np.ndarray) -> dict:
     return row
 
 
+# MuJoCo's default visual option draws geom groups 0-2 only; a geom moved to this group is not rendered.
+_HIDDEN_GROUP = 3
+# What an arm's scene has beyond the floating gripper's: the gripper's coupling to the flange, the arm's pedestal.
+_ARM_ONLY = ("arm/gripper/coupling", "pedestal")
+
+
+def hide_arm_links(model) -> int:
+    """Move the arm's visual geoms (bodies under `arm/` other than the gripper, and _ARM_ONLY) to a group no camera
+    draws; returns how many."""
+    import mujoco
+
+    n = 0
+    for g in range(model.ngeom):
+        body = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_BODY, int(model.geom_bodyid[g])) or ""
+        name = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_GEOM, g) or ""
+        if (body.startswith("arm/") and not body.startswith("arm/gripper/")) or name in _ARM_ONLY:
+            model.geom_group[g] = _HIDDEN_GROUP
+            n += 1
+    return n
+
+
 def _stage(rec) -> str:
     if rec.success:
         return "success"
@@ -103,9 +124,10 @@ class FailureStagesArgs:
     n_action_steps: int = 4  # actions executed per chunk
     robot: str = "floating"  # floating or a registered arm
     method: str | None = None  # deployment method on an arm (default: none on the floating gripper, else ee)
-    obstacles: str = (
-        "none"  # none, or an obstacle setting of the benchmark (protocol: the task's paper layout)
-    )
+    obstacles: str = "none"  # none, or a benchmark obstacle setting (protocol: the task's paper layout)
+    # Diagnosis on an arm: draw none of the arm's links, its pedestal and coupling (the floating gripper has none),
+    # so that its wrist camera sees what the floating gripper's does; contacts and physics are unchanged.
+    hide_arm: bool = False
 
 
 def main() -> None:
@@ -160,6 +182,9 @@ def _rollouts(args: FailureStagesArgs, method: str) -> list[dict]:
         policy_env(args.task, args.robot, method, args.obstacles, runner.policy.config)
         for _ in range(args.batch)
     ]
+    if args.hide_arm:
+        for env in envs:
+            hide_arm_links(env.unwrapped.model)
     labels = {"task": args.task, "robot": args.robot, "method": method, "obstacles": args.obstacles}
     rows = []
     for start in range(0, args.episodes, args.batch):
