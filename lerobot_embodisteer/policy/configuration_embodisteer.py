@@ -118,6 +118,11 @@ class EmbodiSteerConfig(DiffusionConfig):
     # U-Net's position (m), so that the policy tolerates the localizer's error at inference.
     target_memory_noise_m: float = 0.005
     target_memory_noise_rad: float = 0.05  # target_memory, training only: the same for the target's yaw (rad)
+    # Image policies: the bottom fraction of every camera frame's rows blanked (set to the dataset's mean) before any
+    # encoder and the target localizer see it, in training and at inference: where an arm's own links appear in a
+    # wide wrist view, which floating-gripper demos never show (0.45 covers them on the nine arms at 120 deg).
+    # 0 = off.
+    image_mask_bottom: float = 0.0
     # The wrist camera's vertical field of view (deg) the training images were rendered with; the benchmark env
     # renders its wrist camera with it (`embodisteer collect --wrist_fovy` records it in the dataset).
     wrist_fovy: float = WRIST_FOVY_DEG
@@ -215,6 +220,11 @@ class EmbodiSteerConfig(DiffusionConfig):
         if self.target_yaw_symmetry < 0:
             raise ValueError(
                 f"policy.target_yaw_symmetry must be >= 0 (0 = position only), got {self.target_yaw_symmetry}"
+            )
+        if not 0.0 <= self.image_mask_bottom < 1.0:
+            raise ValueError(
+                f"policy.image_mask_bottom must be in [0, 1) (the share of each frame's rows blanked from the "
+                f"bottom; 0 = off), got {self.image_mask_bottom}"
             )
         for name in ("target_memory_noise_m", "target_memory_noise_rad"):
             if not getattr(self, name) >= 0:
@@ -375,6 +385,11 @@ class EmbodiSteerConfig(DiffusionConfig):
                     f"policy.{name}={getattr(self, name)} trains the image encoder, but the policy has no image "
                     f"input: list a camera in policy.input_keys or set policy.{name}=0"
                 )
+        if self.image_mask_bottom and not self.image_features:
+            raise ValueError(
+                f"policy.image_mask_bottom={self.image_mask_bottom} blanks part of the camera frames, but the policy "
+                "has no image input: list a camera in policy.input_keys or set policy.image_mask_bottom=0"
+            )
         if self.target_memory and not self.image_features:
             raise ValueError(
                 "policy.target_memory=true reads the target from the first camera frame, but the policy has no "

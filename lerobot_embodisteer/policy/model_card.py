@@ -167,6 +167,14 @@ def _deployment_section(config: EmbodiSteerConfig) -> list[str]:
             if c.target_memory
             else []
         ),
+        *(
+            [
+                f"- **Camera mask:** the bottom {c.image_mask_bottom:.0%} of every camera frame's rows is blanked "
+                "(`image_mask_bottom`: where an arm's own links appear in a wide wrist view)"
+            ]
+            if c.image_mask_bottom
+            else []
+        ),
         "",
         "```bash",
         install_line(),

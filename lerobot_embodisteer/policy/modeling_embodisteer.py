@@ -33,6 +33,7 @@ from lerobot_embodisteer.policy.aux_localization import (
     ObjectLocalizationHead,
 )
 from lerobot_embodisteer.policy.configuration_embodisteer import STATE_DIM, EmbodiSteerConfig
+from lerobot_embodisteer.policy.image_mask import mask_bottom
 from lerobot_embodisteer.policy.inputs import joint_positions, validate_observation, with_points
 from lerobot_embodisteer.policy.relative_stats import relative_ranges
 from lerobot_embodisteer.policy.representation import (
@@ -276,6 +277,8 @@ class EmbodiSteerPolicy(DiffusionPolicy):
                 batch[k] if batch[k].ndim == 5 else batch[k].unsqueeze(1) for k in self.config.image_features
             ]
             inner[OBS_IMAGES] = torch.stack([x[:, :n_obs] for x in imgs], dim=-4)
+        if OBS_IMAGES in inner:
+            inner[OBS_IMAGES] = mask_bottom(inner[OBS_IMAGES], self.config.image_mask_bottom)
         if self.config.env_state_feature and self.env_codec is not None:
             inner[OBS_ENV_STATE] = self.env_codec.encode(
                 batch[OBS_ENV_STATE][:, :n_obs], batch[OBS_STATE][:, :n_obs]

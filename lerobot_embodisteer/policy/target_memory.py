@@ -30,6 +30,7 @@ from torch import Tensor, nn
 from lerobot_embodisteer.geometry.poses import quat_wxyz_to_matrix
 from lerobot_embodisteer.policy.aux_localization import object_in_ee_frame
 from lerobot_embodisteer.policy.configuration_embodisteer import TARGET_POSE_COLUMN, EmbodiSteerConfig
+from lerobot_embodisteer.policy.image_mask import mask_bottom
 from lerobot_embodisteer.policy.representation import state_pose
 from lerobot_embodisteer.policy.small_encoder import swap_to_small_conv
 
@@ -112,6 +113,7 @@ class TargetLocalizer(nn.Module):
         super().__init__()
         self.k = config.target_yaw_symmetry
         self.with_object = config.target_memory_object
+        self.mask_bottom = config.image_mask_bottom
         self.noise_m = config.target_memory_noise_m
         self.noise_rad = config.target_memory_noise_rad
         self.encoder = DiffusionRgbEncoder(config)
@@ -132,6 +134,7 @@ class TargetLocalizer(nn.Module):
     def forward(self, images: Tensor) -> Tensor:
         """(B, N cameras, C, H, W) -> (B, cond_dim) readings in the frame of the gripper that took them."""
         b = images.shape[0]
+        images = mask_bottom(images, self.mask_bottom)
         return self.head(self.encoder(images.flatten(0, 1)).reshape(b, -1))
 
     def locate(self, images: Tensor, state: Tensor) -> Tensor:
