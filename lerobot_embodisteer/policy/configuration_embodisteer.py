@@ -120,8 +120,8 @@ class EmbodiSteerConfig(DiffusionConfig):
     target_memory_noise_rad: float = 0.05  # target_memory, training only: the same for the target's yaw (rad)
     # Image policies: the bottom fraction of every camera frame's rows blanked (set to the dataset's mean) before any
     # encoder and the target localizer see it, in training and at inference: where an arm's own links appear in a
-    # wide wrist view, which floating-gripper demos never show (0.45 covers them on the nine arms at 120 deg).
-    # 0 = off.
+    # wide wrist view, which floating-gripper demos never show (at 120 deg they reach row 36 of 64: 0.45 covers
+    # them). 0 = off.
     image_mask_bottom: float = 0.0
     # The wrist camera's vertical field of view (deg) the training images were rendered with; the benchmark env
     # renders its wrist camera with it (`embodisteer collect --wrist_fovy` records it in the dataset).
