@@ -9,13 +9,12 @@ import math
 import numpy as np
 import pytest
 import torch
-from lerobot.configs.types import FeatureType, PolicyFeature
+from wrist_policy import ENV, STATE, WRIST, camera_less_config, wrist_config, wrist_policy
 
 from lerobot_embodisteer.policy import EmbodiSteerPolicy
 from lerobot_embodisteer.policy.configuration_embodisteer import EmbodiSteerConfig
 from lerobot_embodisteer.policy.image_mask import mask_bottom, masked_rows
 
-STATE, ENV, WRIST = "observation.state", "observation.environment_state", "observation.images.wrist"
 FRACTION = 0.45
 
 
@@ -32,27 +31,11 @@ def test_the_mask_blanks_the_bottom_rows_of_a_copy():
 
 
 def _config(**kw) -> EmbodiSteerConfig:
-    kw = {"target_memory": True, "image_mask_bottom": FRACTION, **kw}
-    cfg = EmbodiSteerConfig(
-        preset="tiny", image_encoder="small_conv", crop_shape=(28, 28), device="cpu", n_action_steps=1, **kw
-    )
-    cfg.input_features = {
-        STATE: PolicyFeature(type=FeatureType.STATE, shape=(7,)),
-        WRIST: PolicyFeature(type=FeatureType.VISUAL, shape=(3, 32, 32)),
-    }
-    cfg.output_features = {"action": PolicyFeature(type=FeatureType.ACTION, shape=(7,))}
-    cfg.validate_features()
-    return cfg
+    return wrist_config(**{"target_memory": True, "image_mask_bottom": FRACTION, "n_action_steps": 1, **kw})
 
 
 def _policy(**kw) -> EmbodiSteerPolicy:
-    policy = EmbodiSteerPolicy(_config(**kw))
-    policy.state_codec.set_stats(
-        {"obs_pos_min": [-0.02] * 3, "obs_pos_max": [0.02] * 3, "abs_pos_min": [0.2, -0.4, 0.0],
-         "abs_pos_max": [0.8, 0.4, 0.6], "grip_min": [0.0], "grip_max": [0.085]}
-    )  # fmt: skip
-    policy.action_codec.set_stats([-0.05] * 3, [0.05] * 3, [0.0], [0.085])
-    return policy
+    return wrist_policy(_config(**kw))
 
 
 def _state(rng: np.random.Generator) -> list[float]:
@@ -128,11 +111,5 @@ def test_a_mask_outside_zero_to_one_is_refused_by_name(value):
 
 
 def test_a_mask_without_a_camera_is_refused():
-    cfg = EmbodiSteerConfig(preset="tiny", image_mask_bottom=0.3, device="cpu")
-    cfg.input_features = {
-        STATE: PolicyFeature(type=FeatureType.STATE, shape=(7,)),
-        ENV: PolicyFeature(type=FeatureType.ENV, shape=(14,)),
-    }
-    cfg.output_features = {"action": PolicyFeature(type=FeatureType.ACTION, shape=(7,))}
     with pytest.raises(ValueError, match="no image input"):
-        cfg.validate_features()
+        camera_less_config(image_mask_bottom=0.3).validate_features()

@@ -9,7 +9,7 @@ import math
 import numpy as np
 import pytest
 import torch
-from lerobot.configs.types import FeatureType, PolicyFeature
+from wrist_policy import ENV, STATE, WRIST, camera_less_config, wrist_config, wrist_policy
 
 from lerobot_embodisteer.policy import EmbodiSteerPolicy
 from lerobot_embodisteer.policy.configuration_embodisteer import EPISODE_START_OFFSET, EmbodiSteerConfig
@@ -20,21 +20,9 @@ from lerobot_embodisteer.policy.target_memory import (
     target_in_frame,
 )
 
-STATE, ENV, WRIST = "observation.state", "observation.environment_state", "observation.images.wrist"
-
 
 def _config(**kw) -> EmbodiSteerConfig:
-    kw = {"target_memory": True, "target_yaw_symmetry": 4, **kw}
-    cfg = EmbodiSteerConfig(
-        preset="tiny", image_encoder="small_conv", crop_shape=(28, 28), device="cpu", **kw
-    )
-    cfg.input_features = {
-        STATE: PolicyFeature(type=FeatureType.STATE, shape=(7,)),
-        WRIST: PolicyFeature(type=FeatureType.VISUAL, shape=(3, 32, 32)),
-    }
-    cfg.output_features = {"action": PolicyFeature(type=FeatureType.ACTION, shape=(7,))}
-    cfg.validate_features()
-    return cfg
+    return wrist_config(**{"target_memory": True, "target_yaw_symmetry": 4, **kw})
 
 
 def _rodrigues(v: np.ndarray) -> np.ndarray:
@@ -152,13 +140,7 @@ def test_a_square_slot_turned_a_quarter_gives_the_same_conditioning():
 
 
 def _policy(**kw) -> EmbodiSteerPolicy:
-    policy = EmbodiSteerPolicy(_config(n_action_steps=1, **kw))
-    policy.state_codec.set_stats(
-        {"obs_pos_min": [-0.02] * 3, "obs_pos_max": [0.02] * 3, "abs_pos_min": [0.2, -0.4, 0.0],
-         "abs_pos_max": [0.8, 0.4, 0.6], "grip_min": [0.0], "grip_max": [0.085]}
-    )  # fmt: skip
-    policy.action_codec.set_stats([-0.05] * 3, [0.05] * 3, [0.0], [0.085])
-    return policy
+    return wrist_policy(_config(n_action_steps=1, **kw))
 
 
 def _train_batch(rng: np.random.Generator, b: int = 3) -> dict[str, torch.Tensor]:
@@ -254,14 +236,8 @@ def test_bad_settings_are_refused_by_name(kw, match):
 
 
 def test_a_policy_without_a_camera_is_refused():
-    cfg = EmbodiSteerConfig(preset="tiny", target_memory=True, device="cpu")
-    cfg.input_features = {
-        STATE: PolicyFeature(type=FeatureType.STATE, shape=(7,)),
-        ENV: PolicyFeature(type=FeatureType.ENV, shape=(14,)),
-    }
-    cfg.output_features = {"action": PolicyFeature(type=FeatureType.ACTION, shape=(7,))}
     with pytest.raises(ValueError, match="no image input"):
-        cfg.validate_features()
+        camera_less_config(target_memory=True).validate_features()
 
 
 def test_a_batch_without_the_target_pose_is_refused_by_name():
