@@ -26,7 +26,7 @@ import lerobot_embodisteer  # noqa: F401  (sets MUJOCO_GL before MuJoCo loads)
 from lerobot_embodisteer.sim.episode import EpisodeHook, run_episodes
 
 
-def _up(quat_wxyz: np.ndarray) -> float:
+def object_up(quat_wxyz: np.ndarray) -> float:
     """z component of the body's z axis (1 = upright)."""
     w, x, y, z = quat_wxyz
     return float(1.0 - 2.0 * (x * x + y * y))
@@ -201,7 +201,7 @@ def _rollouts(args: FailureStagesArgs, method: str) -> list[dict]:
                 "collision": bool(rec.collision),
                 "object_target_xy_m": round(float(np.linalg.norm(s[:2] - s[7:9])), 4),
                 "object_z_m": round(float(s[2]), 4),
-                "object_up": round(_up(s[3:7]), 3),
+                "object_up": round(object_up(s[3:7]), 3),
                 "ik_error_mean_m": round(float(np.mean(hook.ik_errors[i])), 5),
                 "ik_error_max_m": round(float(np.max(hook.ik_errors[i])), 5),
                 "tcp_lag_mean_m": round(float(np.mean(hook.lag[i])), 4),

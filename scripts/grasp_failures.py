@@ -28,6 +28,7 @@ from types import SimpleNamespace
 
 import mujoco
 import numpy as np
+from failure_stages import object_up
 
 from lerobot_embodisteer.sim.control import policy_env
 from lerobot_embodisteer.sim.episode import EpisodeHook, ExpertActor, run_episodes
@@ -80,11 +81,6 @@ def _quat_mat(q: np.ndarray) -> np.ndarray:
     out = np.zeros(9)
     mujoco.mju_quat2Mat(out, np.asarray(q, dtype=np.float64))
     return out.reshape(3, 3)
-
-
-def object_up(q: np.ndarray) -> float:
-    """The world-z component of the object's z axis (1: upright) from its quaternion wxyz."""
-    return float(_quat_mat(q)[2, 2])
 
 
 def _actor(checkpoint: str):
