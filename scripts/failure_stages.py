@@ -23,6 +23,7 @@ import numpy as np
 import torch
 
 import lerobot_embodisteer  # noqa: F401  (sets MUJOCO_GL before MuJoCo loads)
+from lerobot_embodisteer.sim.arm import ARM_PREFIX, GRIPPER_PREFIX
 from lerobot_embodisteer.sim.episode import EpisodeHook, run_episodes
 
 
@@ -87,7 +88,7 @@ def _reading_errors(policy, i: int, env_state: np.ndarray) -> dict:
 # MuJoCo's default visual option draws geom groups 0-2 only; a geom moved to this group is not rendered.
 _HIDDEN_GROUP = 3
 # What an arm's scene has beyond the floating gripper's: the gripper's coupling to the flange, the arm's pedestal.
-_ARM_ONLY = ("arm/gripper/coupling", "pedestal")
+_ARM_ONLY = (ARM_PREFIX + GRIPPER_PREFIX + "coupling", "pedestal")
 
 
 def hide_arm_links(model) -> int:
@@ -99,7 +100,8 @@ def hide_arm_links(model) -> int:
     for g in range(model.ngeom):
         body = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_BODY, int(model.geom_bodyid[g])) or ""
         name = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_GEOM, g) or ""
-        if (body.startswith("arm/") and not body.startswith("arm/gripper/")) or name in _ARM_ONLY:
+        arm_link = body.startswith(ARM_PREFIX) and not body.startswith(ARM_PREFIX + GRIPPER_PREFIX)
+        if arm_link or name in _ARM_ONLY:
             model.geom_group[g] = _HIDDEN_GROUP
             n += 1
     return n
