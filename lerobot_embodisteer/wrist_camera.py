@@ -12,10 +12,22 @@ import json
 import math
 from pathlib import Path
 
-__all__ = ["WRIST_CAMERA_FILE", "WRIST_FOVY_DEG", "check_wrist_fovy", "read_wrist_fovy", "write_wrist_fovy"]
+__all__ = [
+    "WRIST_CAMERA_FILE",
+    "WRIST_FOVY_DEG",
+    "WRIST_NEAR_M",
+    "check_wrist_fovy",
+    "read_wrist_fovy",
+    "write_wrist_fovy",
+]
 
 # Vertical field of view (deg) of the gripper's camera; the square image makes the horizontal one the same.
 WRIST_FOVY_DEG = 80.0
+# Near clipping plane of the wrist camera (m from the camera). MuJoCo's default is 0.01 x the model's extent, which
+# grows with the arm's model (5.6 cm for the floating gripper, Sawyer and UR5, 6.2-6.4 cm for Gen3, iiwa7, Panda and
+# Rizon4) and so cut more of the fingers from the view on some arms. It is fixed in metres at the floating gripper's
+# value, the one every wrist dataset here was rendered with (it clips the nearest 2.6 cm of each finger).
+WRIST_NEAR_M = 0.01 * 5.598385152773776
 # The range a pinhole camera can render (exclusive bounds, deg).
 _FOVY_RANGE = (1.0, 179.0)
 # Written by `embodisteer collect` next to LeRobot's own metadata: {"wrist_fovy": deg}.

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 
 import mujoco
 import numpy as np
@@ -14,11 +14,22 @@ Marker = tuple[Sequence[float], float, Sequence[float]]
 
 
 class Cameras:
-    """Renders a model's cameras; shadows and reflections off (cheaper, and a policy's image needs neither)."""
+    """Renders a model's cameras; shadows and reflections off (cheaper, and a policy's image needs neither).
 
-    def __init__(self, model: mujoco.MjModel) -> None:
+    `near_m` gives cameras a near clipping plane in metres; the others keep MuJoCo's, 0.01 x the model's extent.
+    """
+
+    def __init__(self, model: mujoco.MjModel, near_m: Mapping[str, float] | None = None) -> None:
         self.model = model
         self._renderers: dict[tuple[int, int], mujoco.Renderer] = {}
+        names = [model.camera(i).name for i in range(model.ncam)]
+        for c, m in (near_m or {}).items():
+            if c not in names:
+                raise ValueError(f"near_m names camera {c!r}; the model's cameras are {names}")
+            if not m > 0:
+                raise ValueError(f"near_m[{c!r}] must be a positive distance in metres, got {m!r}")
+        # MuJoCo stores the near plane as a fraction of the extent, for every camera of the model at once.
+        self._znear = {c: float(m) / float(model.stat.extent) for c, m in (near_m or {}).items()}
 
     def image(
         self, data: mujoco.MjData, camera: str, h: int, w: int, markers: Sequence[Marker] = ()
@@ -31,7 +42,16 @@ class Cameras:
             r.scene.flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = False
             self._renderers[key] = r
         r = self._renderers[key]
-        r.update_scene(data, camera=camera)
+        if camera in self._znear:
+            # The scene's frustum is read from the model here; the model's own value is restored for the others.
+            default = float(self.model.vis.map.znear)
+            self.model.vis.map.znear = self._znear[camera]
+            try:
+                r.update_scene(data, camera=camera)
+            finally:
+                self.model.vis.map.znear = default
+        else:
+            r.update_scene(data, camera=camera)
         for pos, radius, rgba in markers:
             if r.scene.ngeom >= r.scene.maxgeom:
                 break

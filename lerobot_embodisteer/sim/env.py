@@ -73,7 +73,7 @@ from lerobot_embodisteer.sim.world import (
     build_world,
     cuboids_near_robot,
 )
-from lerobot_embodisteer.wrist_camera import WRIST_FOVY_DEG, check_wrist_fovy
+from lerobot_embodisteer.wrist_camera import WRIST_FOVY_DEG, WRIST_NEAR_M, check_wrist_fovy
 
 __all__ = ["EmbodiSteerEnv", "CONTROL_HZ", "PHYSICS_DT"]
 
@@ -147,8 +147,10 @@ class EmbodiSteerEnv(gym.Env):
         self.embodiment = None if robot == FLOATING else sim_embodiment(robot, base_rule)
         self._build()
         # The compiled model's wrist camera takes the asked field of view (the gripper is built with the default).
-        self.model.cam_fovy[self.model.camera(self.world.gripper_prefix + WRIST_CAM).id] = self.wrist_fovy
-        self._cameras = Cameras(self.model)
+        wrist = self.world.gripper_prefix + WRIST_CAM
+        self.model.cam_fovy[self.model.camera(wrist).id] = self.wrist_fovy
+        # The same near plane on every arm, so the fingers look the same in every arm's wrist view.
+        self._cameras = Cameras(self.model, near_m={wrist: WRIST_NEAR_M})
         self._depth = (
             DepthSensor(self.model, depth or DepthSettings(), self.world.robot_geom)
             if obstacle_source == "depth"

@@ -1,5 +1,5 @@
-"""The wrist camera's field of view: the env renders with the one asked for, every option that sets it checks it,
-and a dataset's record reaches the training command."""
+"""The wrist camera: the env renders with the field of view asked for and with the same near plane on every arm,
+every option that sets the field of view checks it, and a dataset's record reaches the training command."""
 
 from __future__ import annotations
 
@@ -14,7 +14,7 @@ from lerobot_embodisteer.sim.env import EmbodiSteerEnv
 from lerobot_embodisteer.sim.gripper import WRIST_CAM
 from lerobot_embodisteer.sim.lerobot_env import EmbodiSteerEnvConfig
 from lerobot_embodisteer.sim.tasks.base import TASK_PREFIX
-from lerobot_embodisteer.wrist_camera import WRIST_FOVY_DEG, read_wrist_fovy, write_wrist_fovy
+from lerobot_embodisteer.wrist_camera import WRIST_FOVY_DEG, WRIST_NEAR_M, read_wrist_fovy, write_wrist_fovy
 
 
 def _block_pixels(fovy: float, size: int = 96) -> tuple[int, np.ndarray]:
@@ -133,3 +133,46 @@ def test_a_wrist_image_policy_refuses_another_field_of_view():
     cfg.input_features = {"observation.state": cfg.input_features["observation.state"]}
     check_wrist_camera(cfg, batch)  # a state policy does not read the camera
     assert "wrist_fovy" not in EmbodiSteerEnv("place").reset(seed=0)[0]  # no camera, no field of view
+
+
+def _finger_mask(env: EmbodiSteerEnv, size: int) -> np.ndarray:
+    """Where the fingers are in the floating gripper's wrist view (segmentation, MuJoCo's own near plane)."""
+    r = mujoco.Renderer(env.model, size, size)
+    r.enable_segmentation_rendering()
+    r.update_scene(env.data, camera=env.world.gripper_prefix + WRIST_CAM)
+    seg = r.render()[..., 0]
+    r.close()
+    fingers = [env.model.geom(env.world.gripper_prefix + f"finger_{s}").id for s in ("left", "right")]
+    return np.isin(seg, fingers)
+
+
+@pytest.mark.parametrize("robot", ["gen3_6dof", "panda"])
+def test_fingers_look_the_same_from_every_arm(robot):
+    # MuJoCo's near plane is 0.01 x the model's extent: 5.6 cm for the floating gripper's scene, 6.3 cm with a Gen3,
+    # whose camera then cut more of each finger. The wrist camera's near plane is fixed in metres instead.
+    size = 64
+    floating = EmbodiSteerEnv("place", image_size=size, wrist_fovy=120.0)
+    ref = floating.reset(seed=3)[0]["pixels"]["wrist"]
+    mask = _finger_mask(floating, size)
+    assert floating.model.vis.map.znear * floating.model.stat.extent == pytest.approx(WRIST_NEAR_M)
+    floating.close()
+    arm = EmbodiSteerEnv("place", robot=robot, control_mode="ee", image_size=size, wrist_fovy=120.0)
+    img = arm.reset(seed=3)[0]["pixels"]["wrist"]
+    assert arm.model.vis.map.znear * arm.model.stat.extent > WRIST_NEAR_M + 0.005  # the default would differ
+    assert arm.model.vis.map.znear == np.float32(0.01)  # the depth and scene cameras keep MuJoCo's plane
+    arm.close()
+    assert mask.sum() > 50  # 86 of 4096 pixels at reset
+    np.testing.assert_array_equal(img[mask], ref[mask])
+
+
+def test_near_plane_option_is_checked():
+    from lerobot_embodisteer.sim.cameras import Cameras
+
+    env = EmbodiSteerEnv("place", image_size=16)
+    wrist = env.world.gripper_prefix + WRIST_CAM
+    with pytest.raises(ValueError, match=r"near_m names camera 'no_such_camera'; the model's cameras are \["):
+        Cameras(env.model, near_m={"no_such_camera": 0.05})
+    for bad in (0.0, -1.0, float("nan")):
+        with pytest.raises(ValueError, match=r"must be a positive distance in metres"):
+            Cameras(env.model, near_m={wrist: bad})
+    env.close()
