@@ -2,7 +2,7 @@
 or on an arm with a deployment method (`--robot panda --method ee`).
 
 For every episode it prints the outcome, the stage reached (from the staged reward: never grasped < 0.4, grasped
-and carried 0.4-0.8, placed >= 0.8), and at the end of the episode the object's xy distance to its target, its
+and carried 0.4-0.8, placed >= 0.8), and at the end of the episode the object's xy distance to its target and to its start, its
 height and its uprightness (z of its z axis), the mean / max TCP error of the arm's IK solutions (m, `ee` mode), the
 mean distance between the TCP reached and the one commanded, and how abruptly the commanded TCP moves (95th
 percentile of its second difference per step, m); for a policy with `policy.target_memory`, how far the target it
@@ -202,6 +202,7 @@ def _rollouts(args: FailureStagesArgs, method: str) -> list[dict]:
                 "steps": rec.steps,
                 "collision": bool(rec.collision),
                 "object_target_xy_m": round(float(np.linalg.norm(s[:2] - s[7:9])), 4),
+                "object_moved_xy_m": round(float(np.linalg.norm(s[:2] - hook.first[i][:2])), 4),
                 "object_z_m": round(float(s[2]), 4),
                 "object_up": round(object_up(s[3:7]), 3),
                 "ik_error_mean_m": round(float(np.mean(hook.ik_errors[i])), 5),
