@@ -3,7 +3,7 @@
     python scripts/learning_curve.py --task place --data outputs/t12/data/place --out outputs/t12/place_cpu_b64 \
         --steps 20000 --save-freq 4000 --batch-size 64 --preset cpu --ema
 
-Every saved checkpoint (and, with --ema, its `pretrained_model_ema` twin: LeRobot's EMA of the weights) is rolled
+Every saved checkpoint (or those --eval-steps lists; and, with --ema, its `pretrained_model_ema` twin: LeRobot's EMA of the weights) is rolled
 out on the floating gripper it was trained on, without obstacles (`--obstacles=protocol`: among the benchmark's
 boxes, where a touch fails the episode), over --episodes seeds (the same seeds for every checkpoint); `curve.json`
 holds one row per (step, weights) with TSR, its binomial 95 % interval and COR, and the wall time of training.
@@ -93,14 +93,20 @@ def _suffix(args: argparse.Namespace) -> str:
 
 
 def evaluate_checkpoints(args: argparse.Namespace, out: Path) -> list[dict]:
-    """Floating-gripper TSR of every saved checkpoint (raw and EMA weights)."""
+    """Floating-gripper TSR of every saved checkpoint, or of those --eval-steps names (raw and EMA weights)."""
     from lerobot_embodisteer.eval.report import wilson_interval
     from lerobot_embodisteer.eval.runner import evaluate
 
     rows = []
     ckpt_root = out / "train" / "checkpoints"
     # newest first, so a curve stopped part-way has its final point; the rows are written in step order
-    for step_dir in sorted((p for p in ckpt_root.iterdir() if p.name.isdigit()), reverse=True):
+    saved = sorted((p for p in ckpt_root.iterdir() if p.name.isdigit()), reverse=True)
+    if args.eval_steps:
+        missing = sorted(set(args.eval_steps) - {int(p.name) for p in saved})
+        if missing:
+            raise SystemExit(f"--eval-steps {missing}: no such checkpoint in {ckpt_root}")
+        saved = [p for p in saved if int(p.name) in args.eval_steps]
+    for step_dir in saved:
         for weights in ("pretrained_model", "pretrained_model_ema"):
             ckpt = step_dir / weights
             if not ckpt.is_dir():
@@ -179,6 +185,12 @@ def main() -> None:
         help="the evaluation's layout: none, or the benchmark's boxes (a touch fails the episode)",
     )
     p.add_argument("--eval-only", action="store_true", help="evaluate the checkpoints already saved")
+    p.add_argument(
+        "--eval-steps",
+        type=lambda v: [int(x) for x in v.split(",")],
+        default=None,
+        help="comma-separated checkpoint steps to evaluate (default: every saved one)",
+    )
     p.add_argument(
         "--train-arg", action="append", default=[], help="extra lerobot-train argument (repeatable)"
     )
