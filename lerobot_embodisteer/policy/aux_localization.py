@@ -1,7 +1,8 @@
 """Training-only auxiliary loss of a wrist-image policy (`policy.aux_object_weight`): a linear head on the image
 encoders' features predicts where the object is from the gripper, the object's position in the EE frame of the
 same observation step, read from the simulator's `observation.environment_state` that the demos record. With
-`policy.aux_target_weight` the head also predicts the task's target (environment_state[7:10]) the same way: on
+`policy.aux_object_yaw_symmetry` = k it also predicts the object's yaw about the gripper's approach axis as
+[cos k*yaw, sin k*yaw] (k: the object's symmetry). With `policy.aux_target_weight` the head also predicts the task's target (environment_state[7:10]) the same way: on
 every step, or with `policy.episode_start_memory` on the remembered first frame only (it always shows the target;
 later frames often do not, and asking the features for what the frame does not show degrades the object's).
 
@@ -20,10 +21,17 @@ import torch
 from lerobot.utils.constants import OBS_ENV_STATE, OBS_STATE
 from torch import Tensor, nn
 
+from lerobot_embodisteer.geometry.poses import quat_wxyz_to_matrix
 from lerobot_embodisteer.policy.configuration_embodisteer import TARGET_POSE_COLUMN
 from lerobot_embodisteer.policy.representation import state_pose
 
-__all__ = ["AUX_LOSS_KEY", "AUX_TARGET_LOSS_KEY", "ObjectLocalizationHead", "object_in_ee_frame"]
+__all__ = [
+    "AUX_LOSS_KEY",
+    "AUX_TARGET_LOSS_KEY",
+    "ObjectLocalizationHead",
+    "object_in_ee_frame",
+    "object_yaw_in_ee_frame",
+]
 
 AUX_LOSS_KEY = "aux_object_loss"  # the training log's name of the unweighted auxiliary loss
 AUX_TARGET_LOSS_KEY = "aux_target_loss"  # the same for the target's position (policy.aux_target_weight)
@@ -39,16 +47,33 @@ def object_in_ee_frame(states: Tensor, env_state: Tensor, column: int = 0) -> Te
     return (rot.transpose(-1, -2) @ (point - pos).unsqueeze(-1)).squeeze(-1)
 
 
+def object_yaw_in_ee_frame(states: Tensor, env_state: Tensor) -> Tensor:
+    """(..., 7) UMI states + env states (the object's wxyz quaternion at 3:7) -> the heading (rad) of the object's x
+    axis in the gripper's xy plane: its yaw about the approach axis as the fingers see it."""
+    _, rot, _ = state_pose(states)
+    rel = rot.transpose(-1, -2) @ quat_wxyz_to_matrix(env_state[..., 3:7])
+    return torch.atan2(rel[..., 1, 0], rel[..., 0, 0])
+
+
 class ObjectLocalizationHead(nn.Module):
     """Linear map from one observation step's image features (all cameras) to the object's EE-frame position
-    (with_target: then the target's)."""
+    (yaw_symmetry = k > 0: then [cos k*yaw, sin k*yaw] of its yaw in the EE frame; with_target: then the target's
+    position)."""
 
-    def __init__(self, feature_dim: int, with_target: bool = False, target_steps: int | None = None) -> None:
+    def __init__(
+        self,
+        feature_dim: int,
+        with_target: bool = False,
+        target_steps: int | None = None,
+        yaw_symmetry: int = 0,
+    ) -> None:
         super().__init__()
         self.with_target = with_target
         # The leading observation steps the target is predicted on (None: all).
         self.target_steps = target_steps
-        self.linear = nn.Linear(feature_dim, 6 if with_target else 3)
+        self.k = int(yaw_symmetry)
+        self.n_obj = 3 + (2 if self.k else 0)  # the object's outputs: position, then its yaw's [cos, sin]
+        self.linear = nn.Linear(feature_dim, self.n_obj + (3 if with_target else 0))
         self._captured: list[Tensor] = []
 
     @contextmanager
@@ -85,9 +110,13 @@ class ObjectLocalizationHead(nn.Module):
             )
         pred = self.linear(feats)  # in units of _POSITION_SCALE_M
         self._captured = []
-        obj = nn.functional.mse_loss(pred[..., :3], object_in_ee_frame(states, env) / _POSITION_SCALE_M)
+        want = object_in_ee_frame(states, env) / _POSITION_SCALE_M
+        if self.k:
+            yaw = self.k * object_yaw_in_ee_frame(states, env)
+            want = torch.cat([want, torch.stack([torch.cos(yaw), torch.sin(yaw)], -1)], -1)
+        obj = nn.functional.mse_loss(pred[..., : self.n_obj], want)
         if not self.with_target:
             return obj, None
         steps = slice(None, self.target_steps)
         tgt = object_in_ee_frame(states[:, steps], env[:, steps], TARGET_POSE_COLUMN) / _POSITION_SCALE_M
-        return obj, nn.functional.mse_loss(pred[:, steps, 3:], tgt)
+        return obj, nn.functional.mse_loss(pred[:, steps, self.n_obj :], tgt)

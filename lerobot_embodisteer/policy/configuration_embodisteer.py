@@ -92,6 +92,10 @@ class EmbodiSteerConfig(DiffusionConfig):
     # predicts the object's position in the EE frame, read from the dataset's observation.environment_state (the
     # simulator's demos record it). The inputs stay as `input_keys` says; inference never reads it. 0 = off.
     aux_object_weight: float = 0.0
+    # With aux_object_weight > 0: the same head also predicts the object's yaw about the gripper's approach axis, as
+    # [cos k*yaw, sin k*yaw] for an object with a k-fold symmetry (place's block: 4), from the object's orientation
+    # in observation.environment_state[3:7]. A grasp needs the fingers turned to the object. 0 = position only.
+    aux_object_yaw_symmetry: int = 0
     # Training only, image policies: weight of the same loss for the task's target (the place slot, the mug's
     # dispenser: environment_state[7:10]) in the EE frame, which teaches the encoder to read where the target is:
     # on every step, or with episode_start_memory on the remembered first frame only (it always shows the target).
@@ -216,6 +220,16 @@ class EmbodiSteerConfig(DiffusionConfig):
             raise ValueError(
                 "policy.target_memory_object=true remembers the object next to the target: it needs "
                 "policy.target_memory=true"
+            )
+        if self.aux_object_yaw_symmetry < 0:
+            raise ValueError(
+                "policy.aux_object_yaw_symmetry must be >= 0 (0 = position only), got "
+                f"{self.aux_object_yaw_symmetry}"
+            )
+        if self.aux_object_yaw_symmetry and not self.aux_object_weight > 0:
+            raise ValueError(
+                f"policy.aux_object_yaw_symmetry={self.aux_object_yaw_symmetry} adds the object's yaw to the "
+                "auxiliary object loss, which is off: set policy.aux_object_weight > 0 or aux_object_yaw_symmetry=0"
             )
         if self.target_yaw_symmetry < 0:
             raise ValueError(

@@ -124,6 +124,7 @@ class EmbodiSteerPolicy(DiffusionPolicy):
                 rgb_encoders(self.diffusion)[0].feature_dim * len(config.image_features),
                 with_target=config.aux_target_weight > 0,
                 target_steps=config.memory_steps or None,
+                yaw_symmetry=config.aux_object_yaw_symmetry,
             )
             if config.aux_object_weight > 0 or config.aux_target_weight > 0
             else None

@@ -123,3 +123,68 @@ def test_off_by_default_and_bad_settings_name_the_field():
     }
     with pytest.raises(ValueError, match="policy has no image input"):
         cfg.validate_features()
+
+
+def _quat_z(angle: float) -> torch.Tensor:
+    """wxyz quaternion of a turn about world z."""
+    return torch.tensor([math.cos(angle / 2), 0.0, 0.0, math.sin(angle / 2)])
+
+
+def test_the_object_yaw_is_its_turn_about_the_approach_axis_modulo_its_symmetry():
+    # EE pointing down (180 deg about x: its x axis is world +x, its y axis world -y) and turned 30 deg about world z
+    # on top; a block turned 50 deg about world z. Seen from the gripper the block is turned -(50 - 30) = -20 deg
+    # (the EE's y axis points the other way), so a 4-fold head wants [cos(-80 deg), sin(-80 deg)].
+    down_turned = torch.tensor(
+        [
+            [math.cos(math.radians(30)), math.sin(math.radians(30)), 0.0],
+            [math.sin(math.radians(30)), -math.cos(math.radians(30)), 0.0],
+            [0.0, 0.0, -1.0],
+        ]
+    )  # columns: the EE's x, y, z axes in the world
+    # The EE's axis-angle from its rotation matrix (Rodrigues), kept independent of the package's own conversions.
+    angle = math.acos((torch.trace(down_turned).item() - 1) / 2)
+    axis = torch.tensor(
+        [
+            down_turned[2, 1] - down_turned[1, 2],
+            down_turned[0, 2] - down_turned[2, 0],
+            down_turned[1, 0] - down_turned[0, 1],
+        ]
+    )
+    if axis.norm() < 1e-9:  # a half turn: the axis is the eigenvector of eigenvalue 1
+        m = (down_turned + torch.eye(3)) / 2
+        axis = m[:, int(torch.argmax(torch.diagonal(m)))]
+    axis = axis / axis.norm()
+    state = torch.cat([torch.tensor([0.5, 0.0, 0.3]), angle * axis, torch.tensor([0.04])])
+    state = state.expand(2, 7).unsqueeze(0)
+    env = torch.zeros(1, 2, 14)
+    env[..., :3] = torch.tensor([0.5, 0.0, 0.0])  # straight below the EE: (0, 0, 0.3) in its frame
+    env[..., 3:7] = _quat_z(math.radians(50))
+    want = torch.tensor([0.0, 0.0, 0.3 / 0.05, math.cos(math.radians(-80)), math.sin(math.radians(-80))])
+    head = ObjectLocalizationHead(4, yaw_symmetry=4)
+    assert head.linear.out_features == 5
+    with torch.no_grad():
+        head.linear.weight.zero_()
+        head.linear.bias.copy_(want)
+    head._captured = [torch.rand(2, 4)]
+    loss, _ = head.loss({"observation.state": state, "observation.environment_state": env}, n_obs=2)
+    assert loss.item() == pytest.approx(0.0, abs=1e-10)
+    # A quarter turn of the block is the same block: the same loss; 45 deg is the farthest from it: the yaw's two
+    # outputs then miss by [cos, sin] of 180 deg, (2^2 + 0) / 5 outputs.
+    for turn, expected in ((90.0, 0.0), (45.0, 4 / 5)):
+        env[..., 3:7] = _quat_z(math.radians(50 + turn))
+        head._captured = [torch.rand(2, 4)]
+        loss, _ = head.loss({"observation.state": state, "observation.environment_state": env}, n_obs=2)
+        assert loss.item() == pytest.approx(expected, abs=1e-6)
+    # With the target as well, the target's three outputs follow the object's five.
+    both = ObjectLocalizationHead(4, with_target=True, yaw_symmetry=4)
+    assert both.linear.out_features == 8 and both.n_obj == 5
+
+
+def test_the_yaw_option_is_checked_and_sizes_the_head():
+    assert EmbodiSteerPolicy(_config(aux_object_weight=1.0, aux_object_yaw_symmetry=4)).aux_head.k == 4
+    with pytest.raises(ValueError, match="policy.aux_object_yaw_symmetry must be >= 0"):
+        EmbodiSteerConfig(aux_object_weight=1.0, aux_object_yaw_symmetry=-1)
+    with pytest.raises(
+        ValueError, match="aux_object_yaw_symmetry=4 adds the object's yaw .* set policy.aux_object"
+    ):
+        EmbodiSteerConfig(aux_object_yaw_symmetry=4)
