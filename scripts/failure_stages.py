@@ -2,7 +2,8 @@
 or on an arm with a deployment method (`--robot panda --method ee`).
 
 For every episode it prints the outcome, the stage reached (from the staged reward: never grasped < 0.4, grasped
-and carried 0.4-0.8, placed >= 0.8), and at the end of the episode the object's xy distance to its target and to its start, its
+and carried 0.4-0.8, placed >= 0.8), how often the gripper was commanded shut (one per grasp attempt), the
+object's highest lift, and at the end of the episode the object's xy distance to its target and to its start, its
 height and its uprightness (z of its z axis), the mean / max TCP error of the arm's IK solutions (m, `ee` mode), the
 mean distance between the TCP reached and the one commanded, and how abruptly the commanded TCP moves (95th
 percentile of its second difference per step, m); for a policy with `policy.target_memory`, how far the target it
@@ -42,13 +43,20 @@ class FinalState(EpisodeHook):
         self.ik_errors: dict[int, list[float]] = {}
         self.commanded: dict[int, list[np.ndarray]] = {}  # TCP position each step's action asks for
         self.lag: dict[int, list[float]] = {}  # |reached TCP - commanded TCP| after the step (m)
+        self.grip: dict[int, list[float]] = {}  # commanded gripper width per step (m)
+        self.open_width: dict[int, float] = {}  # the measured width at reset (the gripper starts open)
+        self.lift: dict[int, float] = {}  # the object's highest z above its start (m)
 
     def on_reset(self, i, env, obs, info) -> None:
         self.first[i] = self.last[i] = obs["environment_state"]
-        self.ik_errors[i], self.commanded[i], self.lag[i] = [], [], []
+        self.ik_errors[i], self.commanded[i], self.lag[i], self.grip[i] = [], [], [], []
+        self.open_width[i] = env.unwrapped.gripper_width()
+        self.lift[i] = 0.0
 
     def on_step(self, i, env, tr) -> None:
         self.last[i] = tr.next_obs["environment_state"]
+        self.grip[i].append(float(tr.action[-1]))
+        self.lift[i] = max(self.lift[i], float(self.last[i][2] - self.first[i][2]))
         self.ik_errors[i].append(float(tr.info.get("ik_error", 0.0)))
         e = env.unwrapped
         if e.embodiment is not None and e.control_mode == "joint":  # joint targets: the TCP their FK puts
@@ -58,6 +66,11 @@ class FinalState(EpisodeHook):
             target = np.asarray(tr.action[:3], dtype=np.float64)
         self.commanded[i].append(target)
         self.lag[i].append(float(np.linalg.norm(e.tcp_pos() - target)))
+
+    def closes(self, i: int) -> int:
+        """How often the commanded width fell below half the open width: one per grasp attempt."""
+        closed = np.asarray(self.grip[i]) < 0.5 * self.open_width[i]
+        return int(closed[0]) + int(np.sum(closed[1:] & ~closed[:-1])) if len(closed) else 0
 
     def jerkiness(self, i: int) -> float:
         """95th percentile of the commanded TCP's second difference per step (m): how abruptly targets change."""
@@ -203,6 +216,8 @@ def _rollouts(args: FailureStagesArgs, method: str) -> list[dict]:
                 "collision": bool(rec.collision),
                 "object_target_xy_m": round(float(np.linalg.norm(s[:2] - s[7:9])), 4),
                 "object_moved_xy_m": round(float(np.linalg.norm(s[:2] - hook.first[i][:2])), 4),
+                "object_lift_max_m": round(hook.lift[i], 4),
+                "closes": hook.closes(i),
                 "object_z_m": round(float(s[2]), 4),
                 "object_up": round(object_up(s[3:7]), 3),
                 "ik_error_mean_m": round(float(np.mean(hook.ik_errors[i])), 5),
