@@ -1,9 +1,11 @@
-"""The simulated wrist camera's field of view: its default and the one check every option that sets it shares.
+"""The simulated wrist camera's field of view (its default and the one check every option that sets it shares) and
+its near plane.
 
 A wrist-RGB policy must be evaluated through the camera it was trained with, so the value travels from
 `embodisteer collect --wrist_fovy` (recorded in the dataset, WRIST_CAMERA_FILE) to the policy config
 (`policy.wrist_fovy`, set by the training commands from that record) and from there to the benchmark env. This
-module imports nothing, so the policy config reads it without MuJoCo.
+module imports nothing, so the policy config reads it without MuJoCo. The camera's near clipping plane
+(WRIST_NEAR_M) is one constant for every arm and every dataset.
 """
 
 from __future__ import annotations
