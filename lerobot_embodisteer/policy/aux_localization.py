@@ -2,9 +2,10 @@
 encoders' features predicts where the object is from the gripper, the object's position in the EE frame of the
 same observation step, read from the simulator's `observation.environment_state` that the demos record. With
 `policy.aux_object_yaw_symmetry` = k it also predicts the object's yaw about the gripper's approach axis as
-[cos k*yaw, sin k*yaw] (k: the object's symmetry). With `policy.aux_target_weight` the head also predicts the task's target (environment_state[7:10]) the same way: on
-every step, or with `policy.episode_start_memory` on the remembered first frame only (it always shows the target;
-later frames often do not, and asking the features for what the frame does not show degrades the object's).
+[cos k*yaw, sin k*yaw] (k: the object's symmetry). With `policy.aux_target_weight` the head also predicts the
+task's target (environment_state[7:10]) the same way: on every step, or with `policy.episode_start_memory` on the
+remembered first frame only (it always shows the target; later frames often do not, and asking the features for
+what the frame does not show degrades the object's).
 
 Why: the encoder can localize the object (a probe regressing that position from one frame reaches 0.3 cm), but
 the diffusion loss alone does not teach it within a CPU budget, and the policy closes the gripper where the object
@@ -108,7 +109,12 @@ class ObjectLocalizationHead(nn.Module):
                 f"policy.aux_target_weight > 0 needs the target's xyz at {OBS_ENV_STATE}[{TARGET_POSE_COLUMN}:"
                 f"{TARGET_POSE_COLUMN + 3}] (the simulator's 14-D object + target poses); it is {env.shape[-1]}-D"
             )
-        pred = self.linear(feats)  # in units of _POSITION_SCALE_M
+        if self.k and env.shape[-1] < 7:
+            raise ValueError(
+                f"policy.aux_object_yaw_symmetry={self.k} needs the object's orientation at {OBS_ENV_STATE}[3:7] "
+                f"(a wxyz quaternion after its xyz); it is {env.shape[-1]}-D"
+            )
+        pred = self.linear(feats)  # positions in units of _POSITION_SCALE_M, the yaw as [cos, sin]
         self._captured = []
         want = object_in_ee_frame(states, env) / _POSITION_SCALE_M
         if self.k:

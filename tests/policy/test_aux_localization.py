@@ -178,6 +178,11 @@ def test_the_object_yaw_is_its_turn_about_the_approach_axis_modulo_its_symmetry(
     # With the target as well, the target's three outputs follow the object's five.
     both = ObjectLocalizationHead(4, with_target=True, yaw_symmetry=4)
     assert both.linear.out_features == 8 and both.n_obj == 5
+    head._captured = [torch.rand(2, 4)]
+    with pytest.raises(
+        ValueError, match=r"aux_object_yaw_symmetry=4 needs the object's orientation .* it is 3-D"
+    ):
+        head.loss({"observation.state": state, "observation.environment_state": env[..., :3]}, n_obs=2)
 
 
 def test_the_yaw_option_is_checked_and_sizes_the_head():
