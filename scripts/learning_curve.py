@@ -3,10 +3,11 @@
     python scripts/learning_curve.py --task place --data outputs/t12/data/place --out outputs/t12/place_cpu_b64 \
         --steps 20000 --save-freq 4000 --batch-size 64 --preset cpu --ema
 
-Every saved checkpoint (or those --eval-steps lists; and, with --ema, its `pretrained_model_ema` twin: LeRobot's EMA of the weights) is rolled
-out on the floating gripper it was trained on, without obstacles (`--obstacles=protocol`: among the benchmark's
-boxes, where a touch fails the episode), over --episodes seeds (the same seeds for every checkpoint); `curve.json`
-holds one row per (step, weights) with TSR, its binomial 95 % interval and COR, and the wall time of training.
+Every saved checkpoint (or those --eval-steps lists; with --ema also its `pretrained_model_ema` twin: LeRobot's
+EMA of the weights) is rolled out on the floating gripper it was trained on, without obstacles
+(`--obstacles=protocol`: among the benchmark's boxes, where a touch fails the episode), over --episodes seeds (the
+same seeds for every checkpoint); `curve.json` holds one row per (step, weights) with TSR, its binomial 95 %
+interval and COR, and the wall time of training.
 Rerunning resumes a stopped training from its latest checkpoint (LeRobot's --resume), skips a finished one, and
 skips evaluations already written.
 """

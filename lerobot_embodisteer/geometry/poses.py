@@ -20,6 +20,7 @@ __all__ = [
     "axis_angle_to_matrix",
     "matrix_to_axis_angle",
     "quat_wxyz_to_matrix",
+    "yaw_of",
     "relative_encode",
     "relative_decode",
     "pose_twist",
@@ -105,6 +106,11 @@ def matrix_to_axis_angle(rot: torch.Tensor) -> torch.Tensor:
 def quat_wxyz_to_matrix(q: torch.Tensor) -> torch.Tensor:
     """Quaternion [w, x, y, z] (MuJoCo's order; need not be unit, q and -q agree) -> rotation matrix (..., 3, 3)."""
     return rc.quaternion_to_matrix(q)
+
+
+def yaw_of(rot: torch.Tensor) -> torch.Tensor:
+    """(..., 3, 3) rotations -> the heading of their x axis in the xy plane of the frame they are expressed in (rad)."""
+    return torch.atan2(rot[..., 1, 0], rot[..., 0, 0])
 
 
 def relative_encode(

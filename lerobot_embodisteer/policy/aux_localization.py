@@ -22,7 +22,7 @@ import torch
 from lerobot.utils.constants import OBS_ENV_STATE, OBS_STATE
 from torch import Tensor, nn
 
-from lerobot_embodisteer.geometry.poses import quat_wxyz_to_matrix
+from lerobot_embodisteer.geometry.poses import quat_wxyz_to_matrix, yaw_of
 from lerobot_embodisteer.policy.configuration_embodisteer import TARGET_POSE_COLUMN
 from lerobot_embodisteer.policy.representation import state_pose
 
@@ -52,8 +52,7 @@ def object_yaw_in_ee_frame(states: Tensor, env_state: Tensor) -> Tensor:
     """(..., 7) UMI states + env states (the object's wxyz quaternion at 3:7) -> the heading (rad) of the object's x
     axis in the gripper's xy plane: its yaw about the approach axis as the fingers see it."""
     _, rot, _ = state_pose(states)
-    rel = rot.transpose(-1, -2) @ quat_wxyz_to_matrix(env_state[..., 3:7])
-    return torch.atan2(rel[..., 1, 0], rel[..., 0, 0])
+    return yaw_of(rot.transpose(-1, -2) @ quat_wxyz_to_matrix(env_state[..., 3:7]))
 
 
 class ObjectLocalizationHead(nn.Module):

@@ -4,8 +4,8 @@ encoder sees it.
 A 120 deg wrist camera on an arm sees the arm's last links in the bottom of its view: rows 36-63 of 64 along the
 scripted place and mug plans of five of the arms, and in the first frame of all nine. The floating gripper's demos
 show the floor there. A policy trained on those demos reads the links as scene content: its target localizer
-misreads the target by 10-28 cm on every arm (`results/training.md`). Blanking the same rows in training and at inference makes the arm's view and the floating
-gripper's the same wherever the arm can appear. The rows are set to 0, the dataset's mean after LeRobot's MEAN_STD
+misreads the target by 10-28 cm on every arm (`results/training.md`). Blanking the same rows in training and at
+inference makes the arm's view and the floating gripper's the same wherever the arm can appear. The rows are set to 0, the dataset's mean after LeRobot's MEAN_STD
 normaliser.
 """
 

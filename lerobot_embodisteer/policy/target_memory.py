@@ -27,7 +27,7 @@ from lerobot.policies.diffusion.modeling_diffusion import (
 from lerobot.utils.constants import OBS_ENV_STATE
 from torch import Tensor, nn
 
-from lerobot_embodisteer.geometry.poses import quat_wxyz_to_matrix
+from lerobot_embodisteer.geometry.poses import quat_wxyz_to_matrix, yaw_of
 from lerobot_embodisteer.policy.aux_localization import object_in_ee_frame
 from lerobot_embodisteer.policy.configuration_embodisteer import TARGET_POSE_COLUMN, EmbodiSteerConfig
 from lerobot_embodisteer.policy.image_mask import mask_bottom
@@ -42,7 +42,6 @@ __all__ = [
     "split_episode_start",
     "target_cond_dim",
     "target_in_frame",
-    "yaw_of",
 ]
 
 # The inner batch key of the remembered target in the latest EE frame, (B, target_cond_dim).
@@ -79,11 +78,6 @@ def split_episode_start(
             f"demos record); the training batch has {sorted(batch)}"
         )
     return rest, start
-
-
-def yaw_of(rot: Tensor) -> Tensor:
-    """(..., 3, 3) rotations -> the heading of their x axis in the horizontal plane (rad)."""
-    return torch.atan2(rot[..., 1, 0], rot[..., 0, 0])
 
 
 def _rotate(cs: Tensor, angle: Tensor) -> Tensor:

@@ -7,26 +7,12 @@ import math
 
 import pytest
 import torch
-from lerobot.configs.types import FeatureType, PolicyFeature
+from wrist_policy import camera_less_config, wrist_config
 
 from lerobot_embodisteer.policy import EmbodiSteerPolicy
 from lerobot_embodisteer.policy.aux_localization import ObjectLocalizationHead
 from lerobot_embodisteer.policy.configuration_embodisteer import EmbodiSteerConfig
 from lerobot_embodisteer.policy.small_encoder import rgb_encoders
-
-WRIST = "observation.images.wrist"
-
-
-def _config(**kw) -> EmbodiSteerConfig:
-    cfg = EmbodiSteerConfig(
-        preset="tiny", image_encoder="small_conv", crop_shape=(28, 28), device="cpu", **kw
-    )
-    cfg.input_features = {
-        "observation.state": PolicyFeature(type=FeatureType.STATE, shape=(7,)),
-        WRIST: PolicyFeature(type=FeatureType.VISUAL, shape=(3, 32, 32)),
-    }
-    cfg.output_features = {"action": PolicyFeature(type=FeatureType.ACTION, shape=(7,))}
-    return cfg
 
 
 def test_the_target_is_the_object_in_the_ee_frame():
@@ -87,7 +73,7 @@ def test_the_target_head_reads_the_target_pose_columns():
 
 
 def test_the_head_reads_the_real_encoder_and_trains_it():
-    policy = EmbodiSteerPolicy(_config(aux_object_weight=1.0))
+    policy = EmbodiSteerPolicy(wrist_config(aux_object_weight=1.0))
     enc = rgb_encoders(policy.diffusion)
     assert policy.aux_head.linear.in_features == enc[0].feature_dim  # one camera
     b, n_obs = 3, policy.config.n_obs_steps
@@ -107,20 +93,16 @@ def test_the_head_reads_the_real_encoder_and_trains_it():
 
 
 def test_off_by_default_and_bad_settings_name_the_field():
-    assert EmbodiSteerPolicy(_config()).aux_head is None  # older checkpoints keep their weights' names
+    assert EmbodiSteerPolicy(wrist_config()).aux_head is None  # older checkpoints keep their weights' names
     with pytest.raises(ValueError, match="policy.aux_object_weight must be >= 0"):
         EmbodiSteerConfig(aux_object_weight=-1.0)
     with pytest.raises(ValueError, match="policy.aux_target_weight must be >= 0"):
         EmbodiSteerConfig(aux_target_weight=-1.0)
-    assert EmbodiSteerPolicy(_config(aux_target_weight=1.0)).aux_head.linear.out_features == 6
-    assert EmbodiSteerPolicy(_config(aux_target_weight=1.0)).aux_head.target_steps is None
-    remembering = EmbodiSteerPolicy(_config(aux_target_weight=1.0, episode_start_memory=True))
+    assert EmbodiSteerPolicy(wrist_config(aux_target_weight=1.0)).aux_head.linear.out_features == 6
+    assert EmbodiSteerPolicy(wrist_config(aux_target_weight=1.0)).aux_head.target_steps is None
+    remembering = EmbodiSteerPolicy(wrist_config(aux_target_weight=1.0, episode_start_memory=True))
     assert remembering.aux_head.target_steps == 1
-    cfg = _config(aux_object_weight=1.0)
-    cfg.input_features = {  # a state policy: object poses as input, no camera
-        "observation.state": PolicyFeature(type=FeatureType.STATE, shape=(7,)),
-        "observation.environment_state": PolicyFeature(type=FeatureType.ENV, shape=(14,)),
-    }
+    cfg = camera_less_config(aux_object_weight=1.0)  # a state policy: object poses as input, no camera
     with pytest.raises(ValueError, match="policy has no image input"):
         cfg.validate_features()
 
@@ -186,7 +168,7 @@ def test_the_object_yaw_is_its_turn_about_the_approach_axis_modulo_its_symmetry(
 
 
 def test_the_yaw_option_is_checked_and_sizes_the_head():
-    assert EmbodiSteerPolicy(_config(aux_object_weight=1.0, aux_object_yaw_symmetry=4)).aux_head.k == 4
+    assert EmbodiSteerPolicy(wrist_config(aux_object_weight=1.0, aux_object_yaw_symmetry=4)).aux_head.k == 4
     with pytest.raises(ValueError, match="policy.aux_object_yaw_symmetry must be >= 0"):
         EmbodiSteerConfig(aux_object_weight=1.0, aux_object_yaw_symmetry=-1)
     with pytest.raises(
