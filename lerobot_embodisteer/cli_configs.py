@@ -177,8 +177,8 @@ class CollectCmd:
     # benchmark's boxes, so a wrist-camera policy has seen them); none | protocol | a layout name | a scene YAML
     obstacles: CommaList = field(default_factory=lambda: CommaList(["none"]))
     # the executed plans' perturbation (DART): a smooth random TCP offset in free-space travel while the recorded
-    # action stays the plan's, so the demos hold the way back to the expert's path; off while noise.sigma_m and
-    # noise.sigma_yaw are 0
+    # action stays the plan's, so the demos hold the way back to the expert's path; off while all its
+    # sigmas are 0
     noise: ExpertNoise = field(default_factory=ExpertNoise)
 
 

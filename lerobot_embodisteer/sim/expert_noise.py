@@ -4,7 +4,9 @@ perturbed state is the pose that leads back onto the expert's path: a policy tha
 loop has seen such states, and the way back, in its demos.
 
 The offset fades out around the plan's slow, near-contact moves, its holds and its gripper changes, so grasps and
-releases are executed as planned and the perturbation lands in free-space travel."""
+releases are executed as planned and the perturbation lands in free-space travel. The `approach_*` sigmas keep an
+offset through the slow moves as well (fading only towards holds and gripper changes), so the demos also show the
+way back from a gripper that is off, or turned, just before it closes."""
 
 from __future__ import annotations
 
@@ -31,9 +33,13 @@ class ExpertNoise:
     corr: float = 0.9  # AR(1) coefficient of the offset per 10 Hz step (0.9: a correlation time of about 1 s)
     ramp: int = 5  # steps over which the offset fades in and out around slow moves, holds and gripper changes
     fraction: float = 1.0  # share of episodes perturbed (drawn per episode seed); the others follow the plan
+    # std (m) of the position offset kept through the slow near-contact moves too, fading out only towards holds and
+    # gripper changes (the larger of this and sigma_m applies in free-space travel)
+    approach_sigma_m: float = 0.0
+    approach_sigma_yaw: float = 0.0  # the same for the turn about world z (rad)
 
     def __post_init__(self) -> None:
-        for name in ("sigma_m", "sigma_yaw"):
+        for name in ("sigma_m", "sigma_yaw", "approach_sigma_m", "approach_sigma_yaw"):
             v = getattr(self, name)
             if not (math.isfinite(v) and v >= 0):
                 raise ValueError(f"noise.{name}={v!r} must be a finite number >= 0")
@@ -47,7 +53,8 @@ class ExpertNoise:
     @property
     def active(self) -> bool:
         """Whether any episode is perturbed."""
-        return self.fraction > 0 and (self.sigma_m > 0 or self.sigma_yaw > 0)
+        sigmas = (self.sigma_m, self.sigma_yaw, self.approach_sigma_m, self.approach_sigma_yaw)
+        return self.fraction > 0 and max(sigmas) > 0
 
     def perturb(self, plan: np.ndarray, seed: int) -> np.ndarray:
         """The (T, 7) actions to execute for a (T, 7) plan [xyz, axis-angle, width]; the episode's seed draws
@@ -59,7 +66,12 @@ class ExpertNoise:
             return plan.copy()
         gate = travel_gate(plan, self.ramp)
         scale = np.array([self.sigma_m] * 3 + [self.sigma_yaw])
-        offset = ar1(rng.standard_normal((len(plan), 4)), self.corr) * scale * gate[:, None]
+        unit = ar1(rng.standard_normal((len(plan), 4)), self.corr)
+        offset = unit * scale * gate[:, None]
+        approach = np.array([self.approach_sigma_m] * 3 + [self.approach_sigma_yaw])
+        if approach.any():  # the larger of the two offsets; both follow the same series
+            near = unit * approach * contact_gate(plan, self.ramp)[:, None]
+            offset = np.where(np.abs(near) > np.abs(offset), near, offset)
         out = plan.copy()
         out[:, :3] += offset[:, :3]
         turned = np.flatnonzero(offset[:, 3])  # the others keep the plan's orientation bit for bit
@@ -86,8 +98,19 @@ def travel_gate(plan: np.ndarray, ramp: int) -> np.ndarray:
     from lerobot_embodisteer.sim.tasks.plan import FAST
 
     step = np.linalg.norm(np.diff(plan[:, :3], axis=0, prepend=plan[:1, :3]), axis=1)
-    width_change = np.diff(plan[:, 6], prepend=plan[0, 6]) != 0
-    calm = (step < _TRAVEL_SHARE * FAST) | width_change
+    return _gate(plan, (step < _TRAVEL_SHARE * FAST), ramp)
+
+
+def contact_gate(plan: np.ndarray, ramp: int) -> np.ndarray:
+    """Per step, 1 while the plan moves, falling linearly to 0 over `ramp` steps towards a hold or a gripper change
+    (a step that leaves the position where it was)."""
+    still = np.all(np.diff(plan[:, :3], axis=0, prepend=plan[:1, :3]) == 0, axis=1)
+    return _gate(plan, still, ramp)
+
+
+def _gate(plan: np.ndarray, calm: np.ndarray, ramp: int) -> np.ndarray:
+    """1 far from the `calm` steps and the gripper changes, falling linearly to 0 over `ramp` steps towards them."""
+    calm = calm | (np.diff(plan[:, 6], prepend=plan[0, 6]) != 0)
     idx = np.flatnonzero(calm)
     t = np.arange(len(plan))
     pos = np.searchsorted(idx, t)

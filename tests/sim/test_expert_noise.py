@@ -11,7 +11,7 @@ import torch
 from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
 from lerobot_embodisteer.data.collect import collect_demos
-from lerobot_embodisteer.sim.expert_noise import ExpertNoise, ar1, travel_gate
+from lerobot_embodisteer.sim.expert_noise import ExpertNoise, ar1, contact_gate, travel_gate
 from lerobot_embodisteer.sim.pose_math import axis_angle_to_mat, rot_z
 from lerobot_embodisteer.sim.seeds import DEMO_SEEDS_FILE
 from lerobot_embodisteer.sim.tasks.plan import FAST, SLOW, Keyframe, expert_actions
@@ -53,6 +53,27 @@ def test_offsets_are_gated_to_free_space_travel():
     assert moved[gate == 1].min() > 0
 
 
+def test_approach_noise_reaches_the_slow_moves_and_stops_at_holds_and_grasps():
+    plan = _plan()
+    step = np.linalg.norm(np.diff(plan[:, :3], axis=0, prepend=plan[:1, :3]), axis=1)
+    width_change = np.diff(plan[:, 6], prepend=plan[0, 6]) != 0
+    still = (step == 0) | width_change
+    slow = (step > 0) & (step < 0.5 * FAST)
+    gate = contact_gate(plan, 2)
+    still_idx = np.flatnonzero(still)
+    expect = np.clip([np.abs(still_idx - t).min() / 2 for t in range(len(plan))], 0, 1)
+    np.testing.assert_allclose(gate, expect)  # brute force over the still steps
+    out = ExpertNoise(approach_sigma_yaw=0.3, ramp=2).perturb(plan, 7)
+    np.testing.assert_array_equal(out[still], plan[still])  # the hold and the close as planned
+    np.testing.assert_array_equal(out[:, :3], plan[:, :3])  # a turn only
+    turned = np.abs(out[:, 3:6] - plan[:, 3:6]).max(axis=1) > 0
+    assert turned[slow & (gate == 1)].all()  # the slow descent is turned, unlike with sigma_yaw alone
+    base = ExpertNoise(sigma_m=0.03, sigma_yaw=0.2, ramp=2)
+    both = ExpertNoise(sigma_m=0.03, sigma_yaw=0.2, ramp=2, approach_sigma_yaw=0.05).perturb(plan, 7)
+    travel = travel_gate(plan, 2) == 1
+    np.testing.assert_array_equal(both[travel, :3], base.perturb(plan, 7)[travel, :3])  # travel keeps sigma_m
+
+
 def test_the_turn_is_about_world_z_only():
     plan = _plan()
     out = ExpertNoise(sigma_m=0.0, sigma_yaw=0.2).perturb(plan, 5)
@@ -82,7 +103,8 @@ def test_perturbation_is_reproducible_per_seed_and_drawn_per_fraction():
 @pytest.mark.parametrize(
     ("kw", "field"),
     [({"sigma_m": -0.1}, "sigma_m"), ({"sigma_yaw": float("nan")}, "sigma_yaw"), ({"corr": 1.0}, "corr"),
-     ({"ramp": 0}, "ramp"), ({"fraction": 1.5}, "fraction")],
+     ({"ramp": 0}, "ramp"), ({"fraction": 1.5}, "fraction"), ({"approach_sigma_m": -1.0}, "approach_sigma_m"),
+     ({"approach_sigma_yaw": float("inf")}, "approach_sigma_yaw")],
 )  # fmt: skip
 def test_bad_settings_name_the_field(kw, field):
     with pytest.raises(ValueError, match=f"noise.{field}"):
