@@ -26,7 +26,7 @@ _TRAVEL_SHARE = 0.5
 
 @dataclass
 class ExpertNoise:
-    """The perturbation of a collected demo's executed actions; both sigmas 0 (the default) execute the plan."""
+    """The perturbation of a collected demo's executed actions; all sigmas 0 (the default) execute the plan."""
 
     sigma_m: float = 0.0  # stationary std (m) of the TCP position offset per axis
     sigma_yaw: float = 0.0  # stationary std (rad) of the TCP's turn about world z
